@@ -1,0 +1,111 @@
+<!--
+  Two-wheeled inverted robot (TWIR) of the paper, nominal parameters (§4).
+
+  Frames: the chassis frame sits at the middle of the wheel axle, x forward, y to the left, z up.
+  The body's centre of mass is l above the axle. Wheels turn about +y; a positive wheel torque
+  drives the robot forward (+x) and pitches the body backward (reaction on the chassis).
+
+  Every mass, inertia, length and damping here is overwritten by twir_mj.mjcf.build_model from a
+  Params object, so the perturbed robot of case 3 is generated, never hand-edited; the numbers
+  below are the nominal ones so that this file also loads on its own (e.g. in `simulate`).
+
+  Wheel collider: a sphere of radius r. It touches the floor in one point under the axle, at
+  any pitch, like the paper's rolling disc, and it cannot produce the scrub torque about the
+  vertical that a wide cylinder's several rim contacts give when the robot turns (the paper
+  model has no such torque). condim 3 with an elliptic cone, impratio 10 and the noslip solver
+  keep the tangential creep of the soft contact small (slip is measured in the tests).
+
+  Friction: the paper's model rolls without slip under any force. Its controllers ask for much
+  more than rubber gives: along the paper's case 2 and 3 runs on the analytic model the ratio of
+  tangential to normal ground force reaches about 8 in the first 10 ms (the observer's first
+  compensation), and per wheel more. With mu = 1, 3, 5 or 10 the MuJoCo robot slips at start,
+  the encoder odometry then reads wheel spin, and the observer-based loop runs away; mu = 20
+  reproduces the paper. The default is therefore mu = 20 (wheel and floor); a scenario's
+  plant.friction sets a realistic value to see where the paper's controllers break.
+-->
+<mujoco model="twir">
+  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
+
+  <option timestep="0.0005" integrator="implicitfast" cone="elliptic" impratio="10"
+          noslip_iterations="4"/>
+
+  <default>
+    <default class="twir">
+      <joint damping="0"/>
+      <default class="visual">
+        <geom contype="0" conaffinity="0" group="2" density="0"/>
+      </default>
+      <default class="collision">
+        <geom group="3" density="0"/>
+      </default>
+      <default class="wheel">
+        <joint type="hinge" axis="0 1 0" damping="0.005"/>
+        <default class="wheel_collision">
+          <geom type="sphere" size="0.033" group="3" condim="3" friction="20 0.005 0.0001"
+                solref="0.004 1" solimp="0.95 0.99 0.001" density="0"/>
+        </default>
+        <default class="wheel_visual">
+          <geom type="cylinder" size="0.033 0.008" zaxis="0 1 0" contype="0" conaffinity="0"
+                group="2" density="0" material="tyre"/>
+        </default>
+      </default>
+    </default>
+  </default>
+
+  <asset>
+    <material name="body" rgba="0.20 0.45 0.80 1"/>
+    <material name="tyre" rgba="0.10 0.10 0.10 1"/>
+    <material name="hub" rgba="0.85 0.65 0.15 1"/>
+  </asset>
+
+  <worldbody>
+    <body name="chassis" pos="0 0 0.033" childclass="twir">
+      <freejoint name="root"/>
+      <inertial pos="0 0 0.1" mass="0.765" diaginertia="0.014544515625 0.003825 0.014544515625"/>
+      <geom name="chassis_visual" class="visual" type="box" size="0.03 0.06 0.1" pos="0 0 0.1"
+            material="body"/>
+      <geom name="chassis_collision" class="collision" type="box" size="0.03 0.06 0.1"
+            pos="0 0 0.1"/>
+      <site name="imu" pos="0 0 0" size="0.005"/>
+      <site name="com" pos="0 0 0.1" size="0.005"/>
+      <camera name="track" mode="trackcom" pos="0.9 -1.6 0.7" xyaxes="0.87 0.49 0 -0.2 0.36 0.91"/>
+      <camera name="side" mode="trackcom" pos="0 -1.2 0.25" xyaxes="1 0 0 0 0.2 1"/>
+      <body name="left_wheel" pos="0 0.0975 0">
+        <joint name="left_wheel" class="wheel"/>
+        <inertial pos="0 0 0" mass="0.03" diaginertia="8.1675e-06 1.6335e-05 8.1675e-06"/>
+        <geom name="left_wheel_collision" class="wheel_collision"/>
+        <geom name="left_wheel_visual" class="wheel_visual"/>
+        <geom name="left_wheel_hub" class="visual" type="box" size="0.024 0.0085 0.004"
+              material="hub"/>
+      </body>
+      <body name="right_wheel" pos="0 -0.0975 0">
+        <joint name="right_wheel" class="wheel"/>
+        <inertial pos="0 0 0" mass="0.03" diaginertia="8.1675e-06 1.6335e-05 8.1675e-06"/>
+        <geom name="right_wheel_collision" class="wheel_collision"/>
+        <geom name="right_wheel_visual" class="wheel_visual"/>
+        <geom name="right_wheel_hub" class="visual" type="box" size="0.024 0.0085 0.004"
+              material="hub"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <motor name="left_wheel" joint="left_wheel" gear="1"/>
+    <motor name="right_wheel" joint="right_wheel" gear="1"/>
+  </actuator>
+
+  <sensor>
+    <framequat name="chassis_quat" objtype="site" objname="imu"/>
+    <gyro name="chassis_gyro" site="imu"/>
+    <framepos name="axle_pos" objtype="site" objname="imu"/>
+    <framelinvel name="axle_linvel" objtype="site" objname="imu"/>
+    <jointpos name="left_wheel_angle" joint="left_wheel"/>
+    <jointpos name="right_wheel_angle" joint="right_wheel"/>
+    <jointvel name="left_wheel_speed" joint="left_wheel"/>
+    <jointvel name="right_wheel_speed" joint="right_wheel"/>
+  </sensor>
+
+  <keyframe>
+    <key name="upright" qpos="0 0 0.033 1 0 0 0 0 0"/>
+  </keyframe>
+</mujoco>

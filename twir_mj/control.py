@@ -1,0 +1,181 @@
+"""The paper's controllers: compound disturbance observer (§3.2), state feedback (31), tracking (39).
+
+Controllers are small objects with `reset(x0)` and `step(t, x, ref) -> u`; they see only the
+sensed state, the reference and the *nominal* linear model (A, B) they were built with, never the
+plant's (possibly perturbed) parameters. This module does not import MuJoCo.
+
+Timing convention (one control period T_s, zero-order hold): at t_k the controller reads x_k,
+updates the observer with the torque it actually applied over [t_{k−1}, t_k), and returns the
+torque held over [t_k, t_{k+1}). The paper's eq. (26) writes the compensation applied over
+[kT_s, (k+1)T_s) as d̂_{k−1}; with eq. (15)–(17)'s indexing (u_k acts over [t_{k−1}, t_k)) that is
+the estimate computed at the start of the period, d̂_k here: the newest causal estimate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import control as ct
+import numpy as np
+from numpy.typing import NDArray
+
+from twir_mj.state import NU, NX
+
+__all__ = [
+    "PAPER_K",
+    "PAPER_QC",
+    "PAPER_RC",
+    "lqr_gain",
+    "RefSample",
+    "CompoundDisturbanceObserver",
+    "Controller",
+    "StateFeedback",
+    "TrackingController",
+    "CONTROLLER_KINDS",
+]
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
+
+PAPER_K: Matrix = np.array(
+    [
+        [-0.866, -3.676, -0.707, -1.696, -0.597, -0.489],
+        [-0.866, -3.676, 0.707, -1.696, -0.597, 0.489],
+    ]
+)
+"""The printed LQR gain of eq. (45), u = −K x."""
+
+PAPER_QC: Matrix = np.diag([4.0, 3.0, 20.0, 3.5, 0.001, 0.9])
+"""The state weight Q_c stated in §4 (it does *not* give eq. 45; see docs/gain.md)."""
+
+PAPER_RC: Matrix = np.eye(NU)
+"""The input weight R_c stated in §4."""
+
+
+def lqr_gain(A: Matrix, B: Matrix, Q: Matrix, R: Matrix) -> Matrix:
+    """LQR gain K (2×6) of eq. (41)–(42), minimising F = ½∫(xᵀQx + uᵀRu) dt with u = −Kx.
+
+    K = R⁻¹BᵀP, with P the stabilising solution of PBR⁻¹BᵀP − PA − AᵀP = Q (python-control).
+    """
+    K, _, _ = ct.lqr(A, B, Q, R)
+    return np.asarray(K, dtype=float)
+
+
+@dataclass(frozen=True, slots=True)
+class RefSample:
+    """The reference at one instant: desired state x_d (6,) and its time derivative ẋ_d (6,)."""
+
+    x: Vector
+    dx: Vector
+
+
+class CompoundDisturbanceObserver:
+    """Compound input disturbance observer of §3.2 (eq. 16 with z_{k−1} = x_{k−1}, eq. 24).
+
+    With the Euler model A_d = I + T_s A, B_d = T_s B (eq. 15), at each instant t_k:
+        z_k = A_d x_{k−1} + B_d u_{k−1}^applied                       (eq. 16, z_{k−1} = x_{k−1})
+        d̂_k = (B_dᵀ B_d)⁻¹ B_dᵀ (x_k − z_k)                           (eq. 24)
+    where u^applied is the total torque the controller applied over [t_{k−1}, t_k), its
+    compensation −d̂_{k−1} included (eq. 16 writes it as u_k − d̂_{k−1}). Initialisation (step 1
+    of the paper's algorithm): d̂_0 = 0, z_0 = x_0. The estimation error is O(T_s) per eq. (25):
+    δ_k = O(T_s²) divided by B_d = T_s B.
+    """
+
+    def __init__(self, A: Matrix, B: Matrix, Ts: float) -> None:
+        if Ts <= 0:
+            raise ValueError("Ts must be positive")
+        self.Ad = np.eye(NX) + Ts * A
+        self.Bd = Ts * B
+        self._pinv = np.linalg.solve(self.Bd.T @ self.Bd, self.Bd.T)  # (B_dᵀB_d)⁻¹B_dᵀ, 2×6
+        self._x_prev: Vector | None = None
+        self.d_hat = np.zeros(NU)
+
+    def reset(self, x0: Vector) -> None:
+        """Step (1): d̂_0 = 0, z_0 = x_0."""
+        self._x_prev = np.array(x0, dtype=float)
+        self.d_hat = np.zeros(NU)
+
+    def update(self, x: Vector, u_applied: Vector) -> Vector:
+        """Steps (2a)–(2c): measure x_k, compute z_k and d̂_k, keep z_k = x_k. Returns d̂_k (2,)."""
+        if self._x_prev is None:
+            raise RuntimeError("observer used before reset(x0)")
+        z = self.Ad @ self._x_prev + self.Bd @ u_applied
+        self.d_hat = self._pinv @ (x - z)
+        self._x_prev = np.array(x, dtype=float)
+        return self.d_hat
+
+
+class Controller(Protocol):
+    """Interface of every controller in the testbed."""
+
+    name: str
+    d_hat: Vector  # the observer's current estimate, zeros without an observer
+
+    def reset(self, x0: Vector) -> None: ...
+
+    def step(self, t: float, x: Vector, ref: RefSample) -> Vector:
+        """Torque [τ_L, τ_R] [N·m] to hold over the next period, from sensed state x (6,)."""
+        ...
+
+
+class StateFeedback:
+    """u = −K (x − x_d) − d̂ (eq. 31, with a setpoint x_d; plain LQR when observer is None).
+
+    For a setpoint with x_d in the equilibrium set [*, 0, *, 0, 0, 0], −K(x − x_d) is eq. (31)
+    in shifted coordinates. On a moving reference this is the paper's "state feedback law"
+    that case 4 compares with the tracking law.
+    """
+
+    def __init__(self, K: Matrix, observer: CompoundDisturbanceObserver | None = None, name: str = "lqr") -> None:
+        self.K = np.asarray(K, dtype=float)
+        self.observer = observer
+        self.name = name
+        self.d_hat = np.zeros(NU)
+        self._u = np.zeros(NU)
+        self._first = True
+
+    def reset(self, x0: Vector) -> None:
+        """Forget the past: no torque applied yet, observer at d̂_0 = 0, z_0 = x0."""
+        self._u = np.zeros(NU)
+        self._first = True
+        self.d_hat = np.zeros(NU)
+        if self.observer is not None:
+            self.observer.reset(x0)
+
+    def _feedforward(self, ref: RefSample) -> Vector:
+        """Feedforward torque [N·m] subtracted from the feedback; none for the setpoint law."""
+        return np.zeros(NU)
+
+    def step(self, t: float, x: Vector, ref: RefSample) -> Vector:
+        if self.observer is not None and not self._first:
+            self.d_hat = self.observer.update(x, self._u)
+        self._first = False
+        self._u = -self.K @ (x - ref.x) - self._feedforward(ref) - self.d_hat
+        return self._u
+
+
+class TrackingController(StateFeedback):
+    """Tracking law (39): u = −K e − (BᵀB)⁻¹Bᵀ(A x_d − ẋ_d) − d̂, with e = x − x_d.
+
+    Without an observer it is eq. (33). A, B are the nominal model the feedforward is built on.
+    """
+
+    def __init__(
+        self,
+        K: Matrix,
+        A: Matrix,
+        B: Matrix,
+        observer: CompoundDisturbanceObserver | None = None,
+        name: str = "tracking",
+    ) -> None:
+        super().__init__(K, observer, name)
+        self.A = np.asarray(A, dtype=float)
+        self._pinv_b = np.linalg.solve(B.T @ B, B.T)  # (BᵀB)⁻¹Bᵀ, 2×6
+
+    def _feedforward(self, ref: RefSample) -> Vector:
+        return self._pinv_b @ (self.A @ ref.x - ref.dx)
+
+
+CONTROLLER_KINDS = ("lqr", "lqr_dob", "tracking", "tracking_dob")
+"""Controller names, the same in YAML and on the command line."""

@@ -1,0 +1,236 @@
+"""Scenario files (YAML) → validated, typed objects, and the runtime pieces they describe.
+
+A scenario names everything one run needs: the plant's parameters and perturbation, the initial
+state, the reference, the controller and its gain, the input disturbances, the duration, the
+control period and the seed. Unknown keys are errors. See README.md ("Scenario format").
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from twir_mj import control, disturbances, references
+from twir_mj.mjcf import DEFAULT_FRICTION
+from twir_mj.model import linear_ab
+from twir_mj.params import PAPER, PERTURBATIONS, Params, perturbed
+from twir_mj.state import NU, NX
+
+__all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "build_controller"]
+
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Pair = tuple[Finite, Finite]
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used: names the file, the key and what was expected."""
+
+    def __init__(self, source: str, key: str, expected: str) -> None:
+        self.source, self.key, self.expected = source, key, expected
+        super().__init__(f"{source}: {key}: {expected}")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class PlantSpec(_Strict):
+    """Plant parameters: the paper's nominal set plus a named perturbation (e.g. case3), and the
+    wheel–floor friction coefficient of the MuJoCo plant (the analytic model never slips)."""
+
+    perturbation: str = "none"
+    friction: PositiveFloat = DEFAULT_FRICTION
+
+    @field_validator("perturbation")
+    @classmethod
+    def _known(cls, v: str) -> str:
+        if v not in PERTURBATIONS:
+            raise ValueError(f"expected one of {', '.join(PERTURBATIONS)}")
+        return v
+
+    def params(self) -> Params:
+        return perturbed(self.perturbation)
+
+
+class InitialState(_Strict):
+    """Initial paper state (eq. 4) in SI units; omitted components are zero."""
+
+    x: Finite = 0.0
+    theta: Finite = 0.0
+    psi: Finite = 0.0
+    dx: Finite = 0.0
+    dtheta: Finite = 0.0
+    dpsi: Finite = 0.0
+
+    def vector(self) -> np.ndarray:
+        return np.array([self.x, self.theta, self.psi, self.dx, self.dtheta, self.dpsi])
+
+
+class SetpointSpec(_Strict):
+    kind: Literal["setpoint"]
+    x: Finite = 0.0
+    theta: Finite = 0.0
+    psi: Finite = 0.0
+
+    def build(self) -> references.Reference:
+        return references.Setpoint(self.x, self.theta, self.psi)
+
+
+class CircleSpec(_Strict):
+    kind: Literal["circle"]
+    speed: Finite = 1.125  # [m/s]
+    yaw_rate: Finite = 0.25  # [rad/s]
+    psi0: Finite = math.pi / 2  # [rad]
+    x0: Finite = 0.0  # [m]
+
+    def build(self) -> references.Reference:
+        return references.Circle(self.speed, self.yaw_rate, self.psi0, self.x0)
+
+
+class LqrWeights(_Strict):
+    """Diagonals of Q_c (6, state) and R_c (2, input) of eq. (40)."""
+
+    Q: tuple[Finite, Finite, Finite, Finite, Finite, Finite]
+    R: Pair
+
+
+class LqrGainSpec(_Strict):
+    lqr: LqrWeights
+
+
+class ExplicitGainSpec(_Strict):
+    K: tuple[tuple[Finite, Finite, Finite, Finite, Finite, Finite], tuple[Finite, Finite, Finite, Finite, Finite, Finite]]
+
+
+GainSpec = Union[Literal["paper_eq45"], LqrGainSpec, ExplicitGainSpec]
+
+
+class ControllerSpec(_Strict):
+    kind: Literal["lqr", "lqr_dob", "tracking", "tracking_dob"]
+    gain: GainSpec = "paper_eq45"
+
+
+class SinusoidSpec(_Strict):
+    kind: Literal["sinusoid"]
+    amplitude: Pair  # [N·m]
+    frequency: Pair  # [rad/s]
+    phase: Pair = (0.0, 0.0)  # [rad]
+    offset: Pair = (0.0, 0.0)  # [N·m]
+
+    def build(self) -> disturbances.Disturbance:
+        return disturbances.Sinusoid(self.amplitude, self.frequency, self.phase, self.offset)
+
+
+class ConstantSpec(_Strict):
+    kind: Literal["constant"]
+    value: Pair  # [N·m]
+
+    def build(self) -> disturbances.Disturbance:
+        return disturbances.Constant(self.value)
+
+
+class StepSpec(_Strict):
+    kind: Literal["step"]
+    value: Pair  # [N·m]
+    t_on: Annotated[float, Field(ge=0)] = 0.0  # [s]
+    t_off: Annotated[float, Field(gt=0)] = math.inf  # [s]
+
+    def build(self) -> disturbances.Disturbance:
+        return disturbances.Step(self.value, self.t_on, self.t_off)
+
+
+DisturbanceSpec = Annotated[Union[SinusoidSpec, ConstantSpec, StepSpec], Field(discriminator="kind")]
+ReferenceSpec = Annotated[Union[SetpointSpec, CircleSpec], Field(discriminator="kind")]
+
+
+class Scenario(_Strict):
+    """One closed-loop run, as written in a scenario file."""
+
+    name: str
+    description: str = ""
+    duration: PositiveFloat  # [s]
+    control_period: PositiveFloat = 0.001  # T_s [s]
+    seed: int = 0
+    plant: PlantSpec = PlantSpec()
+    initial_state: InitialState = InitialState()
+    reference: ReferenceSpec
+    controller: ControllerSpec
+    disturbances: tuple[DisturbanceSpec, ...] = ()
+
+    @property
+    def steps(self) -> int:
+        """Number of control periods in the run."""
+        return max(1, round(self.duration / self.control_period))
+
+    def disturbance(self) -> disturbances.Disturbance:
+        return disturbances.Sum(tuple(d.build() for d in self.disturbances))
+
+
+def _describe(err: dict[str, Any]) -> tuple[str, str]:
+    key = ".".join(str(p) for p in err["loc"] if not str(p).startswith(("function-", "tagged-union")))
+    msg = err["msg"].removeprefix("Value error, ")
+    if err["type"] == "extra_forbidden":
+        msg = "unknown key"
+    elif "input" in err and err["type"] != "missing":
+        msg = f"{msg} (got {err['input']!r})"
+    return key or "(top level)", msg
+
+
+def parse_scenario(data: Any, source: str = "<scenario>", default_name: str = "scenario") -> Scenario:
+    """Validate a mapping (parsed YAML) into a Scenario. Raises ScenarioError."""
+    if not isinstance(data, dict):
+        raise ScenarioError(source, "(top level)", "expected a mapping of keys to values")
+    data = {"name": default_name} | data
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        key, msg = _describe(exc.errors()[0])
+        raise ScenarioError(source, key, msg) from None
+    n = round(scenario.duration / scenario.control_period)
+    if abs(n * scenario.control_period - scenario.duration) > 1e-9 * max(1.0, scenario.duration):
+        raise ScenarioError(source, "duration", "expected a whole number of control periods")
+    return scenario
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file. Raises ScenarioError (unreadable, bad YAML, bad value)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(str(path), "(file)", f"expected a readable file ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else "(file)"
+        raise ScenarioError(str(path), where, "expected valid YAML") from None
+    return parse_scenario(data, str(path), default_name=path.stem)
+
+
+def resolve_gain(spec: GainSpec, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """The 2×6 gain K: eq. (45) as printed, an explicit K, or LQR from diag(Q), diag(R)."""
+    if spec == "paper_eq45":
+        return control.PAPER_K.copy()
+    if isinstance(spec, ExplicitGainSpec):
+        return np.array(spec.K, dtype=float)
+    assert isinstance(spec, LqrGainSpec)
+    return control.lqr_gain(A, B, np.diag(spec.lqr.Q), np.diag(spec.lqr.R))
+
+
+def build_controller(spec: ControllerSpec, Ts: float, nominal: Params = PAPER) -> control.Controller:
+    """The controller `spec` describes, built on the nominal model (never the plant's parameters)."""
+    A, B = linear_ab(nominal)
+    K = resolve_gain(spec.gain, A, B)
+    if K.shape != (NU, NX):  # pragma: no cover - guaranteed by the schema
+        raise ValueError("gain must be 2×6")
+    observer = control.CompoundDisturbanceObserver(A, B, Ts) if spec.kind.endswith("_dob") else None
+    if spec.kind.startswith("tracking"):
+        return control.TrackingController(K, A, B, observer, name=spec.kind)
+    return control.StateFeedback(K, observer, name=spec.kind)
