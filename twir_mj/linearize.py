@@ -3,23 +3,26 @@
 `mjd_transitionFD` gives the discrete-time Jacobians of one physics step in MuJoCo's tangent
 space (2 nv = 16 states: free body, wheels, their velocities). They are reduced to the paper
 state with the embedding G = ∂(qpos, qvel)/∂x (sensing.embed_state: rolling without slip) and
-the read-out H = ∂x/∂(qpos, qvel) (the StateSensor): Φ = H A_d G, Γ = H B_d. The continuous
-A = logm(Φ)/h and B = (∫₀ʰ e^{Aτ} dτ)⁻¹ Γ. A small timestep h is used for this, so that the
-semi-implicit integrator's O(h) deviation from the continuous dynamics stays negligible.
+the read-out H = ∂x/∂(qpos, qvel) (the StateSensor): Φ = H A_d G, Γ = H B_d.
+
+MuJoCo's step is semi-implicit Euler: the velocities advance as v' = v + h·v̇(x, u), and the
+positions with the new velocities. So the rows of ẋ, θ̇, ψ̇ give the continuous dynamics
+directly, A[3:] = (Φ[3:] − [0 I]) / h and B[3:] = Γ[3:] / h, while the kinematic rows are
+[0 I] and 0 by definition of the state (eq. 7). A small timestep h (1e-5 s) keeps the implicit
+damping's O(h C / J) correction negligible; the soft contacts are resolved either way.
 """
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from twir_mj.mjcf import DEFAULT_FRICTION, build_model
 from twir_mj.params import Params
 from twir_mj.plants import rest_height
 from twir_mj.sensing import StateSensor, embed_state
-from twir_mj.state import NU, NX
+from twir_mj.state import NU, NX, S
 
 __all__ = ["mujoco_linearization"]
 
@@ -89,12 +92,10 @@ def mujoco_linearization(
     mujoco.mjd_transitionFD(model, data, eps, True, Ad, Bd, None, None)
     Phi = H @ Ad[: 2 * nv, : 2 * nv] @ G
     Gamma = H @ Bd[: 2 * nv]
-    A = np.real(scipy.linalg.logm(Phi)) / timestep
-    # ∫₀ʰ e^{Aτ} dτ from the block exponential exp([[A, I], [0, 0]] h).
-    block = np.zeros((2 * NX, 2 * NX))
-    block[:NX, :NX] = A
-    block[:NX, NX:] = np.eye(NX)
-    integral = scipy.linalg.expm(block * timestep)[:NX, NX:]
-    B = np.linalg.solve(integral, Gamma)
-    assert B.shape == (NX, NU)
+    rates = slice(S.DX, NX)
+    A = np.zeros((NX, NX))
+    A[: S.DX, S.DX :] = np.eye(NX - S.DX)
+    A[rates] = (Phi[rates] - np.eye(NX)[rates]) / timestep
+    B = np.zeros((NX, NU))
+    B[rates] = Gamma[rates] / timestep
     return A, B

@@ -39,8 +39,10 @@ class Params:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if not isinstance(value, (int, float)) or not value > 0:
-                raise ValueError(f"parameter {f.name} must be a positive number, got {value!r}")
+            # The friction C may be zero (a lossless robot); every other parameter is positive.
+            ok = isinstance(value, (int, float)) and (value >= 0 if f.name == "C" else value > 0)
+            if not ok:
+                raise ValueError(f"parameter {f.name} must be a {'non-negative' if f.name == 'C' else 'positive'} number, got {value!r}")
             object.__setattr__(self, f.name, float(value))
 
     # Derived inertias (paper §2, under Table 1) -------------------------------------------

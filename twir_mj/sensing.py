@@ -2,7 +2,9 @@
 
 What the robot measures, as a real one would:
 - θ, ψ and their rates from the IMU site on the chassis (orientation quaternion and body-frame
-  gyro), converted with the exact Z-Y-X (yaw-pitch-roll) Euler kinematics; ψ is unwrapped
+  gyro), with the orientation written R = Rz(ψ) Rx(φ) Ry(θ) (heading, roll, pitch): ψ is the
+  direction of the axle, θ the tilt of the body in the heading plane, defined for any pitch
+  (a fallen robot reads |θ| > π/2) and singular only with the axle vertical; ψ is unwrapped
   between readings, so it keeps counting over many turns;
 - x and ẋ from wheel odometry: x = r (½(φ_L + φ_R) + θ), where φ are the hinge angles of the
   wheels relative to the chassis, so x is the distance rolled along the heading. With rolling
@@ -21,7 +23,7 @@ from twir_mj.mjcf import NAMES
 from twir_mj.params import Params
 from twir_mj.state import NX, S
 
-__all__ = ["StateSensor", "wrap_angle", "yaw_pitch_roll", "embed_state"]
+__all__ = ["StateSensor", "wrap_angle", "heading_roll_pitch", "embed_state"]
 
 Vector = NDArray[np.float64]
 
@@ -31,15 +33,19 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def yaw_pitch_roll(quat: Vector) -> tuple[float, float, float]:
-    """(ψ, θ, φ) of a unit quaternion [w, x, y, z], with R = Rz(ψ) Ry(θ) Rx(φ); ψ in (−π, π]."""
+def heading_roll_pitch(quat: Vector) -> tuple[float, float, float]:
+    """(ψ, φ, θ) of a unit quaternion [w, x, y, z] with R = Rz(ψ) Rx(φ) Ry(θ).
+
+    ψ ∈ (−π, π] from the axle direction y_b = (−sψ cφ, cψ cφ, sφ); θ ∈ (−π, π] from the body
+    axis z_b = Rz(ψ) (sθ, −sφ cθ, cφ cθ): θ = atan2(cφ f·z_b, e_z·z_b), f = (cψ, sψ, 0).
+    """
     w, x, y, z = quat
-    r00 = 1 - 2 * (y * y + z * z)
-    r10 = 2 * (x * y + w * z)
-    r20 = 2 * (x * z - w * y)
-    r21 = 2 * (y * z + w * x)
-    r22 = 1 - 2 * (x * x + y * y)
-    return math.atan2(r10, r00), math.asin(max(-1.0, min(1.0, -r20))), math.atan2(r21, r22)
+    yb = (2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x))
+    zb = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+    psi = math.atan2(-yb[0], yb[1])
+    roll = math.asin(max(-1.0, min(1.0, yb[2])))
+    forward = math.cos(psi) * zb[0] + math.sin(psi) * zb[1]
+    return psi, roll, math.atan2(math.cos(roll) * forward, zb[2])
 
 
 class StateSensor:
@@ -68,13 +74,13 @@ class StateSensor:
     def read(self, data: mujoco.MjData) -> Vector:
         """Paper state from `data.sensordata` (valid after mj_forward or mj_step), shape (6,)."""
         sd = data.sensordata
-        psi_raw, theta, roll = yaw_pitch_roll(sd[self._quat])
+        psi_raw, roll, theta = heading_roll_pitch(sd[self._quat])
         self._psi += wrap_angle(psi_raw - self._psi)
         wx, wy, wz = sd[self._gyro]  # body-frame angular velocity [rad/s]
-        del wx  # only needed for the roll rate, which the paper state does not hold
-        cr, sr = math.cos(roll), math.sin(roll)
-        dtheta = cr * wy - sr * wz
-        dpsi = (sr * wy + cr * wz) / math.cos(theta)
+        # ω_b = ψ̇ (−sθ cφ, sφ, cθ cφ) + φ̇ (cθ, 0, sθ) + θ̇ (0, 1, 0), solved for ψ̇ and θ̇.
+        ct, st = math.cos(theta), math.sin(theta)
+        dpsi = (ct * wz - st * wx) / math.cos(roll)
+        dtheta = wy - dpsi * math.sin(roll)
         phi = 0.5 * (sd[self._phi_l] + sd[self._phi_r])
         dphi = 0.5 * (sd[self._dphi_l] + sd[self._dphi_r])
         x = np.empty(NX)

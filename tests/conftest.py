@@ -1,0 +1,25 @@
+"""Shared fixtures: scenario paths and cached closed-loop runs of the paper's cases."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import pytest
+
+from twir_mj.scenario import load_scenario
+from twir_mj.sim import SimResult, simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "scenarios"
+
+
+@lru_cache(maxsize=None)
+def paper_run(name: str, plant: str) -> SimResult:
+    """One full run of scenarios/<name>.yaml on `plant`, computed once per test process."""
+    return simulate(load_scenario(SCENARIOS / f"{name}.yaml"), plant)
+
+
+@pytest.fixture(scope="session")
+def run_case():
+    return paper_run
