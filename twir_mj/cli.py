@@ -162,7 +162,7 @@ def _register_plugins() -> None:
                 raise
 
 
-PLUGIN_MODULES: tuple[str, ...] = ()
+PLUGIN_MODULES: tuple[str, ...] = ("twir_mj.render", "twir_mj.plots", "twir_mj.reproduce")
 """Modules whose import registers CLI commands (render, plots, reproduce, validate, compare)."""
 
 
