@@ -98,7 +98,7 @@ def test_scalar_lqr_matches_closed_form() -> None:
 def test_stated_weights_do_not_give_printed_eq45_but_nearby_ones_do() -> None:
     """Finding: Q_c = diag(4, 3, 20, 3.5, 0.001, 0.9), R_c = I of §4 give a different gain than
     eq. (45) (position gain −1.414 = −√(4/2), heading ±3.162 = √(20/2)); the printed K is the
-    LQR gain of Q ≈ diag(1.5, 0.535, 1, 3, 0.249, 0.5) (fitted; see docs/gain.md)."""
+    LQR gain of Q ≈ diag(1.5, 0.535, 1, 3, 0.249, 0.5) (fitted; see docs/paper_notes.md §2)."""
     K_stated = lqr_gain(A, B, PAPER_QC, PAPER_RC)
     assert K_stated[0, S.X] == pytest.approx(-math.sqrt(2.0), abs=1e-3)
     assert K_stated[1, S.PSI] == pytest.approx(math.sqrt(10.0), abs=1e-3)
