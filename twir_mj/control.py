@@ -143,6 +143,11 @@ class StateFeedback:
         if self.observer is not None:
             self.observer.reset(x0)
 
+    def note_applied(self, u_applied: Vector) -> None:
+        """The torque actually held over the coming period, when the actuator changed the command
+        (saturation, latency): the observer must integrate what was applied, not what was asked."""
+        self._u = np.array(u_applied, dtype=float)
+
     def _feedforward(self, ref: RefSample) -> Vector:
         """Feedforward torque [N·m] subtracted from the feedback; none for the setpoint law."""
         return np.zeros(NU)
@@ -177,5 +182,5 @@ class TrackingController(StateFeedback):
         return self._pinv_b @ (self.A @ ref.x - ref.dx)
 
 
-CONTROLLER_KINDS = ("lqr", "lqr_dob", "tracking", "tracking_dob")
+CONTROLLER_KINDS = ("lqr", "lqr_dob", "tracking", "tracking_dob", "hinf_relin", "pd_cascade", "pd_cascade_dob")
 """Controller names, the same in YAML and on the command line."""

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal, Optional, Union
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from twir_mj import control, disturbances, references
 from twir_mj.mjcf import DEFAULT_FRICTION
@@ -24,6 +24,7 @@ from twir_mj.state import NU, NX
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "build_controller"]
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Pair = tuple[Finite, Finite]
 
@@ -111,9 +112,60 @@ class ExplicitGainSpec(_Strict):
 GainSpec = Union[Literal["paper_eq45"], LqrGainSpec, ExplicitGainSpec]
 
 
+Six = tuple[Finite, Finite, Finite, Finite, Finite, Finite]
+
+_CONTROLLER_OPTIONS: dict[str, tuple[str, ...]] = {
+    "lqr": ("gain",),
+    "lqr_dob": ("gain",),
+    "tracking": ("gain",),
+    "tracking_dob": ("gain",),
+    "hinf_relin": ("Q", "R", "gamma", "relinearize_every"),
+    "pd_cascade": ("kp_theta", "kd_theta", "kp_x", "kd_x", "kp_psi", "kd_psi", "theta_ref_limit"),
+    "pd_cascade_dob": ("kp_theta", "kd_theta", "kp_x", "kd_x", "kp_psi", "kd_psi", "theta_ref_limit"),
+}
+"""Options each controller kind accepts in its YAML mapping (besides `kind`)."""
+
+
 class ControllerSpec(_Strict):
-    kind: Literal["lqr", "lqr_dob", "tracking", "tracking_dob"]
+    """The controller and its options; an option of another kind is an error.
+
+    lqr, lqr_dob, tracking, tracking_dob: `gain` (paper_eq45, {lqr: {Q, R}} or {K}).
+    hinf_relin: `Q` (6, diag), `R` (2, diag), `gamma` (attenuation level, γ² > max R),
+    `relinearize_every` (control periods between re-linearisations, default 1).
+    pd_cascade, pd_cascade_dob: the PD gains of baselines.PDGains (SI units).
+    """
+
+    kind: Literal["lqr", "lqr_dob", "tracking", "tracking_dob", "hinf_relin", "pd_cascade", "pd_cascade_dob"]
     gain: GainSpec = "paper_eq45"
+    Q: Optional[tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat]] = None
+    R: Optional[tuple[PositiveFloat, PositiveFloat]] = None
+    gamma: Optional[PositiveFloat] = None
+    relinearize_every: Optional[Annotated[int, Field(ge=1)]] = None
+    kp_theta: Optional[Finite] = None
+    kd_theta: Optional[Finite] = None
+    kp_x: Optional[Finite] = None
+    kd_x: Optional[Finite] = None
+    kp_psi: Optional[Finite] = None
+    kd_psi: Optional[Finite] = None
+    theta_ref_limit: Optional[PositiveFloat] = None
+
+    @model_validator(mode="after")
+    def _options_of_kind(self) -> "ControllerSpec":
+        allowed = _CONTROLLER_OPTIONS[self.kind]
+        for key in sorted(self.model_fields_set - {"kind"}):
+            if key not in allowed:
+                raise ValueError(
+                    f"{key}: not an option of controller kind {self.kind!r} (its options: {', '.join(allowed)})"
+                )
+        if self.kind == "hinf_relin" and self.gamma is not None:
+            r_max = max(self.R or (1.0, 1.0))
+            if self.gamma**2 <= r_max:
+                raise ValueError(f"gamma: expected gamma² > max(R) = {r_max:g} (got {self.gamma!r})")
+        return self
+
+    def options(self) -> dict[str, Any]:
+        """The options set in the file (besides kind)."""
+        return {k: getattr(self, k) for k in self.model_fields_set - {"kind"}}
 
 
 class SinusoidSpec(_Strict):
@@ -227,6 +279,8 @@ def resolve_gain(spec: GainSpec, A: np.ndarray, B: np.ndarray) -> np.ndarray:
 def build_controller(spec: ControllerSpec, Ts: float, nominal: Params = PAPER) -> control.Controller:
     """The controller `spec` describes, built on the nominal model (never the plant's parameters)."""
     A, B = linear_ab(nominal)
+    if spec.kind == "hinf_relin" or spec.kind.startswith("pd_cascade"):
+        return _build_baseline(spec, A, B, Ts, nominal)
     K = resolve_gain(spec.gain, A, B)
     if K.shape != (NU, NX):  # pragma: no cover - guaranteed by the schema
         raise ValueError("gain must be 2×6")
@@ -234,3 +288,20 @@ def build_controller(spec: ControllerSpec, Ts: float, nominal: Params = PAPER) -
     if spec.kind.startswith("tracking"):
         return control.TrackingController(K, A, B, observer, name=spec.kind)
     return control.StateFeedback(K, observer, name=spec.kind)
+
+
+def _build_baseline(spec: ControllerSpec, A: np.ndarray, B: np.ndarray, Ts: float, nominal: Params) -> control.Controller:
+    """hinf_relin, pd_cascade, pd_cascade_dob (twir_mj.baselines), with the file's options."""
+    from twir_mj import baselines  # baselines imports control and model only: no cycle
+
+    if spec.kind == "hinf_relin":
+        Q = np.diag(spec.Q if spec.Q is not None else baselines.DEFAULT_HINF_Q)
+        R = np.diag(spec.R if spec.R is not None else baselines.DEFAULT_HINF_R)
+        gamma = spec.gamma if spec.gamma is not None else baselines.DEFAULT_GAMMA
+        return baselines.HinfRelin(Q, R, gamma, nominal, relinearize_every=spec.relinearize_every or 1, name=spec.kind)
+    defaults = baselines.PDGains()
+    gains = baselines.PDGains(
+        **{f: (getattr(spec, f) if getattr(spec, f) is not None else getattr(defaults, f)) for f in defaults.__slots__}
+    )
+    observer = control.CompoundDisturbanceObserver(A, B, Ts) if spec.kind.endswith("_dob") else None
+    return baselines.PDCascade(gains, observer, name=spec.kind)
