@@ -14,7 +14,7 @@ from typing import Protocol, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Disturbance", "Sinusoid", "Constant", "Step", "Sum", "PAPER_EQ46"]
+__all__ = ["Disturbance", "Sinusoid", "Constant", "Step", "Ramp", "Sum", "Push", "PushSum", "PAPER_EQ46"]
 
 Vector = NDArray[np.float64]
 
@@ -61,6 +61,51 @@ class Step:
     def __call__(self, t: float) -> Vector:
         on = self.t_on <= t < self.t_off
         return np.array(self.value, dtype=float) if on else np.zeros(2)
+
+
+@dataclass(frozen=True, slots=True)
+class Ramp:
+    """A torque [N·m] rising linearly from 0 at t_on [s] to `value` at t_on + rise_time, then held
+    (until t_off, if given). Continuous-time: sampled per physics step / RK4 stage like the others."""
+
+    value: tuple[float, float]
+    t_on: float = 0.0
+    rise_time: float = 1.0
+    t_off: float = math.inf
+
+    def __call__(self, t: float) -> Vector:
+        if t < self.t_on or t >= self.t_off:
+            return np.zeros(2)
+        frac = min(1.0, (t - self.t_on) / self.rise_time)
+        return frac * np.array(self.value, dtype=float)
+
+
+@dataclass(frozen=True, slots=True)
+class Push:
+    """A horizontal force on the body [N], world frame (F_x, F_y), at the body's centre of mass,
+    over [t_on, t_on + duration) [s]. Not an input torque: the plant applies it (MuJoCo through
+    xfrc_applied on the chassis, the analytic plant as generalized forces), once per physics step."""
+
+    force: tuple[float, float]
+    t_on: float = 0.0
+    duration: float = 0.05
+
+    def __call__(self, t: float) -> Vector:
+        on = self.t_on <= t < self.t_on + self.duration
+        return np.array(self.force, dtype=float) if on else np.zeros(2)
+
+
+@dataclass(frozen=True, slots=True)
+class PushSum:
+    """The sum of several pushes (zero when empty): t [s] → world (F_x, F_y) [N]."""
+
+    parts: Sequence[Push] = ()
+
+    def __call__(self, t: float) -> Vector:
+        total = np.zeros(2)
+        for part in self.parts:
+            total += part(t)
+        return total
 
 
 @dataclass(frozen=True, slots=True)

@@ -197,7 +197,95 @@ class StepSpec(_Strict):
         return disturbances.Step(self.value, self.t_on, self.t_off)
 
 
-DisturbanceSpec = Annotated[Union[SinusoidSpec, ConstantSpec, StepSpec], Field(discriminator="kind")]
+class RampSpec(_Strict):
+    """Input torque rising linearly from 0 at t_on to `value` at t_on + rise_time (per physics step)."""
+
+    kind: Literal["ramp"]
+    value: Pair  # [N·m]
+    t_on: Annotated[float, Field(ge=0)] = 0.0  # [s]
+    rise_time: PositiveFloat = 1.0  # [s]
+    t_off: Annotated[float, Field(gt=0)] = math.inf  # [s]
+
+    def build(self) -> disturbances.Disturbance:
+        return disturbances.Ramp(self.value, self.t_on, self.rise_time, self.t_off)
+
+
+class PushSpec(_Strict):
+    """Horizontal force on the body's CoM, world frame (F_x, F_y) [N], over [t_on, t_on + duration)
+    (per physics step). Logged as f_push; not part of d_true (which is an input torque)."""
+
+    kind: Literal["push"]
+    force: Pair  # [N]
+    t_on: Annotated[float, Field(ge=0)] = 0.0  # [s]
+    duration: PositiveFloat = 0.05  # [s]
+
+    def build(self) -> disturbances.Push:
+        return disturbances.Push(self.force, self.t_on, self.duration)
+
+
+DisturbanceSpec = Annotated[
+    Union[SinusoidSpec, ConstantSpec, StepSpec, RampSpec, PushSpec], Field(discriminator="kind")
+]
+
+
+class StateComponents(_Strict):
+    """One value per paper state component (eq. 4), SI units; omitted components are zero."""
+
+    x: NonNegFloat = 0.0
+    theta: NonNegFloat = 0.0
+    psi: NonNegFloat = 0.0
+    dx: NonNegFloat = 0.0
+    dtheta: NonNegFloat = 0.0
+    dpsi: NonNegFloat = 0.0
+
+    def vector(self) -> np.ndarray:
+        return np.array([self.x, self.theta, self.psi, self.dx, self.dtheta, self.dpsi])
+
+
+class SensorSpec(_Strict):
+    """Measurement errors added to the sensed state once per control period (what the controller
+    reads): a constant bias plus Gaussian noise of standard deviation noise_std, drawn from
+    numpy.random.default_rng(seed). Fall detection uses the true state."""
+
+    noise_std: StateComponents = StateComponents()
+    bias: InitialState = InitialState()
+
+
+class ActuatorSpec(_Strict):
+    """The wheel motors: the command reaches them latency_periods whole control periods late and
+    is clipped to ±torque_limit [N·m] (per control period; the input disturbance is added after,
+    it is external). The controller's observer is told the torque actually applied."""
+
+    torque_limit: Optional[PositiveFloat] = None
+    latency_periods: Annotated[int, Field(ge=0)] = 0
+
+
+class SlopeSpec(_Strict):
+    """Inclined floor: `angle` [rad], uphill towards world heading `direction` [rad] (whole run)."""
+
+    angle: Annotated[float, Field(gt=-math.pi / 4, lt=math.pi / 4)]
+    direction: Finite = 0.0
+
+
+class FrictionChangeSpec(_Strict):
+    """Wheel–floor friction becomes `friction` at the first control instant t_k ≥ t [s] (MuJoCo only)."""
+
+    t: Annotated[float, Field(ge=0)]
+    friction: PositiveFloat
+
+
+class PayloadSpec(_Strict):
+    """A payload of `mass` [kg] fixed at `height` [m] above the axle at the first t_k ≥ t [s]."""
+
+    t: Annotated[float, Field(ge=0)] = 0.0
+    mass: PositiveFloat
+    height: PositiveFloat
+
+
+class EnvironmentSpec(_Strict):
+    slope: Optional[SlopeSpec] = None
+    friction_change: Optional[FrictionChangeSpec] = None
+    payload: Optional[PayloadSpec] = None
 ReferenceSpec = Annotated[Union[SetpointSpec, CircleSpec], Field(discriminator="kind")]
 
 
@@ -214,6 +302,9 @@ class Scenario(_Strict):
     reference: ReferenceSpec
     controller: ControllerSpec
     disturbances: tuple[DisturbanceSpec, ...] = ()
+    sensor: SensorSpec = SensorSpec()
+    actuator: ActuatorSpec = ActuatorSpec()
+    environment: EnvironmentSpec = EnvironmentSpec()
 
     @property
     def steps(self) -> int:
@@ -221,7 +312,13 @@ class Scenario(_Strict):
         return max(1, round(self.duration / self.control_period))
 
     def disturbance(self) -> disturbances.Disturbance:
-        return disturbances.Sum(tuple(d.build() for d in self.disturbances))
+        """The input torque disturbance d(t) (pushes excluded: they are forces, see pushes())."""
+        return disturbances.Sum(tuple(d.build() for d in self.disturbances if not isinstance(d, PushSpec)))
+
+    def pushes(self) -> disturbances.PushSum | None:
+        """The pushes on the body, or None when there are none."""
+        parts = tuple(d.build() for d in self.disturbances if isinstance(d, PushSpec))
+        return disturbances.PushSum(parts) if parts else None
 
 
 def _describe(err: dict[str, Any]) -> tuple[str, str]:

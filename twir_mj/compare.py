@@ -1,0 +1,153 @@
+"""`twir compare SCENARIO.yaml --controllers a,b,c [--out DIR] [--plant mujoco|analytic]`.
+
+Runs the same situation (plant, initial state, reference, disturbances, sensor, actuator,
+environment, seed) once per controller and reports, per controller: RMS and final errors of x, θ,
+ψ, the largest torque, the torque smoothness (RMS of the torque rate), the time of the fall if it
+falls, and the controller's compute time per step. Prints one table and, with --out, writes
+DIR/compare.json (controller name → its metrics) and DIR/compare.png (overlaid errors, torques).
+
+A controller named like the scenario's own keeps the scenario's options (gain, Q, γ …); the
+others get their defaults, except that the lqr/tracking family inherits the scenario's `gain`.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from twir_mj import cli
+from twir_mj.control import CONTROLLER_KINDS
+from twir_mj.plants import PLANTS
+from twir_mj.scenario import ControllerSpec, Scenario, load_scenario
+from twir_mj.sim import SimResult, simulate
+from twir_mj.state import S
+
+__all__ = ["compare", "controller_for", "metrics_of", "plot_compare", "COMPARE_JSON", "COMPARE_PNG"]
+
+COMPARE_JSON = "compare.json"
+COMPARE_PNG = "compare.png"
+_GAIN_KINDS = ("lqr", "lqr_dob", "tracking", "tracking_dob")
+
+
+def controller_for(scenario: Scenario, kind: str) -> ControllerSpec:
+    """The controller spec `kind` gets in this comparison (see the module docstring)."""
+    own = scenario.controller
+    if kind == own.kind:
+        return own
+    if kind in _GAIN_KINDS and own.kind in _GAIN_KINDS and "gain" in own.model_fields_set:
+        return ControllerSpec(kind=kind, gain=own.gain)
+    return ControllerSpec(kind=kind)
+
+
+def metrics_of(result: SimResult) -> dict[str, Any]:
+    """summary.json's figures plus time_to_fall [s] (None unless it fell) and compute per step [s]."""
+    from twir_mj.metrics import summarize
+
+    out = summarize(result)
+    out["time_to_fall"] = result.t_end if result.fell else None
+    out["compute_per_step_mean_s"] = result.extras.get("compute_per_step_mean_s")
+    out["compute_per_step_max_s"] = result.extras.get("compute_per_step_max_s")
+    return out
+
+
+def compare(scenario: Scenario, kinds: Sequence[str], plant: str = "mujoco") -> tuple[dict[str, dict], dict[str, SimResult]]:
+    """Run `scenario` with each controller kind; (name → metrics, name → result)."""
+    metrics: dict[str, dict] = {}
+    results: dict[str, SimResult] = {}
+    for kind in kinds:
+        sc = scenario.model_copy(update={"controller": controller_for(scenario, kind)})
+        results[kind] = simulate(sc, plant)
+        metrics[kind] = metrics_of(results[kind])
+    return metrics, results
+
+
+def _fmt(v: Any, spec: str = ".4f") -> str:
+    return "—" if v is None else format(v, spec)
+
+
+def table(metrics: dict[str, dict]) -> str:
+    """The comparison as a plain-text table."""
+    head = (
+        f"{'controller':16s}{'status':>10s}{'rms x':>9s}{'rms θ':>9s}{'rms ψ':>9s}{'fin x':>9s}{'fin θ':>9s}"
+        f"{'fin ψ':>9s}{'max|u|':>9s}{'rms du/dt':>11s}{'t_fall':>8s}{'µs/step':>9s}"
+    )
+    lines = [head]
+    for name, m in metrics.items():
+        rms, fin = m["rms_error"], m["final_error"]
+        us = m["compute_per_step_mean_s"]
+        lines.append(
+            f"{name:16s}{m['status']:>10s}{_fmt(rms['x']):>9s}{_fmt(rms['theta']):>9s}{_fmt(rms['psi']):>9s}"
+            f"{_fmt(fin['x']):>9s}{_fmt(fin['theta']):>9s}{_fmt(fin['psi']):>9s}{_fmt(m['max_abs_torque'], '.3f'):>9s}"
+            f"{_fmt(m['rms_torque_rate'], '.2f'):>11s}{_fmt(m['time_to_fall'], '.3f'):>8s}"
+            f"{_fmt(None if us is None else us * 1e6, '.1f'):>9s}"
+        )
+    return "\n".join(lines)
+
+
+def plot_compare(results: dict[str, SimResult], path: Path) -> None:
+    """Overlay of the errors x − x_d, θ − θ_d, ψ − ψ_d and the left/right torques (PNG, Agg)."""
+    from matplotlib.figure import Figure
+
+    from twir_mj.outputs import _atomic
+
+    fig = Figure(figsize=(9.0, 9.0), dpi=100, layout="constrained")
+    axes = fig.subplots(5, 1, sharex=True)
+    labels = {S.X: "x − x_d [m]", S.THETA: "θ − θ_d [rad]", S.PSI: "ψ − ψ_d [rad]"}
+    for name, r in results.items():
+        e = r.x - r.x_ref
+        for ax, (i, lab) in zip(axes[:3], labels.items()):
+            ax.plot(r.t, e[:, i], label=name, lw=1)
+            ax.set_ylabel(lab)
+        axes[3].plot(r.t, r.u[:, 0], lw=0.8, label=name)
+        axes[4].plot(r.t, r.u[:, 1], lw=0.8, label=name)
+    axes[3].set_ylabel("τ_L [N·m]")
+    axes[4].set_ylabel("τ_R [N·m]")
+    axes[4].set_xlabel("t [s]")
+    axes[0].legend(loc="best", fontsize=8)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    _atomic(path, lambda fh: fig.savefig(fh, format="png"), ".png")
+
+
+def _parse_kinds(text: str) -> list[str]:
+    kinds = [k.strip() for k in text.split(",") if k.strip()]
+    bad = [k for k in kinds if k not in CONTROLLER_KINDS]
+    if not kinds or bad:
+        raise cli.UsageError(
+            f"--controllers: expected a comma-separated list of {', '.join(CONTROLLER_KINDS)} (got {text!r})"
+        )
+    if len(set(kinds)) != len(kinds):
+        raise cli.UsageError(f"--controllers: each controller once (got {text!r})")
+    return kinds
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from twir_mj.outputs import write_json
+
+    kinds = _parse_kinds(args.controllers)
+    scenario = load_scenario(args.scenario)
+    metrics, results = compare(scenario, kinds, args.plant)
+    print(f"{scenario.name} on {args.plant}")
+    print(table(metrics))
+    if args.out:
+        out = Path(args.out)
+        write_json(out / COMPARE_JSON, metrics)
+        plot_compare(results, out / COMPARE_PNG)
+        print(f"→ {out / COMPARE_JSON}, {out / COMPARE_PNG}")
+    return cli.EXIT_OK
+
+
+def _add_compare(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("compare", help="run one scenario with several controllers; table, compare.json, plots")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--controllers", required=True, help=f"comma-separated, of: {', '.join(CONTROLLER_KINDS)}")
+    p.add_argument("--out", help="output directory for compare.json and compare.png")
+    p.add_argument("--plant", choices=PLANTS, default="mujoco", help="plant to simulate (default: mujoco)")
+    p.set_defaults(func=_cmd_compare)
+
+
+if _add_compare not in cli.COMMANDS:
+    cli.COMMANDS.append(_add_compare)
