@@ -162,7 +162,7 @@ def _register_plugins() -> None:
                 raise
 
 
-PLUGIN_MODULES: tuple[str, ...] = ("twir_mj.render", "twir_mj.plots", "twir_mj.reproduce", "twir_mj.validate", "twir_mj.compare", "twir_mj.compare")
+PLUGIN_MODULES: tuple[str, ...] = ("twir_mj.render", "twir_mj.plots", "twir_mj.reproduce", "twir_mj.validate", "twir_mj.compare")
 """Modules whose import registers CLI commands (render, plots, reproduce, validate, compare)."""
 
 
