@@ -15,6 +15,20 @@
   model has no such torque). condim 3 with an elliptic cone, impratio 10 and the noslip solver
   keep the tangential creep of the soft contact small (slip is measured in the tests).
 
+  Contact softness (measured by twir validate, options mode; see docs/validation.md): the wheel
+  colliders have priority 1, so the wheel-floor contact uses exactly the solref/solimp written
+  here (without it MuJoCo averages them with the floor's defaults by solmix). solref 0.012 1,
+  solimp 0.925 0.97 are the values that averaging used to give, kept after the side-by-side
+  comparison: the rest penetration is delta = 0.12 mm (the wheels roll r - delta/2, odometry
+  over-reads by 0.18 %), the linearisation agrees with eq. (13) to 0.3 %, and rolling runs agree
+  with the analytic plant to 1.4 mrad in pitch. A stiffer contact (solref 4 ms or 2 ms, solimp
+  0.95 0.99) agrees better while rolling (0.5 mrad) but makes the MuJoCo robot fall in paper
+  case 3 (and case 1 at 2 ms): the observer's first compensation lifts a wheel off the floor,
+  and a stiff contact lets it bounce. solref 20 ms survives more starts near case 3 but rolls
+  less like the paper (2.1 mrad, 0.3 % odometry). Cylinder colliders, condim 4/6, a pyramidal
+  cone, impratio 1 or a 0.25 ms timestep make case 3 fall; a 1 ms timestep doubles the rolling
+  error.
+
   Friction: the paper's model rolls without slip under any force. Its controllers ask for much
   more than rubber gives: along the paper's case 2 and 3 runs on the analytic model the ratio of
   tangential to normal ground force reaches about 8 in the first 10 ms (the observer's first
@@ -42,7 +56,7 @@
         <joint type="hinge" axis="0 1 0" damping="0.005"/>
         <default class="wheel_collision">
           <geom type="sphere" size="0.033" group="3" condim="3" friction="20 0.005 0.0001"
-                solref="0.004 1" solimp="0.95 0.99 0.001" density="0"/>
+                priority="1" solref="0.012 1" solimp="0.925 0.97 0.001" density="0"/>
         </default>
         <default class="wheel_visual">
           <geom type="cylinder" size="0.033 0.008" zaxis="0 1 0" contype="0" conaffinity="0"

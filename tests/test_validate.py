@@ -255,3 +255,21 @@ def test_cli_writes_the_report(tmp_path: Path, capsys) -> None:
     pngs = sorted(out.glob("*.png"))
     assert len(pngs) >= 4 and all(p.stat().st_size < 100_000 for p in pngs)
     assert "validation: PASSED" in capsys.readouterr().out
+
+
+def test_contact_uses_the_wheel_colliders_parameters() -> None:
+    """Priority 1 on the wheel colliders: the contact's solref/solimp are the ones in twir.xml."""
+    plant = MujocoPlant(PAPER)
+    plant.reset(np.zeros(6))
+    model, data = plant.model, plant.data
+    geom = model.geom(NAMES.wheel_collision(NAMES.left_wheel))
+    assert data.ncon == 2
+    for i in range(data.ncon):
+        assert np.array_equal(data.contact[i].solref, geom.solref)
+        assert np.array_equal(data.contact[i].solimp, geom.solimp)
+
+
+def test_every_options_variant_builds_and_keeps_the_parameters() -> None:
+    for name in V.VARIANTS:
+        model = V.variant_model(name, PAPER)
+        assert not failed(V.check_parameters(model, PAPER)), name

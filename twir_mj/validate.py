@@ -145,6 +145,16 @@ ODOMETRY_REL_TOL = 0.01
 FRICTION_RATIO_LIMIT = DEFAULT_FRICTION
 """Contact: the friction ratio |F_t|/F_n used must stay below the coefficient μ (no sliding)."""
 
+NORMAL_SHARE_TOL = 0.003
+"""On the circle (case 4) the left (inner) wheel's mean share of the normal force matches the
+steady load transfer ½ − (M_tot a h + 2 J ω ψ̇)/(d W) within 0.003: a = v ψ̇ centripetal,
+h the combined CoM height, J ω ψ̇ each wheel's gyroscopic torque (ω = v/r), W the weight. What is
+left: the soft contacts let the body roll by ~δ/d ≈ 0.4 mrad (0.03 % of share) and the tracking
+errors of v and ψ̇ (≤ 1 %, i.e. ≤ 0.0005 of share)."""
+
+NORMAL_SHARE_SETTLE = 2.0
+"""[s] The share on the circle is averaged from this time on (after the start transient)."""
+
 SATURATION_FRACTION = 0.99
 """A wheel's friction cone counts as saturated (the wheel slides) at |F_t|/F_n ≥ 0.99 μ."""
 
@@ -803,6 +813,27 @@ def odometry_vs_path(t: Vector, x: Vector, pos_xy: Vector) -> dict[str, Any]:
     }
 
 
+def circle_load_share(p: Params, speed: float, yaw_rate: float) -> dict[str, float]:
+    """Inner (left, for ψ̇ > 0) wheel's share of the normal force in a steady turn.
+
+    Moments about the combined CoM: the floor's centripetal friction M_tot a at the CoM height h
+    and the wheels' gyroscopic torque 2 J (v/r) ψ̇ (both about the forward axis, both unloading
+    the inner wheel) are balanced by the normal-force difference over the track d. The planar
+    paper model has neither (both wheels always carry half).
+    """
+    m_tot = p.M + 2 * p.m
+    h = (p.M * (p.r + p.l) + 2 * p.m * p.r) / m_tot
+    a = speed * yaw_rate
+    centrifugal = m_tot * a * h
+    gyroscopic = 2 * p.J * (speed / p.r) * yaw_rate
+    weight = m_tot * p.g
+    return {
+        "share_left": 0.5 - (centrifugal + gyroscopic) / (p.d * weight),
+        "centrifugal_moment": centrifugal,
+        "gyroscopic_moment": gyroscopic,
+    }
+
+
 def contact_events(log: dict[str, Vector], static_load: float, mu: float) -> dict[str, Any]:
     """Periods in which a wheel lifts off or slides (the paper's rolling assumptions broken).
 
@@ -939,6 +970,19 @@ def closed_loop(
     after = clog["t"] > CONTACT_EVENT_WINDOW
     ratio_after = float(np.max(np.maximum(clog["ratio_L"], clog["ratio_R"])[after])) if after.any() else 0.0
     contact["max_friction_ratio_after_window"] = ratio_after
+    if circle:
+        pred = circle_load_share(p, scenario.reference.speed, scenario.reference.yaw_rate)
+        late = clog["t"] >= NORMAL_SHARE_SETTLE
+        fn = clog["fn_L"] + clog["fn_R"]
+        share = float(np.mean(clog["fn_L"][late] / fn[late])) if late.any() else math.nan
+        contact["left_share_after_settle"] = share
+        contact["left_share_predicted"] = pred["share_left"]
+        contact["gyroscopic_share_part"] = pred["gyroscopic_moment"] / (p.d * (p.M + 2 * p.m) * p.g)
+        if late.any():
+            checks.append(
+                Check("contact", f"left (inner) wheel's normal-force share after {NORMAL_SHARE_SETTLE:g} s vs load transfer",
+                      pred["share_left"], share, NORMAL_SHARE_TOL, "abs", "", CAUSES["closed_loop_circle"], name)
+            )
     checks += [
         Check("contact", "max slip speed after 50 ms", 0.0, contact["max_slip_speed_after_50ms"], SLIP_SPEED_TOL, "max", "m/s", CAUSES["slip"], name),
         Check("contact", "odometry vs true path (final, relative)", 0.0, contact["odometry_rel_error"], ODOMETRY_REL_TOL, "max", "", CAUSES["odometry"], name),
@@ -1009,9 +1053,12 @@ VARIANTS: dict[str, tuple[str, Callable[[mujoco.MjSpec, Params], None]]] = {
     "pyramidal": ("pyramidal friction cone", _opt(cone=mujoco.mjtCone.mjCONE_PYRAMIDAL)),
     "impratio1": ("impratio 1", _opt(impratio=1.0)),
     "noslip0": ("no noslip iterations", _opt(noslip_iterations=0)),
-    "noslip10": ("10 noslip iterations", _opt(noslip_iterations=10)),
-    "solref0.002": ("solref time constant 2 ms", _geom(solref=[0.002, 1.0])),
-    "solref0.001": ("solref time constant 1 ms (= 2 timesteps)", _geom(solref=[0.001, 1.0])),
+    "solmix": ("no priority: the contact averages the wheel's solref/solimp with the floor's defaults "
+               "(0.02 1 / 0.9 0.95)", _geom(priority=0)),
+    "solref0.004": ("solref 4 ms, solimp 0.95 0.99 (the stiffer contact the model's comment once meant)",
+                    _geom(solref=[0.004, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])),
+    "solref0.002": ("solref 2 ms, solimp 0.95 0.99", _geom(solref=[0.002, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])),
+    "solref0.02": ("solref 20 ms (MuJoCo's default time constant, softer)", _geom(solref=[0.02, 1.0])),
     "timestep0.00025": ("timestep 0.25 ms", _opt(timestep=0.00025)),
     "timestep0.001": ("timestep 1 ms (= T_s)", _opt(timestep=0.001)),
 }
@@ -1033,6 +1080,32 @@ def _rest_penetration(model: mujoco.MjModel, p: Params) -> float:
     return float(p.r - rest_height(model, p))
 
 
+ROBUSTNESS_STARTS: tuple[tuple[float, float], ...] = ((0.3, 20.0), (0.25, 20.0), (0.28, 20.0), (0.32, 20.0), (0.3, 15.0), (0.3, 30.0))
+"""(θ0 [rad], μ) around paper case 3's start (θ0 = 0.3, μ = 20), for the robustness column."""
+ROBUSTNESS_DURATION = 5.0
+"""[s] Length of the robustness runs: a fall happens within the first second or not at all."""
+
+
+def _robustness(sc: Any, edit: Callable[[mujoco.MjSpec, Params], None]) -> dict[str, str]:
+    """Status of case 3 on the MuJoCo plant (variant `edit`) from the starts of ROBUSTNESS_STARTS."""
+    from twir_mj.sim import simulate
+
+    out = {}
+    for th0, mu in ROBUSTNESS_STARTS:
+        s2 = sc.model_copy(
+            update={
+                "duration": min(ROBUSTNESS_DURATION, sc.duration),
+                "initial_state": sc.initial_state.model_copy(update={"theta": th0}),
+                "plant": sc.plant.model_copy(update={"friction": mu}),
+            }
+        )
+        p = s2.plant.params()
+        spec = build_spec(p, friction=mu)
+        edit(spec, p)
+        out[f"θ0={th0:g}, μ={mu:g}"] = simulate(s2, MujocoPlant(p, spec.compile())).status
+    return out
+
+
 def options_experiment(
     scenarios: Sequence[Any],
     analytic: dict[str, Any],
@@ -1040,8 +1113,17 @@ def options_experiment(
     names: Sequence[str] = tuple(VARIANTS),
     tick: Callable[[], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Each variant's agreement figures side by side: linearisation, closed loop, contact."""
+    """Each variant's agreement figures side by side: linearisation, closed loop, contact.
+
+    The score ranks the variants on what a contact model should reproduce of the paper's model:
+    the largest of (i) the worst |Δx|, |Δθ|, |Δψ| over their tolerances in the cases that roll
+    throughout (no contact event: a case with a lifted or sliding wheel measures the event, which
+    the paper model cannot have, not the contact model's fidelity), (ii) the linearisation residual
+    over LIN_REL_TOL, (iii) the odometry error over ODOMETRY_REL_TOL. ∞ if any paper case does not
+    complete. The case-3 robustness column (ROBUSTNESS_STARTS) is reported beside it.
+    """
     out = []
+    case3 = next((sc for sc in scenarios if sc.name == "paper_case3"), None)
     for name in names:
         t0 = time.perf_counter()
         lin = compare_linearization(PAPER, model=variant_model(name, PAPER), printed=False)
@@ -1054,14 +1136,22 @@ def options_experiment(
             "cases": {},
         }
         worst = {"x": 0.0, "theta": 0.0, "psi": 0.0, "d_hat": 0.0, "slip": 0.0, "odometry": 0.0, "ratio": 0.0}
+        rolling = {"x": 0.0, "theta": 0.0, "psi": 0.0}
         completed = True
         for sc in scenarios:
             p = sc.plant.params()
             cl = closed_loop(sc, model=variant_model(name, p, sc.plant.friction), analytic=analytic[sc.name])
             completed &= cl["status"]["mujoco"] == "completed"
-            row["cases"][sc.name] = {"status": cl["status"]["mujoco"], **{k: v["max"] for k, v in cl["diffs"].items()}}
+            event = cl["contact"]["events"]["event_duration"] > 0
+            row["cases"][sc.name] = {
+                "status": cl["status"]["mujoco"],
+                "contact_event_ms": 1e3 * cl["contact"]["events"]["event_duration"],
+                **{k: v["max"] for k, v in cl["diffs"].items()},
+            }
             for k in ("x", "theta", "psi", "d_hat"):
                 worst[k] = max(worst[k], cl["diffs"][k]["max"])
+                if k in rolling and not event:
+                    rolling[k] = max(rolling[k], cl["diffs"][k]["max"])
             worst["slip"] = max(worst["slip"], cl["contact"]["max_slip_speed_after_50ms"])
             worst["odometry"] = max(worst["odometry"], cl["contact"]["odometry_rel_error"])
             worst["ratio"] = max(worst["ratio"], cl["contact"]["max_friction_ratio"])
@@ -1069,15 +1159,17 @@ def options_experiment(
                 tick()
         row["all_completed"] = completed
         row["worst"] = worst
-        # One figure of merit: each worst closed-loop difference over its tolerance, plus the
-        # linearisation residual over its tolerance; lower is better, ∞ if a case did not complete.
+        row["worst_rolling"] = rolling
         score = max(
-            worst["x"] / CLOSED_LOOP_X_TOL,
-            worst["theta"] / CLOSED_LOOP_THETA_TOL,
-            worst["psi"] / CLOSED_LOOP_PSI_TOL,
+            rolling["x"] / CLOSED_LOOP_X_TOL,
+            rolling["theta"] / CLOSED_LOOP_THETA_TOL,
+            rolling["psi"] / CLOSED_LOOP_PSI_TOL,
             lin_err / LIN_REL_TOL,
+            worst["odometry"] / ODOMETRY_REL_TOL,
         )
         row["score"] = score if completed else math.inf
+        if case3 is not None:
+            row["case3_robustness"] = _robustness(case3, VARIANTS[name][1])
         row["wall_time"] = time.perf_counter() - t0
         out.append(row)
     return out
@@ -1200,6 +1292,10 @@ TOLERANCES = {
     "SLIP_SPEED_TOL": SLIP_SPEED_TOL,
     "ODOMETRY_REL_TOL": ODOMETRY_REL_TOL,
     "FRICTION_RATIO_LIMIT": FRICTION_RATIO_LIMIT,
+    "SATURATION_FRACTION": SATURATION_FRACTION,
+    "LIFTOFF_FRACTION": LIFTOFF_FRACTION,
+    "CONTACT_EVENT_WINDOW": CONTACT_EVENT_WINDOW,
+    "NORMAL_SHARE_TOL": NORMAL_SHARE_TOL,
 }
 """The named tolerances, as written into validation.json."""
 
@@ -1241,6 +1337,7 @@ def _model_facts(p: Params) -> dict[str, Any]:
         "noslip_iterations": int(model.opt.noslip_iterations),
         "wheel_collider": mujoco.mjtGeom(geom.type[0]).name,
         "condim": int(geom.condim[0]),
+        "priority": int(geom.priority[0]),
         "friction": [float(v) for v in geom.friction],
         "solref": [float(v) for v in geom.solref],
         "solimp": [float(v) for v in geom.solimp],
@@ -1332,7 +1429,8 @@ def to_markdown(v: Validation, data: dict[str, Any], command: str) -> str:
     add("")
     for name, facts in data["model"].items():
         add(f"- Model ({name}): {facts['wheel_collider']} wheel colliders, condim {facts['condim']}, cone {facts['cone']}, "
-            f"impratio {facts['impratio']:g}, noslip {facts['noslip_iterations']}, solref {facts['solref']}, "
+            f"impratio {facts['impratio']:g}, noslip {facts['noslip_iterations']}, priority {facts['priority']}, "
+            f"solref {facts['solref']}, solimp {[round(v, 4) for v in facts['solimp'][:3]]}, "
             f"timestep {facts['timestep'] * 1e3:g} ms ({facts['integrator']}), μ = {facts['friction'][0]:g}; "
             f"rest penetration δ = {facts['rest_penetration'] * 1e3:.3f} mm, rolling-radius deficit δ/(2r) = "
             f"{100 * facts['rolling_radius_rel_deficit']:.3f} %.")
@@ -1478,18 +1576,32 @@ def to_markdown(v: Validation, data: dict[str, Any], command: str) -> str:
     if data.get("options"):
         add("## 6. Modelling options side by side")
         add("")
-        add("Each variant is models/twir.xml with one change (twir_mj.validate.VARIANTS). Score = the largest of the "
-            "worst closed-loop |Δx|, |Δθ|, |Δψ| over their tolerances and the worst linearisation residual over "
-            "LIN_REL_TOL (lower is better; ∞ if a paper case did not complete on MuJoCo).")
+        add("Each variant is models/twir.xml with one change (twir_mj.validate.VARIANTS). Score (lower is better; "
+            "∞ if a paper case does not complete on MuJoCo) = the largest of: the worst |Δx|, |Δθ|, |Δψ| over their "
+            "tolerances in the cases that roll throughout (no contact event), the linearisation residual over "
+            "LIN_REL_TOL, the odometry error over ODOMETRY_REL_TOL. Case 3's transient (a contact event) is shown "
+            "beside it, and how many of the nearby starts of case 3 complete.")
         add("")
-        add("| variant | all cases complete | score | lin. max rel | δ [mm] | worst |Δx| [m] | worst |Δθ| [rad] | worst |Δψ| [rad] | worst |Δd̂| [N·m] | slip after 50 ms [m/s] | odometry rel | max |F_t|/F_n |")
-        add("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        add("| variant | all cases complete | score | lin. max rel | δ [mm] | rolling cases: worst |Δx| / |Δθ| / |Δψ| | case 3: |Δθ| [rad] (contact event [ms]) | worst |Δd̂| [N·m] | slip after 50 ms [m/s] | odometry rel | case 3 completes from (θ0, μ) |")
+        add("|---|---|---|---|---|---|---|---|---|---|---|")
         for r in data["options"]:
-            w = r["worst"]
+            w, wr = r["worst"], r["worst_rolling"]
+            c3 = r["cases"].get("paper_case3")
+            c3s = f"{c3['theta']:.2e} ({c3['contact_event_ms']:.0f}) {c3['status']}" if c3 else "–"
+            rob = r.get("case3_robustness") or {}
+            robs = f"{sum(v == 'completed' for v in rob.values())}/{len(rob)}" if rob else "–"
             add(f"| {r['variant']}: {r['description']} | {_fmt(r['all_completed'])} | {_fmt(r['score'], '.3g')} | "
-                f"{_pct(r['lin_max_rel_diff'])} | {1e3 * r['penetration_nominal']:.3f} | {w['x']:.2e} | {w['theta']:.2e} | "
-                f"{w['psi']:.2e} | {w['d_hat']:.3g} | {w['slip']:.3g} | {100 * w['odometry']:.3f} % | {w['ratio']:.3g} |")
+                f"{_pct(r['lin_max_rel_diff'])} | {1e3 * r['penetration_nominal']:.3f} | {wr['x']:.1e} / {wr['theta']:.1e} / {wr['psi']:.1e} | "
+                f"{c3s} | {w['d_hat']:.3g} | {w['slip']:.3g} | {100 * w['odometry']:.3f} % | {robs} |")
         add("")
+        rob0 = data["options"][0].get("case3_robustness") or {}
+        if rob0:
+            add("Case-3 robustness starts: " + ", ".join(rob0) + f" ({ROBUSTNESS_DURATION:g} s runs on MuJoCo). "
+                "Per variant: " + "; ".join(
+                    f"{r['variant']}: " + ", ".join(k for k, v in (r.get('case3_robustness') or {}).items() if v != "completed") + " fall"
+                    for r in data["options"] if any(v != "completed" for v in (r.get("case3_robustness") or {}).values())
+                ) + ".")
+            add("")
     add("## Tolerances")
     add("")
     add("Each is a named constant in twir_mj/validate.py whose docstring derives it from the physics.")
