@@ -286,7 +286,52 @@ class EnvironmentSpec(_Strict):
     slope: Optional[SlopeSpec] = None
     friction_change: Optional[FrictionChangeSpec] = None
     payload: Optional[PayloadSpec] = None
-ReferenceSpec = Annotated[Union[SetpointSpec, CircleSpec], Field(discriminator="kind")]
+class FigureEightSpec(_Strict):
+    """Figure-eight: ψ_d = ψ0 + amplitude sin(2π t/period), x_d = x0 + speed t (references.FigureEight)."""
+
+    kind: Literal["figure_eight"]
+    speed: Finite = 0.5  # [m/s]
+    period: PositiveFloat = 20.0  # [s]
+    amplitude: Finite = references.J0_FIRST_ZERO  # [rad]
+    psi0: Finite = 0.0  # [rad]
+    x0: Finite = 0.0  # [m]
+
+    def build(self) -> references.Reference:
+        return references.FigureEight(self.speed, self.period, self.amplitude, self.psi0, self.x0)
+
+
+class RoundedSquareSpec(_Strict):
+    """Square of sides `side` joined by quarter circles of `radius`, at `speed` (references.RoundedSquare)."""
+
+    kind: Literal["rounded_square"]
+    speed: Finite = 0.5  # [m/s]
+    side: PositiveFloat = 1.0  # [m]
+    radius: PositiveFloat = 0.3  # [m]
+    psi0: Finite = 0.0  # [rad]
+    x0: Finite = 0.0  # [m]
+
+    def build(self) -> references.Reference:
+        return references.RoundedSquare(self.speed, self.side, self.radius, self.psi0, self.x0)
+
+
+class SpeedProfileSpec(_Strict):
+    """Straight run with a trapezoidal speed profile (references.SpeedProfile)."""
+
+    kind: Literal["speed_profile"]
+    distance: PositiveFloat = 2.0  # [m]
+    max_speed: PositiveFloat = 0.5  # [m/s]
+    max_accel: PositiveFloat = 0.5  # [m/s²]
+    t_start: Annotated[float, Field(ge=0)] = 0.0  # [s]
+    psi0: Finite = 0.0  # [rad]
+    x0: Finite = 0.0  # [m]
+
+    def build(self) -> references.Reference:
+        return references.SpeedProfile(self.distance, self.max_speed, self.max_accel, self.t_start, self.psi0, self.x0)
+
+
+ReferenceSpec = Annotated[
+    Union[SetpointSpec, CircleSpec, FigureEightSpec, RoundedSquareSpec, SpeedProfileSpec], Field(discriminator="kind")
+]
 
 
 class Scenario(_Strict):
