@@ -186,18 +186,19 @@ class VideoOptions:
     quality: str = "high"  # "fast": no shadows, no multisampling (about 3× cheaper on CPU)
     overlay: bool = True
 
-    def validate(self, camera_names: tuple[str, ...] = ()) -> None:
+    def validate(self, camera_names: tuple[str, ...] = (), flag: str = "--") -> None:
+        """Raise UsageError naming the option (flag prefix `flag`, e.g. "--video-") on a bad value."""
         if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096):
-            raise cli.UsageError(f"--width/--height: expected 16…4096 pixels (got {self.width}×{self.height})")
+            raise cli.UsageError(f"{flag}width/{flag}height: expected 16…4096 pixels (got {self.width}×{self.height})")
         if self.width % 2 or self.height % 2:
-            raise cli.UsageError(f"--width/--height: expected even numbers for H.264 (got {self.width}×{self.height})")
+            raise cli.UsageError(f"{flag}width/{flag}height: expected even numbers for H.264 (got {self.width}×{self.height})")
         if not (1 <= self.fps <= 240) or not math.isfinite(self.fps):
-            raise cli.UsageError(f"--fps: expected 1…240 frames per second (got {self.fps})")
+            raise cli.UsageError(f"{flag}fps: expected 1…240 frames per second (got {self.fps})")
         if self.quality not in ("high", "fast"):
-            raise cli.UsageError(f"--quality: expected high or fast (got {self.quality!r})")
+            raise cli.UsageError(f"{flag}quality: expected high or fast (got {self.quality!r})")
         names = (FOLLOW_CAMERA, *camera_names)
         if camera_names and self.camera not in names:
-            raise cli.UsageError(f"--camera: expected one of {', '.join(names)} (got {self.camera!r})")
+            raise cli.UsageError(f"{flag}camera: expected one of {', '.join(names)} (got {self.camera!r})")
 
 
 def frame_times(t_end: float, fps: float) -> Array:
@@ -423,6 +424,9 @@ def _cmd_render(args: argparse.Namespace) -> int:
         raise cli.UsageError(f"-o: expected a .mp4 file name (got {args.output!r})")
     options = _options(args)
     options.validate()
+    from twir_mj.mjcf import build_model
+
+    options.validate(_camera_names(build_model()))
     scenario = _with_duration(load_scenario(args.scenario), args.duration)
     select_backend()
     update, close = cli.progress_bar(f"{scenario.name} [{args.plant}]")
@@ -467,7 +471,11 @@ class VideoHook(cli.RunHook):
         return bool(getattr(args, "video", False))
 
     def check(self, args: argparse.Namespace) -> None:
-        _options(args, "video_").validate()
+        from twir_mj.mjcf import build_model
+
+        options = _options(args, "video_")
+        options.validate(flag="--video-")
+        options.validate(_camera_names(build_model()), flag="--video-")  # the cameras of models/twir.xml
         select_backend()
 
     def run(self, args: argparse.Namespace, result: object, out: Path) -> None:
