@@ -123,3 +123,30 @@ def test_overlay_font_draws_text() -> None:
     assert img[30:].min() == 128  # nothing drawn below the text box
     lines = overlay_lines(1.0, np.array([0, 0.1, -0.2, 0, 0, 0.0]), np.array([0.3, -0.4]))
     assert lines[1] == "θ +0.100" and lines[2] == "ψ -0.200" and "+0.30" in lines[3]
+
+
+def test_backend_is_chosen_automatically_without_mujoco_gl(tmp_path: Path) -> None:
+    """With MUJOCO_GL unset (mujoco already imported with its default context), egl is probed first
+    and installed in-process; the clip renders."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    script = (
+        "import mujoco, json\n"
+        "from twir_mj import render\n"
+        "print(json.dumps({'egl': render.probe_backend('egl'), 'osmesa': render.probe_backend('osmesa'),"
+        " 'chosen': render.select_backend()}))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-2000:]
+    r = json.loads(done.stdout.strip().splitlines()[-1])
+    assert r["chosen"] == ("egl" if r["egl"] else "osmesa")
+    out = tmp_path / "auto.mp4"
+    run = subprocess.run(
+        [sys.executable, "-c", _MAIN, "render", str(CASE3), "-o", str(out), "--duration", "0.2",
+         "--width", "64", "--height", "48", "--fps", "10", "--quality", "fast", "--plant", "analytic"],
+        env=env, capture_output=True, text=True, timeout=120, cwd=ROOT,
+    )
+    assert run.returncode == 0, run.stderr
+    assert f"backend {r['chosen']}" in run.stdout
+    import imageio_ffmpeg
+
+    assert imageio_ffmpeg.count_frames_and_secs(str(out))[0] == 3

@@ -74,6 +74,13 @@ def test_figures_and_report_are_written(reproduction) -> None:
     report = (out / "report.md").read_text(encoding="utf-8")
     assert report.count("**holds**") >= len(PAPER_CLAIMS)
     assert "comparator was left out" in report
+    import re
+
+    claims_table = report.split("## Claims", 1)[1].split("## Runs", 1)[0]
+    rows = [ln for ln in claims_table.splitlines() if ln.startswith("|")]
+    assert len(rows) >= 2 + len(PAPER_CLAIMS)
+    for row in rows:  # claim | measured | analytic: |x| inside a cell must be escaped
+        assert len(re.findall(r"(?<!\\)\|", row)) == 4, row
     results = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert {c["key"] for c in results["claims"]} >= set(PAPER_CLAIMS)
 

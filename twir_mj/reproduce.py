@@ -460,6 +460,11 @@ def _matrix(K) -> str:
     return "[" + ", ".join("[" + ", ".join(f"{v:+.3f}" for v in row) + "]" for row in K) + "]"
 
 
+def _cell(text: str) -> str:
+    """Text safe inside a Markdown table cell (|x| would end the cell)."""
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
 def _report(claims: list[Claim], plants: list[str], notes: list[str], gain: dict, runs: dict, wall: float) -> str:
     mark = {True: "**holds**", False: "**does not hold**", None: "not measured"}
     lines = [
@@ -475,8 +480,8 @@ def _report(claims: list[Claim], plants: list[str], notes: list[str], gain: dict
         "|---|---|" + "---|" * len(plants),
     ]
     for c in claims:
-        cells = [f"{c.results[p][0]} — {mark[c.results[p][1]]}" for p in plants]
-        lines.append(f"| {c.text} | {c.measure} | " + " | ".join(cells) + " |")
+        cells = [f"{_cell(c.results[p][0])} — {mark[c.results[p][1]]}" for p in plants]
+        lines.append(f"| {_cell(c.text)} | {_cell(c.measure)} | " + " | ".join(cells) + " |")
     lines += ["", "## Runs", "", "| scenario | controller | " + " | ".join(f"{p}: status, RMS x / θ / ψ" for p in plants) + " |",
               "|---|---|" + "---|" * len(plants)]
     names = list(dict.fromkeys(n for p in plants for n in runs[p]))
@@ -487,7 +492,7 @@ def _report(claims: list[Claim], plants: list[str], notes: list[str], gain: dict
             if r is None:
                 cells.append("—")
             elif isinstance(r, Exception):
-                cells.append(f"failed: {type(r).__name__}: {r}")
+                cells.append(_cell(f"failed: {type(r).__name__}: {r}"))
             else:
                 ctrl = r.scenario.controller.kind
                 cells.append(f"{r.status} ({r.t_end:.1f} s), " + " / ".join(f"{_rms(r, i):.3g}" for i in _NAMES))
