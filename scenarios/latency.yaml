@@ -1,6 +1,7 @@
 # Latency: the torque reaches the wheels 3 control periods (3 ms) late, paper case 1 otherwise.
-# Plain LQR (45) survives 3 periods (falls at 5); the observer law falls at 3: its d̂ differentiates
-# the state against a model without the delay (try `--controllers lqr,lqr_dob`).
+# Eq. (45)'s fast closed-loop pole (−625 s⁻¹, 1.6 ms) does not tolerate it: with 2 periods both
+# laws behave as without latency; with 3 the observer law falls (0.26 s on the analytic plant) and
+# plain LQR oscillates at up to 94 N·m (try `--controllers lqr,lqr_dob --plant analytic`).
 # Per control period; the observer is told the torque actually applied.
 description: "Case 1 with 3 ms actuation latency, LQR (45) + compound observer: falls"
 duration: 4.0

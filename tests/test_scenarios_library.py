@@ -170,10 +170,14 @@ def test_observer_integrates_the_applied_not_the_commanded_torque() -> None:
     assert np.allclose(r.d_hat[-1], r.d_true[-1], atol=5e-3)
 
 
-def test_latency_of_three_periods_breaks_the_observer_law_not_plain_lqr() -> None:
+def test_latency_beyond_the_fast_pole_destabilises_the_loop() -> None:
+    # Eq. (45)'s fastest closed-loop pole is −625 s⁻¹ (1.6 ms): 2 periods are harmless, 3 are not.
+    two = simulate(short("latency", duration=1.0, actuator={"latency_periods": 2}), "analytic")
+    assert two.status == "completed" and np.max(np.abs(two.u)) < 0.5
     dob = simulate(short("latency", duration=1.0), "analytic")
     lqr = simulate(short("latency", duration=1.0, controller={"kind": "lqr"}), "analytic")
-    assert dob.status == "fell" and lqr.status == "completed"
+    assert dob.status == "fell"
+    assert np.max(np.abs(lqr.u)) > 50.0  # unstable oscillation, not a balanced robot
     u, ua = lqr.u, lqr.logs["u_applied"]
     assert np.array_equal(ua[3:], u[:-3]) and np.all(ua[:3] == 0.0)
 

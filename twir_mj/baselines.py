@@ -59,8 +59,8 @@ def hinf_gain(A: Matrix, B: Matrix, Q: Matrix, R: Matrix, gamma: float, *, metho
         AᵀP + PA − P [B B] diag(R, −γ²I)⁻¹ [B B]ᵀ P + Q = 0,     K = R⁻¹BᵀP, u = −Kx,
     is solved either as written (method="game": solve_continuous_are on [B, B] with the
     indefinite R_eff) or, by default, as the LQR Riccati equation with input weight
-    R_γ = (R⁻¹ − γ⁻²I)⁻¹, which has the same P (one 2-input instead of a 4-input Hamiltonian:
-    about 4× faster, which matters at every control period); K = R⁻¹BᵀP either way.
+    R_γ = (R⁻¹ − γ⁻²I)⁻¹, which has the same P and a definite input weight (measured 0.88 ms
+    against 0.95 ms per solve, single-threaded BLAS); K = R⁻¹BᵀP either way.
     γ = ∞ gives the LQR gain.
 
     Raises:
