@@ -191,16 +191,33 @@ def test_payload_changes_the_body_on_both_plants() -> None:
     chassis = mj.model.body("chassis").id
     assert mj.model.body_mass[chassis] == pytest.approx(p.M)
     assert mj.model.body_ipos[chassis][2] == pytest.approx(p.l)
-    r = simulate(short("payload", duration=3.0), "mujoco")
-    assert r.status == "completed"
+    an = AnalyticPlant(PAPER)
+    an.add_payload(0.3, 0.15)
+    assert an.params == p
+    runs = {plant: simulate(short("payload", duration=3.0), plant) for plant in ("mujoco", "analytic")}
+    assert all(r.status == "completed" for r in runs.values())
+    assert abs(runs["mujoco"].x[-1, S.X] - 1.0) < 0.2  # on its way to x = 1 m
+    assert np.max(np.abs(runs["mujoco"].x[:, S.THETA] - runs["analytic"].x[:, S.THETA])) < 1e-3
 
 
-def test_friction_change_needs_mujoco() -> None:
+def _odometry_slip(r) -> float:
+    """Largest |odometry x − axle path length| [m]: wheel slip shows here."""
+    path = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(r.pos_xy, axis=0), axis=1))])
+    return float(np.max(np.abs(r.x[:, S.X] - path)))
+
+
+def test_friction_change_acts_at_run_time_and_only_on_mujoco() -> None:
     with pytest.raises(ConditionError, match="mujoco"):
         AnalyticPlant(PAPER).set_friction(0.3)
-    r = simulate(short("low_friction", duration=1.5), "mujoco")
-    mj_floor = r.status  # runs (slip shows as odometry error, not an exception)
-    assert mj_floor in ("completed", "fell", "diverged")
+    ice = simulate(short("low_friction", duration=1.5), "mujoco")
+    assert ice.status == "fell" and _odometry_slip(ice) > 1.0
+    # The large traction the paper's law demands is only needed at the start: μ = 0.3 from 0.5 s
+    # leaves the run as it was with μ = 20 (no contact reaches its friction cone).
+    dry = simulate(short("low_friction", duration=1.5, environment={}), "mujoco")
+    mild = simulate(short("low_friction", duration=1.5, environment={"friction_change": {"t": 0.5, "friction": 0.3}}), "mujoco")
+    assert dry.status == mild.status == "completed"
+    assert np.max(np.abs(mild.x - dry.x)) < 1e-9
+    assert _odometry_slip(dry) < 0.005
 
 
 # References -------------------------------------------------------------------------------------
