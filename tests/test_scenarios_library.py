@@ -209,6 +209,10 @@ def _odometry_slip(r) -> float:
 def test_friction_change_acts_at_run_time_and_only_on_mujoco() -> None:
     with pytest.raises(ConditionError, match="mujoco"):
         AnalyticPlant(PAPER).set_friction(0.3)
+    from twir_mj.cli import EXIT_BAD_INPUT, main
+
+    argv = ["run", str(SCENARIOS / "low_friction.yaml"), "--out", "/nonexistent/never-written", "--plant", "analytic"]
+    assert main(argv) == EXIT_BAD_INPUT  # bad combination of input: one line, nothing written
     ice = simulate(short("low_friction", duration=1.5), "mujoco")
     assert ice.status == "fell" and _odometry_slip(ice) > 1.0
     # The large traction the paper's law demands is only needed at the start: μ = 0.3 from 0.5 s

@@ -29,8 +29,8 @@ from typing import Callable, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.plants import Plant, make_plant
-from twir_mj.scenario import Scenario, build_controller
+from twir_mj.plants import AnalyticPlant, Plant, make_plant
+from twir_mj.scenario import Scenario, ScenarioError, build_controller
 from twir_mj.state import NU, NX, S
 
 __all__ = ["SimResult", "simulate", "FALL_PITCH", "Status"]
@@ -123,6 +123,10 @@ def simulate(
     pos_xy = np.zeros((n, 2))
     compute = np.zeros(n)
 
+    if env.friction_change is not None and isinstance(plant_obj, AnalyticPlant):
+        raise ScenarioError(
+            scenario.name, "environment.friction_change", "expected --plant mujoco (the analytic plant never slips)"
+        )
     x0 = scenario.initial_state.vector()
     plant_obj.reset(x0)
     if env.slope is not None:
