@@ -100,3 +100,4 @@ def test_gain_finding() -> None:
     np.testing.assert_allclose(stated, expected, atol=6e-4)  # the stated Q_c, R_c do not give eq. (45)
     assert g["max_abs_diff_stated"] > 1.0
     assert g["max_abs_diff_alt"] <= 1e-3 and g["alt_within_last_digit"]  # the alternative Q does
+    assert g["alt_matches_truncated"]  # every printed digit of eq. (45), truncated

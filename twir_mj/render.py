@@ -273,6 +273,10 @@ def render_frames(
     Ts = float(t[1] - t[0]) if len(t) > 1 else 1.0
     times = frame_times(float(t[-1]), options.fps)
     rows = np.minimum(np.rint(times / Ts).astype(int), len(t) - 1)
+    # A diverged run logs a non-finite last row: show the last finite pose instead.
+    finite = np.all(np.isfinite(x), axis=1) & np.all(np.isfinite(pos_xy), axis=1) & np.all(np.isfinite(d_hat), axis=1)
+    last_finite = np.maximum.accumulate(np.where(finite, np.arange(len(t)), 0))
+    rows = last_finite[rows]
     root = model.joint(NAMES.root_joint)
     qadr = int(root.qposadr[0])
     qadr_l = int(model.joint(NAMES.left_wheel).qposadr[0])

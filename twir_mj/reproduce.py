@@ -362,6 +362,7 @@ def gain_finding() -> dict[str, Any]:
         "max_abs_diff_alt": float(np.max(np.abs(K_alt - PAPER_K))),
         "alt_matches_printed_digits": bool(np.array_equal(np.round(K_alt, 3), PAPER_K)),
         "alt_within_last_digit": bool(np.max(np.abs(K_alt - PAPER_K)) <= 1e-3),
+        "alt_matches_truncated": bool(np.array_equal(np.trunc(K_alt * 1000) / 1000, PAPER_K)),
     }
 
 
@@ -465,6 +466,35 @@ def _cell(text: str) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
+def _gain_section(gain: dict) -> list[str]:
+    """The report's section on eq. (45) against the stated weights (lines of Markdown)."""
+    if gain["alt_matches_printed_digits"]:
+        how = "equal to eq. (45) when rounded to its printed three decimals"
+    elif gain["alt_matches_truncated"]:
+        how = ("equal to eq. (45) when *truncated* to three decimals (rounded, two entries differ by one "
+               "unit in the last digit: the paper appears to have truncated)")
+    elif gain["alt_within_last_digit"]:
+        how = "eq. (45) to within one unit of its last printed digit"
+    else:
+        how = "**not** eq. (45) at its printed digits"
+    return [
+        "## Eq. (45) and the stated weights",
+        "",
+        f"The LQR gain of the stated Q_c = diag({', '.join(f'{v:g}' for v in gain['Q_stated'])}), R_c = I on the "
+        "nominal A2, B2 (eq. 43–44), computed with `twir_mj.control.lqr_gain`, is",
+        "",
+        f"    K = {_matrix(gain['K_stated'])}",
+        "",
+        f"not the printed eq. (45) K = {_matrix(gain['K_eq45'])} (largest difference {gain['max_abs_diff_stated']:.3f}). "
+        f"Q = diag({', '.join(f'{v:g}' for v in gain['Q_alt'])}), R = I gives",
+        "",
+        "    K = [" + ", ".join("[" + ", ".join(f"{v:+.5f}" for v in row) + "]" for row in gain["K_alt"]) + "]",
+        "",
+        f"(largest difference {gain['max_abs_diff_alt']:.1e}; {how}). All runs here use the printed eq. (45).",
+        "",
+    ]
+
+
 def _report(claims: list[Claim], plants: list[str], notes: list[str], gain: dict, runs: dict, wall: float) -> str:
     mark = {True: "**holds**", False: "**does not hold**", None: "not measured"}
     lines = [
@@ -499,27 +529,7 @@ def _report(claims: list[Claim], plants: list[str], notes: list[str], gain: dict
         lines.append(f"| {n} | {ctrl} | " + " | ".join(cells) + " |")
     lines += ["", "## Ref. [20] comparator", ""]
     lines += [f"- {n}" for n in notes] or ["- `hinf_relin` scenario found in scenarios/ and run."]
-    lines += [
-        "",
-        "## Eq. (45) and the stated weights",
-        "",
-        f"The LQR gain of the stated Q_c = diag({', '.join(f'{v:g}' for v in gain['Q_stated'])}), R_c = I on the "
-        "nominal A2, B2 (eq. 43–44), computed with `twir_mj.control.lqr_gain`, is",
-        "",
-        f"    K = {_matrix(gain['K_stated'])}",
-        "",
-        f"not the printed eq. (45) K = {_matrix(gain['K_eq45'])} (largest difference {gain['max_abs_diff_stated']:.3f}). "
-        f"Q = diag({', '.join(f'{v:g}' for v in gain['Q_alt'])}), R = I gives",
-        "",
-        f"    K = {_matrix(gain['K_alt'])}",
-        "",
-        f"(largest difference {gain['max_abs_diff_alt']:.1e}; "
-        + ("equal to eq. (45) when rounded to its printed three decimals" if gain["alt_matches_printed_digits"]
-           else ("eq. (45) to within one unit of its last printed digit, though not every entry rounds to it"
-                 if gain["alt_within_last_digit"] else "**not** eq. (45) at its printed digits"))
-        + "). All runs here use the printed eq. (45).",
-        "",
-    ]
+    lines += ["", *_gain_section(gain)]
     return "\n".join(lines)
 
 
