@@ -15,19 +15,24 @@
   model has no such torque). condim 3 with an elliptic cone, impratio 10 and the noslip solver
   keep the tangential creep of the soft contact small (slip is measured in the tests).
 
-  Contact softness (measured by twir validate, options mode; see docs/validation.md): the wheel
-  colliders have priority 1, so the wheel-floor contact uses exactly the solref/solimp written
-  here (without it MuJoCo averages them with the floor's defaults by solmix). solref 0.012 1,
-  solimp 0.925 0.97 are the values that averaging used to give, kept after the side-by-side
-  comparison: the rest penetration is delta = 0.12 mm (the wheels roll r - delta/2, odometry
-  over-reads by 0.18 %), the linearisation agrees with eq. (13) to 0.3 %, and rolling runs agree
-  with the analytic plant to 1.4 mrad in pitch. A stiffer contact (solref 4 ms or 2 ms, solimp
-  0.95 0.99) agrees better while rolling (0.5 mrad) but makes the MuJoCo robot fall in paper
-  case 3 (and case 1 at 2 ms): the observer's first compensation lifts a wheel off the floor,
-  and a stiff contact lets it bounce. solref 20 ms survives more starts near case 3 but rolls
-  less like the paper (2.1 mrad, 0.3 % odometry). Cylinder colliders, condim 4/6, a pyramidal
-  cone, impratio 1 or a 0.25 ms timestep make case 3 fall; a 1 ms timestep doubles the rolling
-  error.
+  Contact softness (measured by twir validate, options mode; figures in docs/validation.md):
+  the wheel colliders have priority 1, so the wheel-floor contact uses exactly the solref/solimp
+  written here (without it MuJoCo averages them with the floor's defaults by solmix: the
+  "solref 0.004" once written here was never used). solref 0.012 1, solimp 0.925 0.97 are the
+  values that averaging gave, kept after the side-by-side comparison: rest penetration 0.12 mm
+  (the wheels roll r - delta/2, odometry over-reads the path by 0.18 %), linearisation within
+  0.3 % of eq. (13), rolling runs within 1.4 mrad of the analytic plant in pitch, every paper case
+  completes. In case 3 the observer's first compensation lifts a wheel for a few ms (41 ms of
+  contact events, 21 mrad apart from the analytic plant), and the MuJoCo robot falls from 3 of
+  6 nearby starts (theta0 0.25-0.32 rad, mu 15-30) that the analytic plant completes.
+  A softer contact (solref 0.016, solimp 0.9125 0.96) lifts no wheel (1.4 mrad in case 3) and
+  completes 5 of the 6 starts, but its larger contact term moves case 3's raw a44 to -4.8 %
+  of eq. (13), beyond tests/test_mujoco_model.py's 3.5 % bound; it is not adopted until that
+  test compares the damping part (as twir_mj.validate does). Stiffer contacts (solref 4 or 2 ms,
+  solimp 0.95 0.99) roll closest (0.5 mrad) but make case 3 fall from every start (and case 1 at
+  2 ms): a stiff contact lets the unloaded wheel bounce. Cylinder colliders (scrub torque),
+  condim 4/6, a pyramidal cone, impratio 1 and a 0.25 ms timestep also make case 3 fall; a 1 ms
+  timestep doubles the rolling error.
 
   Friction: the paper's model rolls without slip under any force. Its controllers ask for much
   more than rubber gives: along the paper's case 2 and 3 runs on the analytic model the ratio of

@@ -196,7 +196,21 @@ def test_only_a_contact_event_widens_a_closed_loop_tolerance(closed_loop_runs: d
     ev = closed_loop_runs["paper_case3"]["contact"]["events"]
     assert ev["liftoff_periods"] > 0 and ev["saturated_periods"] > 0
     assert ev["t_last_event"] <= V.CONTACT_EVENT_WINDOW
+    theta = next(c for c in closed_loop_runs["paper_case3"]["checks"] if c.name == "max |Δθ|")
+    assert theta.measured > V.CLOSED_LOOP_THETA_TOL and theta.widened and "lifted off" in theta.cause
     assert all(cl["contact"]["events"]["liftoff_periods"] == 0 for n, cl in closed_loop_runs.items() if n != "paper_case3")
+
+
+def test_a_softer_contact_lifts_no_wheel_in_case_3() -> None:
+    """The options experiment's "solmix" contact (solref 16 ms): case 3's start saturates friction
+    for a few ms but lifts no wheel, and the plants stay within the nominal bound."""
+    sc = load_scenario(V.paper_cases()[3]).model_copy(update={"duration": SHORT_CLOSED_LOOP})
+    assert sc.name == "paper_case3"
+    cl = V.closed_loop(sc, model=V.variant_model("solmix", sc.plant.params()))
+    ev = cl["contact"]["events"]
+    assert ev["liftoff_periods"] == 0 and ev["saturated_periods"] > 0
+    assert cl["diffs"]["theta"]["max"] <= V.CLOSED_LOOP_THETA_TOL
+    assert not failed(cl["checks"])
 
 
 def test_contact_diagnostics_are_physical(closed_loop_runs: dict) -> None:

@@ -1054,8 +1054,8 @@ VARIANTS: dict[str, tuple[str, Callable[[mujoco.MjSpec, Params], None]]] = {
     "impratio1": ("impratio 1", _opt(impratio=1.0)),
     "noslip0": ("no noslip iterations", _opt(noslip_iterations=0)),
     "solmix": ("no priority: the contact averages the wheel's solref/solimp with the floor's defaults "
-               "(0.02 1 / 0.9 0.95)", _geom(priority=0)),
-    "solref0.004": ("solref 4 ms, solimp 0.95 0.99 (the stiffer contact the model's comment once meant)",
+               "(0.02 1 / 0.9 0.95), i.e. solref 16 ms, solimp 0.9125 0.96", _geom(priority=0)),
+    "solref0.004": ("solref 4 ms, solimp 0.95 0.99 (what twir.xml once wrote, unused without priority)",
                     _geom(solref=[0.004, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])),
     "solref0.002": ("solref 2 ms, solimp 0.95 0.99", _geom(solref=[0.002, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])),
     "solref0.02": ("solref 20 ms (MuJoCo's default time constant, softer)", _geom(solref=[0.02, 1.0])),
@@ -1102,7 +1102,7 @@ def _robustness(sc: Any, edit: Callable[[mujoco.MjSpec, Params], None]) -> dict[
         p = s2.plant.params()
         spec = build_spec(p, friction=mu)
         edit(spec, p)
-        out[f"θ0={th0:g}, μ={mu:g}"] = simulate(s2, MujocoPlant(p, spec.compile())).status
+        out[f"({th0:g}, {mu:g})"] = simulate(s2, MujocoPlant(p, spec.compile())).status
     return out
 
 
@@ -1120,7 +1120,10 @@ def options_experiment(
     throughout (no contact event: a case with a lifted or sliding wheel measures the event, which
     the paper model cannot have, not the contact model's fidelity), (ii) the linearisation residual
     over LIN_REL_TOL, (iii) the odometry error over ODOMETRY_REL_TOL. ∞ if any paper case does not
-    complete. The case-3 robustness column (ROBUSTNESS_STARTS) is reported beside it.
+    complete. The case-3 robustness column (ROBUSTNESS_STARTS) is reported beside it, and the
+    variants are ranked by `rank_key`: first every paper case completing, then the number of the
+    nearby case-3 starts completing (the analytic plant completes all of them: completing or
+    falling is the first thing a plant must agree on), then the score.
     """
     out = []
     case3 = next((sc for sc in scenarios if sc.name == "paper_case3"), None)
@@ -1141,13 +1144,18 @@ def options_experiment(
         for sc in scenarios:
             p = sc.plant.params()
             cl = closed_loop(sc, model=variant_model(name, p, sc.plant.friction), analytic=analytic[sc.name])
-            completed &= cl["status"]["mujoco"] == "completed"
+            done = cl["status"]["mujoco"] == "completed"
+            completed &= done
             event = cl["contact"]["events"]["event_duration"] > 0
             row["cases"][sc.name] = {
                 "status": cl["status"]["mujoco"],
                 "contact_event_ms": 1e3 * cl["contact"]["events"]["event_duration"],
                 **{k: v["max"] for k, v in cl["diffs"].items()},
             }
+            if tick:
+                tick()
+            if not done:  # a fallen run's differences measure the fall, not the contact model
+                continue
             for k in ("x", "theta", "psi", "d_hat"):
                 worst[k] = max(worst[k], cl["diffs"][k]["max"])
                 if k in rolling and not event:
@@ -1155,8 +1163,6 @@ def options_experiment(
             worst["slip"] = max(worst["slip"], cl["contact"]["max_slip_speed_after_50ms"])
             worst["odometry"] = max(worst["odometry"], cl["contact"]["odometry_rel_error"])
             worst["ratio"] = max(worst["ratio"], cl["contact"]["max_friction_ratio"])
-            if tick:
-                tick()
         row["all_completed"] = completed
         row["worst"] = worst
         row["worst_rolling"] = rolling
@@ -1170,6 +1176,11 @@ def options_experiment(
         row["score"] = score if completed else math.inf
         if case3 is not None:
             row["case3_robustness"] = _robustness(case3, VARIANTS[name][1])
+        rob = row.get("case3_robustness") or {}
+        n_rob = sum(v == "completed" for v in rob.values())
+        # Rank: outcome agreement first (every paper case completes, then as many of the nearby
+        # case-3 starts as possible: the analytic plant completes all), then the score.
+        row["rank_key"] = [0 if completed else 1, -n_rob, row["score"]]
         row["wall_time"] = time.perf_counter() - t0
         out.append(row)
     return out
@@ -1580,7 +1591,8 @@ def to_markdown(v: Validation, data: dict[str, Any], command: str) -> str:
             "∞ if a paper case does not complete on MuJoCo) = the largest of: the worst |Δx|, |Δθ|, |Δψ| over their "
             "tolerances in the cases that roll throughout (no contact event), the linearisation residual over "
             "LIN_REL_TOL, the odometry error over ODOMETRY_REL_TOL. Case 3's transient (a contact event) is shown "
-            "beside it, and how many of the nearby starts of case 3 complete.")
+            "beside it, and how many of the nearby starts of case 3 complete (the analytic plant completes all). "
+            "Ranking: every case completes, then most nearby case-3 starts complete, then the lowest score.")
         add("")
         add("| variant | all cases complete | score | lin. max rel | δ [mm] | rolling cases: worst |Δx| / |Δθ| / |Δψ| | case 3: |Δθ| [rad] (contact event [ms]) | worst |Δd̂| [N·m] | slip after 50 ms [m/s] | odometry rel | case 3 completes from (θ0, μ) |")
         add("|---|---|---|---|---|---|---|---|---|---|---|")
@@ -1596,9 +1608,9 @@ def to_markdown(v: Validation, data: dict[str, Any], command: str) -> str:
         add("")
         rob0 = data["options"][0].get("case3_robustness") or {}
         if rob0:
-            add("Case-3 robustness starts: " + ", ".join(rob0) + f" ({ROBUSTNESS_DURATION:g} s runs on MuJoCo). "
-                "Per variant: " + "; ".join(
-                    f"{r['variant']}: " + ", ".join(k for k, v in (r.get('case3_robustness') or {}).items() if v != "completed") + " fall"
+            add("Case-3 robustness: starts (θ0 [rad], μ) = " + ", ".join(rob0) + f", {ROBUSTNESS_DURATION:g} s on MuJoCo. "
+                "Starts that fall, per variant: " + "; ".join(
+                    f"{r['variant']}: " + " ".join(k for k, v in (r.get('case3_robustness') or {}).items() if v != "completed")
                     for r in data["options"] if any(v != "completed" for v in (r.get("case3_robustness") or {}).values())
                 ) + ".")
             add("")
@@ -1765,8 +1777,9 @@ def print_table(data: dict[str, Any], out: Path) -> None:
     for c in data["failed"]:
         print(f"  FAILED {c['section']}/{c['case']}: {c['name']} = {_fmt(c['measured'])} {c['unit']} (tol {_fmt(c['tol'])})")
     if data.get("options"):
-        best = min(data["options"], key=lambda r: r["score"] if r["score"] is not None else math.inf)
-        print(f"  options: best variant {best['variant']} (score {_fmt(best['score'], '.3g')})")
+        best = min(data["options"], key=lambda r: [math.inf if v is None else v for v in r["rank_key"]])
+        print(f"  options: best variant {best['variant']} (score {_fmt(best['score'], '.3g')}, "
+              f"case 3 from {-best['rank_key'][1]}/{len(best.get('case3_robustness') or {})} nearby starts)")
 
 
 # ---------------------------------------------------------------------------------------------
