@@ -137,7 +137,9 @@ state difference δx between the plants shows in d̂ amplified by 1/(T_s |B|) �
 pitch-rate residual per ms is 0.1 N·m. Only the first periods, where d̂ jumps, reach it."""
 
 SLIP_SPEED_TOL = 0.05
-"""Contact: the wheels' contact points creep ≤ 50 mm/s (noslip solver; without it 0.3 m/s)."""
+"""Contact: after the first 50 ms the wheels' contact points creep ≤ 50 mm/s. A soft contact
+transmits traction through a small tangential velocity; under the rolling-phase traction
+(|F_t|/F_n ≤ 0.8) it is measured at ≤ 12 mm/s; sliding (an event) would be ≥ 0.1 m/s."""
 
 ODOMETRY_REL_TOL = 0.01
 """Contact: odometry x and the axle's true path agree within 1 % of the path (rolling radius)."""
@@ -1606,6 +1608,10 @@ def to_markdown(v: Validation, data: dict[str, Any], command: str) -> str:
                 f"{_pct(r['lin_max_rel_diff'])} | {1e3 * r['penetration_nominal']:.3f} | {wr['x']:.1e} / {wr['theta']:.1e} / {wr['psi']:.1e} | "
                 f"{c3s} | {w['d_hat']:.3g} | {w['slip']:.3g} | {100 * w['odometry']:.3f} % | {robs} |")
         add("")
+        best = min(data["options"], key=lambda r: [math.inf if v is None else v for v in r["rank_key"]])
+        add(f"Best-ranked variant: **{best['variant']}**. Which one models/twir.xml keeps, and why, is in "
+            "docs/validation.md (\"Modelling options\") and in the header comment of models/twir.xml.")
+        add("")
         rob0 = data["options"][0].get("case3_robustness") or {}
         if rob0:
             add("Case-3 robustness: starts (θ0 [rad], μ) = " + ", ".join(rob0) + f", {ROBUSTNESS_DURATION:g} s on MuJoCo. "
@@ -1778,7 +1784,7 @@ def print_table(data: dict[str, Any], out: Path) -> None:
         print(f"  FAILED {c['section']}/{c['case']}: {c['name']} = {_fmt(c['measured'])} {c['unit']} (tol {_fmt(c['tol'])})")
     if data.get("options"):
         best = min(data["options"], key=lambda r: [math.inf if v is None else v for v in r["rank_key"]])
-        print(f"  options: best variant {best['variant']} (score {_fmt(best['score'], '.3g')}, "
+        print(f"  options: best-ranked variant {best['variant']} (score {_fmt(best['score'], '.3g')}, "
               f"case 3 from {-best['rank_key'][1]}/{len(best.get('case3_robustness') or {})} nearby starts)")
 
 
