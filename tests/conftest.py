@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread per test process: with two xdist workers on two cores, threaded BLAS only
+# oversubscribes (a 6×6 Riccati solve went from 1 ms to 10–24 ms that way).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from functools import lru_cache
 from pathlib import Path
 

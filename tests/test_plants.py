@@ -57,3 +57,19 @@ def test_mujoco_divergence_is_reported_not_raised() -> None:
     r = simulate(scenario, "mujoco")
     assert r.status in ("diverged", "fell")
     assert r.t_end < 1.0
+
+
+def test_divergence_reason_names_mujocos_warning_and_writes_no_log_file(tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    scenario = parse_scenario(
+        {
+            "duration": 1.0,
+            "initial_state": {"theta": 0.1},
+            "reference": {"kind": "setpoint"},
+            "controller": {"kind": "lqr", "gain": {"K": [[0, 0, 0, 1e9, 0, 0], [0, 0, 0, 1e9, 0, 0]]}},
+        }
+    )
+    r = simulate(scenario, "mujoco")
+    assert r.status == "diverged"
+    assert r.reason.startswith("MuJoCo:") and "unstable" in r.reason
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

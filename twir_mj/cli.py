@@ -75,7 +75,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _print_summary(s: dict, out: Path) -> None:
-    status = s["status"] if s["status"] == "completed" else f"{s['status'].upper()} at t = {s['t_end']:.3f} s"
+    status = s["status"] if s["status"] == "completed" else f"{s['status'].upper()} at t = {s['t_end']:.3f} s ({s['reason']})"
     print(f"{s['scenario']} on {s['plant']} ({s['controller']}): {status}")
     print(f"  {'':8s}{'rms':>10s}{'final':>10s}")
     for k in ("x", "theta", "psi"):

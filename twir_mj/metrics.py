@@ -48,6 +48,7 @@ def summarize(result: SimResult) -> dict[str, Any]:
         "controller": sc.controller.kind,
         "perturbation": sc.plant.perturbation,
         "status": result.status,
+        "reason": result.reason,
         "fell": result.fell,
         "t_end": result.t_end,
         "duration": sc.duration,
@@ -66,5 +67,6 @@ def summarize(result: SimResult) -> dict[str, Any]:
         "rms_torque_rate": finite(np.sqrt(np.mean(du**2))),
         "d_hat_rms_error_after_2s": finite(np.sqrt(np.mean(d_err[after_2s] ** 2))) if after_2s.any() else None,
         "wall_time_s": result.wall_time,
+        "compute_per_step_mean_s": result.extras.get("compute_per_step_mean_s"),
     }
     return out

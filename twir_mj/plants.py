@@ -23,6 +23,7 @@ Conditions (issue 5), the same on both plants where the analytic model can expre
 
 from __future__ import annotations
 
+import logging
 import math
 from typing import Callable, Protocol
 
@@ -91,6 +92,20 @@ class Plant(Protocol):
         """Hold torque u over [t0, t0 + duration], adding disturbance(t) to it."""
 
 
+_log = logging.getLogger("twir_mj.mujoco")
+_last_mujoco_warning: list[str] = [""]
+
+
+def _on_mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings go to the `twir_mj.mujoco` logger instead of stderr and MUJOCO_LOG.TXT;
+    a diverged run reports the last one as its reason."""
+    _last_mujoco_warning[0] = message.strip()
+    _log.info("%s", message.strip())
+
+
+mujoco.set_mju_user_warning(_on_mujoco_warning)
+
+
 class MujocoPlant:
     """The MJCF robot (models/twir.xml) in MuJoCo, built for parameter set `params`."""
 
@@ -106,6 +121,7 @@ class MujocoPlant:
         self._ctrl_r = int(self.model.actuator(NAMES.right_wheel).id)
         self._chassis = int(self.model.body(NAMES.chassis).id)
         self.diverged = False
+        self.failure_reason = ""
 
     def set_slope(self, angle: float, direction: float = 0.0) -> None:
         """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
@@ -142,6 +158,7 @@ class MujocoPlant:
         mujoco.mj_forward(self.model, self.data)
         self.sensor.reset(float(x0[S.PSI]))
         self.diverged = False
+        self.failure_reason = ""
 
     def sense(self) -> Vector:
         """Paper state; all NaN once MuJoCo reported an unstable (non-finite) acceleration."""
@@ -169,8 +186,9 @@ class MujocoPlant:
         if push is not None:
             xfrc[:] = 0.0
         # MuJoCo resets the state to qpos0 when an acceleration is non-finite and counts a warning.
-        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 and not self.diverged:
             self.diverged = True
+            self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0]}"
         # Sensors are computed at the start of mj_step; refresh them for the state after the step.
         mujoco.mj_forward(self.model, self.data)
 

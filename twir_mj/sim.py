@@ -57,6 +57,7 @@ class SimResult:
     d_hat: Array  # (N, 2) observer estimate (zeros without an observer) [N·m]
     pos_xy: Array  # (N, 2) axle midpoint on the floor [m]
     status: Status = "completed"
+    reason: str = ""  # why a run that fell or diverged ended, in words
     t_end: float = 0.0  # time of the last logged row [s]
     wall_time: float = 0.0  # [s]
     extras: dict[str, float] = field(default_factory=dict)
@@ -139,6 +140,7 @@ def simulate(
     x_meas0 = measure(plant_obj.sense())
     controller.reset(x_meas0)
     status: Status = "completed"
+    reason = ""
     last = n - 1
     start = time.perf_counter()
     for k in range(n):
@@ -159,6 +161,7 @@ def simulate(
         pos_xy[k] = plant_obj.position_xy()
         if not np.all(np.isfinite(xt)):
             status, last = "diverged", k
+            reason = getattr(plant_obj, "failure_reason", "") or "the plant's state is not finite"
             break
         c0 = time.perf_counter()
         uk = controller.step(tk, xk, ref)
@@ -166,9 +169,11 @@ def simulate(
         u[k], d_hat[k] = uk, controller.d_hat
         if abs(xt[S.THETA]) > FALL_PITCH:
             status, last = "fell", k
+            reason = f"|θ| = {abs(xt[S.THETA]):.3f} rad > π/2"
             break
         if not np.all(np.isfinite(uk)):
             status, last = "diverged", k
+            reason = f"{controller.name} returned a non-finite torque"
             break
         if pending:
             pending.append(np.array(uk, dtype=float))
@@ -203,6 +208,7 @@ def simulate(
         d_hat=d_hat[rows],
         pos_xy=pos_xy[rows],
         status=status,
+        reason=reason,
         t_end=float(t[last]),
         wall_time=wall,
         extras={
