@@ -39,14 +39,18 @@ def test_disturbance_estimate_converges(run_case, case: str, plant: str) -> None
 
 
 @pytest.mark.parametrize("plant", PLANTS)
-def test_case3_estimate_converges_within_two_seconds(run_case, plant: str) -> None:
-    """The paper: "about 2 seconds for convergence with a small error". Here the estimate is
-    within 0.05 N·m (12 % of the 0.4 N·m amplitude) of eq. (46) after about 0.15 s, on both
-    plants: faster than the paper's figure, so the claim holds as an upper bound."""
+def test_case3_estimate_converges_in_about_two_seconds(run_case, plant: str) -> None:
+    """The paper: "about 2 seconds for convergence with a small error". Here the estimate comes
+    within 0.05 N·m (12 % of the 0.4 N·m amplitude) of eq. (46) in a few hundred milliseconds and
+    within 0.02 N·m (5 %) after about 2.25 s, on both plants."""
     r = run_case("paper_case3", plant)
     err = np.abs(r.d_hat - r.d_true).max(axis=1)
-    settled = r.t[np.nonzero(err > 0.05)[0][-1] + 1]
-    assert settled < 2.0
+
+    def settled(band: float) -> float:
+        return float(r.t[np.nonzero(err > band)[0][-1] + 1])
+
+    assert settled(0.05) < 0.5
+    assert 1.5 < settled(0.02) < 3.0
 
 
 @pytest.mark.parametrize("plant", PLANTS)
