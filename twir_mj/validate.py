@@ -1691,28 +1691,36 @@ def write_plots(v: Validation, out: Path) -> list[Path]:
             ax.set_xlabel("t [s]")
         save(fig, f"open_loop_{name}.png")
 
-    # Closed loop, one figure per case: x, θ, ψ overlaid, and d̂.
+    # Closed loop, one figure per case: x, θ, ψ, d̂ overlaid (left) and their differences (right,
+    # log time axis: the start transient, where the plants part most, and the whole run).
     for cl in v.closed_loop:
         rm, ra = cl["result_mujoco"], cl["result_analytic"]
-        fig, axes = plt.subplots(2, 2, figsize=(10, 5.5), constrained_layout=True)
-        for ax, (_, idx, lab) in zip(axes.ravel()[:3], labels):
-            ax.plot(ra.t, ra.x[:, idx], "-", lw=2, alpha=0.6, label="analytic")
-            ax.plot(rm.t, rm.x[:, idx], "--", lw=1.2, label="MuJoCo")
-            ax.plot(rm.t, rm.x_ref[:, idx], ":", color="0.4", lw=1, label="reference")
-            ax.set_ylabel(lab)
-            ax.grid(True, alpha=0.3)
+        n = min(len(rm.t), len(ra.t))
+        fig, axes = plt.subplots(4, 2, figsize=(10, 9), constrained_layout=True)
+        for row, (_, idx, lab) in zip(axes[:3], labels):
+            row[0].plot(ra.t, ra.x[:, idx], "-", lw=2, alpha=0.6, label="analytic")
+            row[0].plot(rm.t, rm.x[:, idx], "--", lw=1.2, label="MuJoCo")
+            row[0].plot(rm.t, rm.x_ref[:, idx], ":", color="0.4", lw=1, label="reference")
+            row[0].set_ylabel(lab)
+            row[1].plot(rm.t[1:n], rm.x[1:n, idx] - ra.x[1:n, idx], lw=1)
+            row[1].set_ylabel("Δ" + lab + " (MuJoCo − analytic)")
         axes[0, 0].legend(fontsize=7)
-        ax = axes[1, 1]
         for k, side in enumerate(("L", "R")):
-            ax.plot(ra.t, ra.d_hat[:, k], "-", lw=2, alpha=0.6, label=f"d̂_{side} analytic")
-            ax.plot(rm.t, rm.d_hat[:, k], "--", lw=1.2, label=f"d̂_{side} MuJoCo")
-            ax.plot(rm.t, rm.d_true[:, k], ":", color="0.4", lw=1)
-        ax.set_ylabel("d̂ [N·m]")
-        ax.legend(fontsize=7)
-        ax.grid(True, alpha=0.3)
-        for ax in axes[1]:
-            ax.set_xlabel("t [s]")
-        fig.suptitle(cl["scenario"], fontsize=10)
+            axes[3, 0].plot(ra.t, ra.d_hat[:, k], "-", lw=2, alpha=0.6, label=f"d̂_{side} analytic")
+            axes[3, 0].plot(rm.t, rm.d_hat[:, k], "--", lw=1.2, label=f"d̂_{side} MuJoCo")
+            axes[3, 0].plot(rm.t, rm.d_true[:, k], ":", color="0.4", lw=1)
+            axes[3, 1].plot(rm.t[1:n], rm.d_hat[1:n, k] - ra.d_hat[1:n, k], lw=1, label=f"Δd̂_{side}")
+        axes[3, 0].set_ylabel("d̂ [N·m] (dotted: true d)")
+        axes[3, 1].set_ylabel("Δd̂ [N·m]")
+        axes[3, 0].legend(fontsize=6, ncol=2)
+        axes[3, 1].legend(fontsize=7)
+        for ax in axes.ravel():
+            ax.grid(True, alpha=0.3)
+        for ax in axes[:, 1]:
+            ax.set_xscale("log")
+        axes[3, 0].set_xlabel("t [s]")
+        axes[3, 1].set_xlabel("t [s] (log)")
+        fig.suptitle(f"{cl['scenario']}: both plants (left), differences (right)", fontsize=10)
         save(fig, f"closed_loop_{cl['scenario']}.png")
 
     # Contact diagnostics, all cases, log time axis (the start transient and the steady run).
