@@ -15,22 +15,18 @@
   model has no such torque). condim 3 with an elliptic cone, impratio 10 and the noslip solver
   keep the tangential creep of the soft contact small (slip is measured in the tests).
 
-  Contact softness (measured by twir validate, options mode; figures in docs/validation.md):
-  the wheel colliders have priority 1, so the wheel-floor contact uses exactly the solref/solimp
-  written here (without it MuJoCo averages them with the floor's defaults by solmix: the
-  "solref 0.004" once written here was never used). solref 0.012 1, solimp 0.925 0.97 are the
-  values that averaging gave, kept after the side-by-side comparison: rest penetration 0.12 mm
-  (the wheels roll r - delta/2, odometry over-reads the path by 0.18 %), linearisation within
-  0.3 % of eq. (13), rolling runs within 1.4 mrad of the analytic plant in pitch, every paper case
-  completes. In case 3 the observer's first compensation lifts a wheel for a few ms (41 ms of
-  contact events, 21 mrad apart from the analytic plant), and the MuJoCo robot falls from 3 of
-  6 nearby starts (theta0 0.25-0.32 rad, mu 15-30) that the analytic plant completes.
-  A softer contact (solref 0.016, solimp 0.9125 0.96) lifts no wheel (1.4 mrad in case 3) and
-  completes 5 of the 6 starts, but its larger contact term moves case 3's raw a44 to -4.8 %
-  of eq. (13), beyond tests/test_mujoco_model.py's 3.5 % bound; it is not adopted until that
-  test compares the damping part (as twir_mj.validate does). Stiffer contacts (solref 4 or 2 ms,
-  solimp 0.95 0.99) roll closest (0.5 mrad) but make case 3 fall from every start (and case 1 at
-  2 ms): a stiff contact lets the unloaded wheel bounce. Cylinder colliders (scrub torque),
+  Contact softness (measured by `twir validate --options`; figures in docs/validation.md): the
+  wheel colliders have priority 1, so the wheel-floor contact uses exactly the solref/solimp
+  written here (without a priority MuJoCo averages them with the floor's defaults). Adopted:
+  solref 0.016 1, solimp 0.9125 0.96. It was the best of the side-by-side comparison: in case 3
+  the observer's first compensation holds friction at its limit for a few ms but lifts no wheel
+  (1.4 mrad from the analytic plant in pitch), and the robot completes 5 of 6 nearby case-3
+  starts (theta0 0.25-0.32 rad, mu 15-30). The previous solref 0.012 / solimp 0.925 0.97 lifted a
+  wheel (21 mrad apart) and completed 3 of 6. The price: the soft contact's own tangential
+  damping adds +0.42 /s (nominal) and +0.31 /s (case 3) to a44, -1 % and -5 % of eq. (13)'s
+  value; net of it the linearisation agrees within 0.3 % (tests/test_mujoco_model.py).
+  Stiffer contacts (solref 4 or 2 ms) roll closest (0.5 mrad) but make case 3 fall from every
+  start: a stiff contact lets the unloaded wheel bounce. Cylinder colliders (scrub torque),
   condim 4/6, a pyramidal cone, impratio 1 and a 0.25 ms timestep also make case 3 fall; a 1 ms
   timestep doubles the rolling error.
 
@@ -61,7 +57,7 @@
         <joint type="hinge" axis="0 1 0" damping="0.005"/>
         <default class="wheel_collision">
           <geom type="sphere" size="0.033" group="3" condim="3" friction="20 0.005 0.0001"
-                priority="1" solref="0.012 1" solimp="0.925 0.97 0.001" density="0"/>
+                priority="1" solref="0.016 1" solimp="0.9125 0.96 0.001" density="0"/>
         </default>
         <default class="wheel_visual">
           <geom type="cylinder" size="0.033 0.008" zaxis="0 1 0" contype="0" conaffinity="0"

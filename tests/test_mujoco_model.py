@@ -4,6 +4,7 @@ MuJoCo's linearisation against the closed forms; slip while rolling."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -71,18 +72,25 @@ def test_heading_is_unwrapped_over_many_turns() -> None:
 @pytest.fixture(scope="module", params=PARAMS, ids=IDS)
 def linearizations(request):
     p = request.param
-    return linear_ab(p), mujoco_linearization(p)
+    return linear_ab(p), mujoco_linearization(p), mujoco_linearization(replace(p, C=0.0))
+
+
+CONTACT_DAMPING_MAX = 0.5
+"""|∂ẍ/∂ẋ| [1/s] that the soft contact alone adds (MuJoCo with C = 0: 0.42 nominal, 0.31 case 3,
+from the tangential compliance of solref 16 ms). The paper's rigid contact has none."""
 
 
 def test_mujoco_linearisation_agrees_with_eq13(linearizations) -> None:
-    """Contact softness (solref 4 ms) and the sphere collider's sinking (~0.1 mm) shift MuJoCo's
-    A, B from the rigid-contact closed forms by well under 2 % (3.5 % for the friction entry
-    a44, which sees the contact's tangential compliance)."""
-    (A, B), (Am, Bm) = linearizations
-    for i, j in [(S.DX, S.THETA), (S.DTHETA, S.THETA), (S.DTHETA, S.DX), (S.DTHETA, S.DTHETA), (S.DPSI, S.DPSI)]:
-        assert Am[i, j] == pytest.approx(A[i, j], rel=0.02), (i, j)
-    assert Am[S.DX, S.DX] == pytest.approx(A[S.DX, S.DX], rel=0.035)
-    np.testing.assert_allclose(Bm, B, rtol=0.02, atol=1e-6 * np.abs(B).max())
+    """Contact softness and the sphere collider's sinking (~0.1 mm) shift MuJoCo's A, B from the
+    rigid-contact closed forms by under 1 %, except a44 (friction, ẋ → ẍ): there the contact's
+    own tangential damping adds up to CONTACT_DAMPING_MAX, which is 5 % of case 3's small a44.
+    Net of that contact term (MuJoCo's a44 with C = 0), a44 agrees to 1 % as well."""
+    (A, B), (Am, Bm), (Az, _) = linearizations
+    for i, j in [(S.DX, S.THETA), (S.DX, S.DTHETA), (S.DTHETA, S.THETA), (S.DTHETA, S.DX), (S.DTHETA, S.DTHETA), (S.DPSI, S.DPSI)]:
+        assert Am[i, j] == pytest.approx(A[i, j], rel=0.01), (i, j)
+    assert abs(Az[S.DX, S.DX]) < CONTACT_DAMPING_MAX
+    assert Am[S.DX, S.DX] - Az[S.DX, S.DX] == pytest.approx(A[S.DX, S.DX], rel=0.01)
+    np.testing.assert_allclose(Bm, B, rtol=0.01, atol=1e-6 * np.abs(B).max())
     # The columns of x and ψ vanish: position and heading do not enter the dynamics.
     assert np.abs(Am[:, [S.X, S.PSI]]).max() < 1e-3
 

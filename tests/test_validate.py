@@ -188,28 +188,27 @@ def test_closed_loop_paper_cases_agree_on_both_plants(closed_loop_runs: dict) ->
             assert cl["diffs"]["d_hat"]["max"] <= V.CLOSED_LOOP_DHAT_TOL, name
 
 
-def test_only_a_contact_event_widens_a_closed_loop_tolerance(closed_loop_runs: dict) -> None:
-    """Case 3's first compensation lifts a wheel and saturates friction (measured): its Δθ of
-    ≈ 0.02 rad is beyond CLOSED_LOOP_THETA_TOL and explained; every case without one is nominal."""
+def test_no_paper_case_lifts_a_wheel_so_no_tolerance_is_widened(closed_loop_runs: dict) -> None:
+    """With the adopted contact (solref 16 ms, solimp 0.9125 0.96) no paper case lifts a wheel;
+    case 3's first compensation only holds friction at its limit for a few ms (measured), so every
+    closed-loop check passes with the nominal bounds."""
     widened = {name for name, cl in closed_loop_runs.items() if any(c.widened for c in cl["checks"])}
-    assert widened == {"paper_case3"}
+    assert widened == set()
+    assert all(cl["contact"]["events"]["liftoff_periods"] == 0 for cl in closed_loop_runs.values())
     ev = closed_loop_runs["paper_case3"]["contact"]["events"]
-    assert ev["liftoff_periods"] > 0 and ev["saturated_periods"] > 0
-    assert ev["t_last_event"] <= V.CONTACT_EVENT_WINDOW
-    theta = next(c for c in closed_loop_runs["paper_case3"]["checks"] if c.name == "max |Δθ|")
-    assert theta.measured > V.CLOSED_LOOP_THETA_TOL and theta.widened and "lifted off" in theta.cause
-    assert all(cl["contact"]["events"]["liftoff_periods"] == 0 for n, cl in closed_loop_runs.items() if n != "paper_case3")
+    assert ev["saturated_periods"] > 0 and ev["t_last_event"] <= V.CONTACT_EVENT_WINDOW
 
 
-def test_a_softer_contact_lifts_no_wheel_in_case_3() -> None:
-    """The options experiment's "solmix" contact (solref 16 ms): case 3's start saturates friction
-    for a few ms but lifts no wheel, and the plants stay within the nominal bound."""
+def test_the_previous_stiffer_contact_lifts_a_wheel_in_case_3() -> None:
+    """The options experiment's "solref0.012" contact (the default before the comparison):
+    case 3's start lifts a wheel, and only that contact event widens the closed-loop bounds."""
     sc = load_scenario(V.paper_cases()[3]).model_copy(update={"duration": SHORT_CLOSED_LOOP})
     assert sc.name == "paper_case3"
-    cl = V.closed_loop(sc, model=V.variant_model("solmix", sc.plant.params()))
+    cl = V.closed_loop(sc, model=V.variant_model("solref0.012", sc.plant.params()))
     ev = cl["contact"]["events"]
-    assert ev["liftoff_periods"] == 0 and ev["saturated_periods"] > 0
-    assert cl["diffs"]["theta"]["max"] <= V.CLOSED_LOOP_THETA_TOL
+    assert ev["liftoff_periods"] > 0 and ev["saturated_periods"] > 0
+    theta = next(c for c in cl["checks"] if c.name == "max |Δθ|")
+    assert theta.measured > V.CLOSED_LOOP_THETA_TOL and theta.widened and "lifted off" in theta.cause
     assert not failed(cl["checks"])
 
 

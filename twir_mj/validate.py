@@ -1055,8 +1055,10 @@ VARIANTS: dict[str, tuple[str, Callable[[mujoco.MjSpec, Params], None]]] = {
     "pyramidal": ("pyramidal friction cone", _opt(cone=mujoco.mjtCone.mjCONE_PYRAMIDAL)),
     "impratio1": ("impratio 1", _opt(impratio=1.0)),
     "noslip0": ("no noslip iterations", _opt(noslip_iterations=0)),
+    "solref0.012": ("solref 12 ms, solimp 0.925 0.97 (the previous default: stiffer, lifts a wheel in case 3)",
+                    _geom(solref=[0.012, 1.0], solimp=[0.925, 0.97, 0.001, 0.5, 2.0])),
     "solmix": ("no priority: the contact averages the wheel's solref/solimp with the floor's defaults "
-               "(0.02 1 / 0.9 0.95), i.e. solref 16 ms, solimp 0.9125 0.96", _geom(priority=0)),
+               "(0.02 1 / 0.9 0.95)", _geom(priority=0)),
     "solref0.004": ("solref 4 ms, solimp 0.95 0.99 (what twir.xml once wrote, unused without priority)",
                     _geom(solref=[0.004, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])),
     "solref0.002": ("solref 2 ms, solimp 0.95 0.99", _geom(solref=[0.002, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2.0])),
