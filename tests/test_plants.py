@@ -44,22 +44,9 @@ def test_a_fall_ends_the_run_and_is_reported(plant: str) -> None:
     assert len(r.t) == round(r.t_end / 1e-3) + 1
 
 
-def test_mujoco_divergence_is_reported_not_raised() -> None:
-    """An absurd gain makes MuJoCo's accelerations blow up; the run ends as 'diverged'."""
-    scenario = parse_scenario(
-        {
-            "duration": 1.0,
-            "initial_state": {"theta": 0.1},
-            "reference": {"kind": "setpoint"},
-            "controller": {"kind": "lqr", "gain": {"K": [[0, 0, 0, 1e9, 0, 0], [0, 0, 0, 1e9, 0, 0]]}},
-        }
-    )
-    r = simulate(scenario, "mujoco")
-    assert r.status in ("diverged", "fell")
-    assert r.t_end < 1.0
-
-
-def test_divergence_reason_names_mujocos_warning_and_writes_no_log_file(tmp_path, monkeypatch) -> None:
+def test_mujoco_divergence_is_reported_with_its_reason_not_raised(tmp_path, monkeypatch) -> None:
+    """An absurd gain makes MuJoCo's accelerations blow up: the run ends as 'diverged', says
+    why (MuJoCo's own warning), and MuJoCo writes no MUJOCO_LOG.TXT into the working folder."""
     monkeypatch.chdir(tmp_path)
     scenario = parse_scenario(
         {
@@ -70,6 +57,6 @@ def test_divergence_reason_names_mujocos_warning_and_writes_no_log_file(tmp_path
         }
     )
     r = simulate(scenario, "mujoco")
-    assert r.status == "diverged"
+    assert r.status == "diverged" and r.t_end < 1.0
     assert r.reason.startswith("MuJoCo:") and "unstable" in r.reason
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
