@@ -1,3 +1,12 @@
 """twir_mj: a MuJoCo testbed for two-wheeled inverted robots (see README.md)."""
 
+import os
+
+# The testbed's linear algebra is on 6×6 matrices, where BLAS threads only cost. With two runs
+# side by side on a 2-core machine (pytest -n 2, `twir reproduce --jobs 2`), a 2-thread OpenBLAS
+# made hinf_relin's per-period Riccati solve 3.4–13.8 ms instead of 0.7–0.9 ms (4–17× over runs)
+# (benchmarks/bench_blas_threads.py). A value the user set wins; this must run before numpy is
+# first imported, which importing any twir_mj module guarantees.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 __version__ = "0.1.0"
