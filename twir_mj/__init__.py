@@ -6,7 +6,7 @@ import os
 # side by side on a 2-core machine (pytest -n 2, `twir reproduce --jobs 2`), a 2-thread OpenBLAS
 # made hinf_relin's per-period Riccati solve 3.4–13.8 ms instead of 0.7–0.9 ms (4–17× over runs)
 # (benchmarks/bench_blas_threads.py). A value the user set wins; this must run before numpy is
-# first imported, which importing any twir_mj module guarantees.
+# first imported, so it holds when twir_mj is imported before numpy (as the `twir` command does).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 __version__ = "0.1.0"
