@@ -91,7 +91,7 @@ def plot_compare(results: dict[str, SimResult], path: Path) -> None:
     """Overlay of the errors x − x_d, θ − θ_d, ψ − ψ_d and the left/right torques (PNG, Agg)."""
     from matplotlib.figure import Figure
 
-    from twir_mj.outputs import _atomic
+    from twir_mj.outputs import write_atomic
 
     fig = Figure(figsize=(9.0, 9.0), dpi=100, layout="constrained")
     axes = fig.subplots(5, 1, sharex=True)
@@ -109,7 +109,7 @@ def plot_compare(results: dict[str, SimResult], path: Path) -> None:
     axes[0].legend(loc="best", fontsize=8)
     for ax in axes:
         ax.grid(True, alpha=0.3)
-    _atomic(path, lambda fh: fig.savefig(fh, format="png"), ".png")
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png"), ".png")
 
 
 def _parse_kinds(text: str) -> list[str]:

@@ -64,10 +64,10 @@ def save_figure(fig, path: Path) -> Path:
     """Write `fig` as PNG at `path` atomically (a temporary file, then a rename)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from twir_mj.outputs import _atomic
+    from twir_mj.outputs import write_atomic
 
     FigureCanvasAgg(fig)
-    _atomic(Path(path), lambda fh: fig.savefig(fh, format="png", dpi=DPI), ".png")
+    write_atomic(Path(path), lambda fh: fig.savefig(fh, format="png", dpi=DPI), ".png")
     return Path(path)
 
 

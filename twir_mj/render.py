@@ -359,6 +359,8 @@ def write_video(path: Path, frames: Iterator[NDArray[np.uint8]], fps: float, siz
     import imageio_ffmpeg
     import mediapy
 
+    from twir_mj.outputs import default_file_mode
+
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -370,6 +372,7 @@ def write_video(path: Path, frames: Iterator[NDArray[np.uint8]], fps: float, siz
             for frame in frames:
                 writer.add_image(frame)
                 n += 1
+        os.chmod(tmp, default_file_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

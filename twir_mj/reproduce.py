@@ -543,7 +543,7 @@ def reproduce(out: Path, plants: list[str], *, progress=None, jobs: int = 1, com
         jobs: runs at a time (worker processes; 1 = in this process).
         comparator: include the ref. [20] comparator (hinf_relin re-linearises every period: slow).
     """
-    from twir_mj.outputs import _atomic, write_json
+    from twir_mj.outputs import write_atomic, write_json
 
     start = time.perf_counter()
     scenarios, notes = _scenarios(comparator)
@@ -555,7 +555,7 @@ def reproduce(out: Path, plants: list[str], *, progress=None, jobs: int = 1, com
         _figures(runs[p], Path(out) / p)
     wall = time.perf_counter() - start
     text = _report(claims, plants, notes, gain, runs, wall)
-    _atomic(Path(out) / "report.md", lambda fh: fh.write(text.encode("utf-8")), ".md")
+    write_atomic(Path(out) / "report.md", lambda fh: fh.write(text.encode("utf-8")), ".md")
     results = {
         "claims": [{"key": c.key, "text": c.text, "measure": c.measure,
                     "results": {p: {"value": v, "holds": h} for p, (v, h) in c.results.items()}} for c in claims],
