@@ -25,10 +25,11 @@
   wheel (21 mrad apart) and completed 3 of 6. The price: the soft contact's own tangential
   damping adds +0.42 /s (nominal) and +0.31 /s (case 3) to a44, -1 % and -5 % of eq. (13)'s
   value; net of it the linearisation agrees within 0.3 % (tests/test_mujoco_model.py).
-  Stiffer contacts (solref 4 or 2 ms) roll closest (0.5 mrad) but make case 3 fall from every
-  start: a stiff contact lets the unloaded wheel bounce. Cylinder colliders (scrub torque),
-  condim 4/6, a pyramidal cone, impratio 1 and a 0.25 ms timestep also make case 3 fall; a 1 ms
-  timestep doubles the rolling error.
+  Stiffer contacts (solref 4 or 2 ms) roll closest (0.4-0.5 mrad) but make case 3 fall from
+  every start: a stiff contact lets the unloaded wheel bounce. A cylinder collider (its scrub
+  torque: 0.26 rad heading error) and a pyramidal cone make case 3 fall too; condim 4/6 add a
+  torsional/rolling friction the paper lacks (up to 0.02 rad heading error); impratio 1 and a
+  0.25 ms timestep complete 4 of the 6 nearby starts; a 1 ms timestep doubles the rolling error.
 
   Friction: the paper's model rolls without slip under any force. Its controllers ask for much
   more than rubber gives: along the paper's case 2 and 3 runs on the analytic model the ratio of

@@ -81,10 +81,10 @@ PARAM_ABS_TOL = 1e-12
 
 LIN_REL_TOL = 0.02
 """2 % relative on every a_ij, b_i. MuJoCo's contacts are soft: at rest the wheel sinks
-δ ≈ 0.12 mm (δ/r ≈ 0.35 %; 0.25 % for case 3), which moves the contact point, hence the rolling
+δ ≈ 0.23 mm (δ/r ≈ 0.7 %; 0.5 % for case 3), which moves the contact point, hence the rolling
 radius and the lever arm of the ground force, by O(δ/r); the wheel damping is integrated
 implicitly, an O(h C / J) = 0.3 % effect at the linearisation's h = 1e-5 s. Together ≲ 1 %
-(measured ≤ 0.34 %); 2 % leaves a margin, while a 20 % error in the damping or in the body
+(measured ≤ 0.34 %, `twir validate`); 2 % leaves a margin, while a 20 % error in the damping or in the body
 inertia moves the entries it enters by 5–20 %. The damping entries are compared without the
 contact's own velocity coupling (see compare_linearization). Eigenvalues get the band that
 LIN_REL_TOL errors in the entries propagate to (first order, see _eig_tolerance)."""
