@@ -14,6 +14,8 @@ damping's O(h C / J) correction negligible; the soft contacts are resolved eithe
 
 from __future__ import annotations
 
+import copy
+
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
@@ -41,6 +43,7 @@ def mujoco_linearization(
     timestep: float = 1e-5,
     eps: float = 1e-6,
     friction: float = DEFAULT_FRICTION,
+    model: mujoco.MjModel | None = None,
 ) -> tuple[Matrix, Matrix]:
     """Continuous-time A (6×6), B (6×2) of the MuJoCo robot with parameters p at x_e = 0.
 
@@ -49,8 +52,10 @@ def mujoco_linearization(
         timestep: physics timestep used for the finite differences [s].
         eps: finite-difference step, for MuJoCo's and for the embedding/read-out Jacobians.
         friction: wheel–floor friction coefficient.
+        model: linearise this model (a copy of it) instead of build_model(p, friction=friction),
+            e.g. a variant or a deliberately wrong one; `p` must still describe its geometry.
     """
-    model = build_model(p, friction=friction)
+    model = build_model(p, friction=friction) if model is None else copy.copy(model)
     model.opt.timestep = timestep
     data = mujoco.MjData(model)
     height = rest_height(model, p)

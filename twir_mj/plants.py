@@ -183,6 +183,7 @@ class MujocoPlant:
             if push is not None:
                 xfrc[:2] = push(ti)
             mujoco.mj_step(self.model, self.data)
+            self._after_step()
         if push is not None:
             xfrc[:] = 0.0
         # MuJoCo resets the state to qpos0 when an acceleration is non-finite and counts a warning.
@@ -191,6 +192,13 @@ class MujocoPlant:
             self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0]}"
         # Sensors are computed at the start of mj_step; refresh them for the state after the step.
         mujoco.mj_forward(self.model, self.data)
+        self._after_period()
+
+    def _after_step(self) -> None:
+        """Hook called after every physics step, with data as that step left it (none here)."""
+
+    def _after_period(self) -> None:
+        """Hook called at the end of every advance(), after the sensors are refreshed (none here)."""
 
 
 def rest_height(model: mujoco.MjModel, params: Params, iterations: int = 60) -> float:

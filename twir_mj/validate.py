@@ -26,11 +26,9 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
-from unittest import mock
+from typing import Any, Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -413,28 +411,9 @@ B_ENTRIES: dict[str, tuple[int, int]] = {
 _DAMPING_ENTRIES = {"a44", "a45", "a54", "a55", "a66"}
 
 
-@contextmanager
-def _linearize_with(model: mujoco.MjModel) -> Iterator[None]:
-    """Make twir_mj.linearize build a copy of `model` instead of the nominal MJCF.
-
-    mujoco_linearization builds its model from Params; validation also needs it for variants and
-    deliberately wrong models, so the builder is swapped for the duration of one call.
-    """
-    import copy
-
-    def build(p: Params, *args: Any, **kwargs: Any) -> mujoco.MjModel:
-        return copy.copy(model)
-
-    with mock.patch.object(_linearize_mod, "build_model", build):
-        yield
-
-
 def mujoco_ab(p: Params, model: mujoco.MjModel | None = None) -> tuple[Matrix, Matrix]:
     """A (6×6), B (6×2) of the MuJoCo robot (default: build_model(p)) at the upright equilibrium."""
-    if model is None:
-        return _linearize_mod.mujoco_linearization(p)
-    with _linearize_with(model):
-        return _linearize_mod.mujoco_linearization(p)
+    return _linearize_mod.mujoco_linearization(p, model=model)
 
 
 def _sorted_eig(M: Matrix) -> Vector:
@@ -591,8 +570,9 @@ def _printed_ab() -> tuple[Matrix, Matrix]:
 class ContactRecorder(MujocoPlant):
     """A MujocoPlant that records contact diagnostics at every physics step.
 
-    `advance` is MujocoPlant.advance step for step (the tests check the trajectories are
-    identical); after each mj_step it reads the contacts the step was solved with. Per control
+    It steps exactly as MujocoPlant (it only fills the plant's per-step and per-period hooks; the
+    tests check the trajectories are identical); after each mj_step it reads the contacts the step
+    was solved with. Per control
     period it keeps, per wheel: the largest tangential speed of the wheel's material point at the
     contact, the largest penetration, the normal force, the friction ratio |F_t|/F_n, and the
     number of active contacts.
@@ -607,6 +587,7 @@ class ContactRecorder(MujocoPlant):
         self._jacp = np.zeros((3, self.model.nv))
         self._force = np.zeros(6)
         self.rows: list[list[float]] = []
+        self._period: list[list[float]] = []
 
     COLUMNS = (
         "t", "ncon", "slip_L", "slip_R", "pen_L", "pen_R", "fn_L", "fn_R", "ft_L", "ft_R", "ratio_L", "ratio_R",
@@ -619,6 +600,7 @@ class ContactRecorder(MujocoPlant):
     def reset(self, x0: Vector) -> None:
         super().reset(x0)
         self.rows = []
+        self._period = []
 
     def _sample(self) -> list[float]:
         m, d = self.model, self.data
@@ -642,21 +624,12 @@ class ContactRecorder(MujocoPlant):
         ratio = [ft[k] / fn[k] if fn[k] > 1e-9 else 0.0 for k in range(2)]
         return [float(d.time), float(d.ncon), *slip, *pen, *fn, *ft, *ratio, *fn]
 
-    def advance(self, u: Vector, disturbance: Callable[[float], Vector], t0: float, duration: float) -> None:
-        # Mirrors MujocoPlant.advance (same ctrl, same steps), sampling the contacts after each step.
-        n = max(1, round(duration / self.timestep))
-        ctrl = self.data.ctrl
-        period = []
-        for i in range(n):
-            dist = disturbance(t0 + i * self.timestep)
-            ctrl[self._ctrl_l] = u[0] + dist[0]
-            ctrl[self._ctrl_r] = u[1] + dist[1]
-            mujoco.mj_step(self.model, self.data)
-            period.append(self._sample())
-        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            self.diverged = True
-        mujoco.mj_forward(self.model, self.data)
-        arr = np.array(period)
+    def _after_step(self) -> None:
+        self._period.append(self._sample())
+
+    def _after_period(self) -> None:
+        arr = np.array(self._period)
+        self._period = []
         row = np.max(arr, axis=0)
         row[6:10] = arr[-1, 6:10]  # forces at the end of the period
         row[12:14] = np.min(arr[:, 12:14], axis=0)
