@@ -242,13 +242,17 @@ class StateComponents(_Strict):
         return np.array([self.x, self.theta, self.psi, self.dx, self.dtheta, self.dpsi])
 
 
+class StateOffsets(InitialState):
+    """One value per paper state component (eq. 4), SI units, any sign; omitted ones are zero."""
+
+
 class SensorSpec(_Strict):
     """Measurement errors added to the sensed state once per control period (what the controller
     reads): a constant bias plus Gaussian noise of standard deviation noise_std, drawn from
     numpy.random.default_rng(seed). Fall detection uses the true state."""
 
     noise_std: StateComponents = StateComponents()
-    bias: InitialState = InitialState()
+    bias: StateOffsets = StateOffsets()
 
 
 class ActuatorSpec(_Strict):
