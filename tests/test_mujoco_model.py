@@ -97,6 +97,9 @@ def test_mujoco_linearisation_agrees_with_eq13(linearizations) -> None:
 
 def test_rolling_without_slip_odometry_matches_the_body_path() -> None:
     """Driving to a setpoint 1 m away while turning 0.5 rad, the odometry x equals the axle's
+    signed path length on the floor within 0.5 %. The wheel sinks δ ≈ 0.23 mm into the soft floor,
+    so it rolls on a radius of about r − δ/2 and odometry (which uses r) over-reads by
+    δ/(2r) ≈ 0.35 % (measured 0.349 %); tangential creep adds little (noslip solver)."""Driving to a setpoint 1 m away while turning 0.5 rad, the odometry x equals the axle's
     signed path length on the floor: the soft contact's creep stays below 0.5 % of it."""
     scenario = parse_scenario(
         {
