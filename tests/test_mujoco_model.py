@@ -99,8 +99,7 @@ def test_rolling_without_slip_odometry_matches_the_body_path() -> None:
     """Driving to a setpoint 1 m away while turning 0.5 rad, the odometry x equals the axle's
     signed path length on the floor within 0.5 %. The wheel sinks δ ≈ 0.23 mm into the soft floor,
     so it rolls on a radius of about r − δ/2 and odometry (which uses r) over-reads by
-    δ/(2r) ≈ 0.35 % (measured 0.349 %); tangential creep adds little (noslip solver)."""Driving to a setpoint 1 m away while turning 0.5 rad, the odometry x equals the axle's
-    signed path length on the floor: the soft contact's creep stays below 0.5 % of it."""
+    δ/(2r) ≈ 0.35 % (measured 0.349 %); tangential creep adds little (noslip solver)."""
     scenario = parse_scenario(
         {
             "reference": {"kind": "setpoint", "x": 1.0, "psi": 0.5},
