@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main

@@ -16,7 +16,6 @@ import argparse
 from pathlib import Path
 from typing import Any, Sequence
 
-import numpy as np
 
 from twir_mj import cli
 from twir_mj.control import CONTROLLER_KINDS

@@ -24,7 +24,6 @@ Criteria (each claim's test, in one place; the report prints them):
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import time
