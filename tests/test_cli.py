@@ -70,7 +70,7 @@ BAD = [
     ({**SHORT, "plant": {"perturbation": "case9"}}, "plant.perturbation", "case3"),
     ({**SHORT, "reference": {"kind": "spiral"}}, "reference", "setpoint"),
     ({**SHORT, "initial_state": {"theta": "a lot"}}, "initial_state.theta", "number"),
-    ({**SHORT, "disturbances": [{"kind": "constant", "value": [1.0]}]}, "disturbances.0.constant.value", ""),
+    ({**SHORT, "disturbances": [{"kind": "constant", "value": [1.0]}]}, "disturbances.0.constant.value", "too few values"),
     ({k: v for k, v in SHORT.items() if k != "controller"}, "controller", "required"),
     ("duration: [1, 2", "line", "YAML"),
     ("- 1\n- 2\n", "(top level)", "mapping"),

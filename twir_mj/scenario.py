@@ -371,8 +371,11 @@ class Scenario(_Strict):
 
 
 def _describe(err: dict[str, Any]) -> tuple[str, str]:
-    key = ".".join(str(p) for p in err["loc"] if not str(p).startswith(("function-", "tagged-union")))
+    loc = [p for p in err["loc"] if not str(p).startswith(("function-", "tagged-union"))]
     msg = err["msg"].removeprefix("Value error, ")
+    if err["type"] == "missing" and loc and isinstance(loc[-1], int):  # a list too short for a tuple
+        msg = f"too few values: expected an item at index {loc.pop()}"
+    key = ".".join(str(p) for p in loc)
     if err["type"] == "extra_forbidden":
         msg = "unknown key"
     elif "input" in err and err["type"] != "missing":
