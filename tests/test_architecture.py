@@ -35,5 +35,5 @@ def test_controller_of_a_perturbed_scenario_uses_only_nominal_parameters() -> No
     )
     ctrl = build_controller(scenario.controller, scenario.control_period)
     A, B = linear_ab(PAPER)
-    np.testing.assert_array_equal(ctrl.A, A)
+    np.testing.assert_array_equal(ctrl.law.A, A)
     np.testing.assert_array_equal(ctrl.observer.Bd, scenario.control_period * B)

@@ -11,7 +11,8 @@ from twir_mj.baselines import HinfRelin, PDCascade, PDGains, hinf_gain
 from twir_mj.control import RefSample, lqr_gain
 from twir_mj.model import linear_ab, numeric_jacobian
 from twir_mj.params import PAPER
-from twir_mj.scenario import ControllerSpec, ScenarioError, build_controller, parse_scenario
+from twir_mj.controller_specs import controller_spec
+from twir_mj.scenario import ScenarioError, build_controller, parse_scenario
 from twir_mj.sim import simulate
 from twir_mj.state import NX, S
 
@@ -51,18 +52,17 @@ def test_game_riccati_equals_its_lqr_equivalent_and_gain_grows_as_gamma_shrinks(
         hinf_gain(A, B, Q, R, 1.0)
 
 
-def test_hinf_relin_relinearises_at_the_sensed_state_and_records_compute_time() -> None:
+def test_hinf_relin_relinearises_at_the_sensed_state() -> None:
     ctrl = HinfRelin(Q, R, 5.0, PAPER)
     x = np.zeros(NX)
     x[S.THETA], x[S.DTHETA] = 0.4, 1.0
     ctrl.reset(x)
     ref = RefSample(np.zeros(NX), np.zeros(NX))
-    u = ctrl.step(0.0, x, ref)
+    u = ctrl.command(0.0, x, ref)
     A_x, B_x = numeric_jacobian(PAPER, x)
     assert np.allclose(ctrl.K, hinf_gain(A_x, B_x, Q, R, 5.0), atol=RICCATI_TOL)
     assert not np.allclose(ctrl.K, ctrl.K0, atol=1e-3)  # the operating point matters
     assert np.allclose(u, -ctrl.K @ x)
-    assert len(ctrl.compute_times) == 1 and ctrl.compute_times[0] > 0
 
 
 def test_pd_cascade_equivalent_gain_stabilises_the_nominal_model_and_matches_its_law() -> None:
@@ -72,7 +72,7 @@ def test_pd_cascade_equivalent_gain_stabilises_the_nominal_model_and_matches_its
     pd.reset(np.zeros(NX))
     x = np.array([0.01, 0.02, -0.03, 0.1, -0.2, 0.05])  # small: pitch setpoint not limited
     xd = np.array([0.05, 0.0, 0.01, 0.0, 0.0, 0.0])
-    assert np.allclose(pd.step(0.0, x, RefSample(xd, np.zeros(NX))), -K @ (x - xd))
+    assert np.allclose(pd.command(0.0, x, RefSample(xd, np.zeros(NX))), -K @ (x - xd))
 
 
 def test_pd_cascade_limits_the_pitch_setpoint() -> None:
@@ -80,7 +80,7 @@ def test_pd_cascade_limits_the_pitch_setpoint() -> None:
     pd = PDCascade(gains)
     pd.reset(np.zeros(NX))
     far = RefSample(np.array([100.0, 0, 0, 0, 0, 0]), np.zeros(NX))
-    u = pd.step(0.0, np.zeros(NX), far)
+    u = pd.command(0.0, np.zeros(NX), far)
     assert np.allclose(u, -gains.kp_theta * 0.1)
 
 
@@ -119,8 +119,9 @@ def test_controller_options_are_validated_per_kind() -> None:
 
 
 def test_build_controller_passes_the_yaml_options() -> None:
-    hinf = build_controller(ControllerSpec(kind="hinf_relin", gamma=7.0, Q=(1, 1, 1, 1, 0.1, 0.1)), 1e-3)
-    assert isinstance(hinf, HinfRelin) and hinf.gamma == 7.0 and hinf.Q[S.DTHETA, S.DTHETA] == 0.1
-    pd = build_controller(ControllerSpec(kind="pd_cascade_dob", kp_theta=5.0), 1e-3)
-    assert isinstance(pd, PDCascade) and pd.gains.kp_theta == 5.0 and pd.observer is not None
-    assert pd.gains.kd_theta == PDGains().kd_theta
+    hinf = build_controller(controller_spec(kind="hinf_relin", gamma=7.0, Q=(1, 1, 1, 1, 0.1, 0.1)), 1e-3)
+    assert isinstance(hinf.law, HinfRelin) and hinf.law.gamma == 7.0 and hinf.law.Q[S.DTHETA, S.DTHETA] == 0.1
+    assert hinf.observer is None
+    pd = build_controller(controller_spec(kind="pd_cascade_dob", kp_theta=5.0), 1e-3)
+    assert isinstance(pd.law, PDCascade) and pd.law.gains.kp_theta == 5.0 and pd.observer is not None
+    assert pd.law.gains.kd_theta == PDGains().kd_theta

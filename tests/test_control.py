@@ -14,8 +14,10 @@ from twir_mj.control import (
     PAPER_RC,
     CompoundDisturbanceObserver,
     RefSample,
-    StateFeedback,
-    TrackingController,
+    StateFeedbackLaw,
+    TrackingLaw,
+    WithObserver,
+    WithoutObserver,
     lqr_gain,
 )
 from twir_mj.model import linear_ab
@@ -32,7 +34,7 @@ def run_linear_plant(Ts: float, disturbance, duration: float = 4.0) -> tuple[np.
     h = Ts / sub
     Phi = scipy.linalg.expm(A * h)
     Gam = _gamma(h)
-    ctrl = StateFeedback(PAPER_K, CompoundDisturbanceObserver(A, B, Ts), name="lqr_dob")
+    ctrl = WithObserver(StateFeedbackLaw(PAPER_K), CompoundDisturbanceObserver(A, B, Ts), name="lqr_dob")
     x = np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0])
     ctrl.reset(x)
     ref = RefSample(np.zeros(6), np.zeros(6))
@@ -113,7 +115,7 @@ def test_printed_gain_stabilises_the_nominal_model() -> None:
 
 def test_tracking_feedforward_makes_the_circle_an_exact_solution_of_the_linear_model() -> None:
     """Eq. (33): with e = 0 and no disturbance, ẋ = A x_d + B u equals ẋ_d on the circle."""
-    ctrl = TrackingController(PAPER_K, A, B)
+    ctrl = WithoutObserver(TrackingLaw(PAPER_K, A, B), name="tracking")
     ref = Circle()(3.0)
     ctrl.reset(ref.x)
     u = ctrl.step(3.0, ref.x, ref)

@@ -20,11 +20,12 @@ import json, sys
 import numpy as np
 import imageio_ffmpeg
 from pathlib import Path
-from twir_mj.render import VideoOptions, render_frames, select_backend, write_video, _with_duration
+from twir_mj.render import VideoOptions, render_frames, select_backend, write_video
+from twir_mj.scenario import shortened
 from twir_mj.scenario import load_scenario
 from twir_mj.sim import simulate
 
-scenario = _with_duration(load_scenario(sys.argv[1]), 1.0)
+scenario = shortened(load_scenario(sys.argv[1]), 1.0)
 result = simulate(scenario, "analytic")
 opts = VideoOptions(width=160, height=120, fps=10, quality="fast")
 log, params = result.arrays(), scenario.plant.params()

@@ -1,9 +1,8 @@
 """Baseline controllers to compare with the paper's observer-based laws (issue 5).
 
-Same interface as `control.StateFeedback`: `reset(x0)`, `step(t, x, ref) -> u` [N·m], attribute
-`d_hat` (zeros without an observer), and `note_applied(u)` so that the closed loop can tell the
-controller the torque actually applied (after saturation or latency), which is what an observer
-must integrate. Every controller is built from the *nominal* parameters only. No MuJoCo import.
+Each is a *law* (`control.Law`: `reset(x0)`, `command(t, x, ref) -> u` [N·m]), composed into a
+controller by `control.WithoutObserver` or `control.WithObserver` (pd_cascade_dob), exactly like
+the paper's own laws. Every law is built from the *nominal* parameters only. No MuJoCo import.
 
 - `HinfRelin`: the comparator of the paper's ref. [20]. At every control period (or every
   `relinearize_every` periods) the nonlinear model f(x, u) (model.dynamics) is linearised at the
@@ -16,23 +15,22 @@ must integrate. Every controller is built from the *nominal* parameters only. No
   R_eff = diag(R, −γ² I). The gain is K = R⁻¹ BᵀP and u = −K (x − x_d). The disturbance enters
   through the input channel (B_w = B), so P is the LQR Riccati solution for the input weight
   R_γ = (R⁻¹ − γ⁻² I)⁻¹: it needs γ² > λ_max(R), and K becomes the LQR gain as γ → ∞. Its compute time per step is
-  recorded (`compute_times`).
+  measured by the closed loop (summary.json's compute_per_step_mean_s).
 - `PDCascade`: in the style of refs. [3, 12, 13]: an outer PD loop on position/velocity gives a
   pitch setpoint (limited to ±theta_ref_limit), an inner PD loop on pitch gives the common wheel
   torque, and a PD loop on heading gives the differential torque. Optionally with the compound
-  disturbance observer of §3.2 (`pd_cascade_dob`): u = u_PD − d̂.
+  disturbance observer of §3.2 (`pd_cascade_dob`, `control.WithObserver`): u = u_PD − d̂.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from twir_mj.control import CompoundDisturbanceObserver, RefSample
+from twir_mj.control import RefSample
 from twir_mj.model import numeric_jacobian
 from twir_mj.params import PAPER, Params
 from twir_mj.state import NU, NX, S, U
@@ -87,36 +85,7 @@ def hinf_gain(A: Matrix, B: Matrix, Q: Matrix, R: Matrix, gamma: float, *, metho
     return np.linalg.solve(R, B.T @ P)
 
 
-class _Base:
-    """Bookkeeping shared by the baselines: observer, last applied torque, compute time."""
-
-    def __init__(self, observer: CompoundDisturbanceObserver | None, name: str) -> None:
-        self.observer = observer
-        self.name = name
-        self.d_hat = np.zeros(NU)
-        self._u = np.zeros(NU)  # torque applied over the last period (what the observer integrates)
-        self._first = True
-        self.compute_times: list[float] = []
-
-    def reset(self, x0: Vector) -> None:
-        self._u = np.zeros(NU)
-        self._first = True
-        self.d_hat = np.zeros(NU)
-        self.compute_times = []
-        if self.observer is not None:
-            self.observer.reset(x0)
-
-    def note_applied(self, u_applied: Vector) -> None:
-        """The torque actually held over the coming period (after saturation / latency)."""
-        self._u = np.array(u_applied, dtype=float)
-
-    def _observe(self, x: Vector) -> None:
-        if self.observer is not None and not self._first:
-            self.d_hat = self.observer.update(x, self._u)
-        self._first = False
-
-
-class HinfRelin(_Base):
+class HinfRelin:
     """H∞ state feedback, re-linearised at every control period (ref. [20]); u = −K(x̄)(x − x_d).
 
     The operating point is (x̄, ū) = (sensed state, 0): f is affine in u, f = f₀(x) + B(θ)u, and
@@ -134,9 +103,7 @@ class HinfRelin(_Base):
         nominal: Params = PAPER,
         *,
         relinearize_every: int = 1,
-        name: str = "hinf_relin",
     ) -> None:
-        super().__init__(None, name)
         if relinearize_every < 1:
             raise ValueError("relinearize_every must be ≥ 1")
         self.Q = np.asarray(Q, float)
@@ -150,13 +117,12 @@ class HinfRelin(_Base):
         self._k = 0
 
     def reset(self, x0: Vector) -> None:
-        super().reset(x0)
+        """Back to the gain at x_e = 0, no failures counted."""
         self.K = self.K0.copy()
         self.riccati_failures = 0
         self._k = 0
 
-    def step(self, t: float, x: Vector, ref: RefSample) -> Vector:
-        start = time.perf_counter()
+    def command(self, t: float, x: Vector, ref: RefSample) -> Vector:
         if self._k % self.relinearize_every == 0:
             A, B = numeric_jacobian(self.nominal, x, np.zeros(NU))
             try:
@@ -164,10 +130,7 @@ class HinfRelin(_Base):
             except (np.linalg.LinAlgError, ValueError):
                 self.riccati_failures += 1
         self._k += 1
-        self._first = False
-        self._u = -self.K @ (x - ref.x)
-        self.compute_times.append(time.perf_counter() - start)
-        return self._u
+        return -self.K @ (x - ref.x)
 
 
 @dataclass(frozen=True, slots=True)
@@ -189,21 +152,21 @@ class PDGains:
     theta_ref_limit: float = 0.25
 
 
-class PDCascade(_Base):
+class PDCascade:
     """PD cascade: θ_ref = sat(kp_x (x_d − x) + kd_x (ẋ_d − ẋ)),
     τ_common = kp_θ (θ − θ_ref) + kd_θ θ̇, τ_diff = kp_ψ (ψ_d − ψ) + kd_ψ (ψ̇_d − ψ̇),
-    τ_L = τ_common − τ_diff, τ_R = τ_common + τ_diff, minus d̂ with the observer.
+    τ_L = τ_common − τ_diff, τ_R = τ_common + τ_diff (minus d̂ within control.WithObserver).
 
     Signs (DESIGN.md): a forward tilt θ > 0 is caught by a positive (forward) wheel torque; to
     move forward the body must first tilt forward, so the outer loop asks for θ_ref > 0 when
     x < x_d; ψ̈ grows with τ_R − τ_L.
     """
 
-    def __init__(
-        self, gains: PDGains = PDGains(), observer: CompoundDisturbanceObserver | None = None, name: str = "pd_cascade"
-    ) -> None:
-        super().__init__(observer, name)
+    def __init__(self, gains: PDGains = PDGains()) -> None:
         self.gains = gains
+
+    def reset(self, x0: Vector) -> None:
+        """Stateless."""
 
     def equivalent_gain(self) -> Matrix:
         """The 2×6 gain K with u = −K(x − x_d) when the pitch setpoint is not limited."""
@@ -216,8 +179,7 @@ class PDCascade(_Base):
         K[U.LEFT, S.DPSI], K[U.RIGHT, S.DPSI] = -g.kd_psi, g.kd_psi
         return K
 
-    def step(self, t: float, x: Vector, ref: RefSample) -> Vector:
-        self._observe(x)
+    def command(self, t: float, x: Vector, ref: RefSample) -> Vector:
         g = self.gains
         e = x - ref.x
         theta_ref = np.clip(-(g.kp_x * e[S.X] + g.kd_x * e[S.DX]), -g.theta_ref_limit, g.theta_ref_limit)
@@ -225,6 +187,5 @@ class PDCascade(_Base):
         diff = -(g.kp_psi * e[S.PSI] + g.kd_psi * e[S.DPSI])
         u = np.empty(NU)
         u[U.LEFT], u[U.RIGHT] = common - diff, common + diff
-        self._u = u - self.d_hat
-        return self._u
+        return u
 

@@ -12,15 +12,11 @@ others get their defaults, except that the lqr/tracking family inherits the scen
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 from typing import Any, Sequence
 
-
-from twir_mj import cli
-from twir_mj.control import CONTROLLER_KINDS
-from twir_mj.plants import PLANTS
-from twir_mj.scenario import ControllerSpec, Scenario, load_scenario
+from twir_mj.controller_specs import controller_spec
+from twir_mj.scenario import Scenario, with_changes
 from twir_mj.sim import SimResult, simulate
 from twir_mj.state import S
 
@@ -31,14 +27,14 @@ COMPARE_PNG = "compare.png"
 _GAIN_KINDS = ("lqr", "lqr_dob", "tracking", "tracking_dob")
 
 
-def controller_for(scenario: Scenario, kind: str) -> ControllerSpec:
+def controller_for(scenario: Scenario, kind: str) -> Any:
     """The controller spec `kind` gets in this comparison (see the module docstring)."""
     own = scenario.controller
     if kind == own.kind:
         return own
     if kind in _GAIN_KINDS and own.kind in _GAIN_KINDS and "gain" in own.model_fields_set:
-        return ControllerSpec(kind=kind, gain=own.gain)
-    return ControllerSpec(kind=kind)
+        return controller_spec(kind=kind, gain=own.gain)
+    return controller_spec(kind=kind)
 
 
 def metrics_of(result: SimResult) -> dict[str, Any]:
@@ -57,7 +53,7 @@ def compare(scenario: Scenario, kinds: Sequence[str], plant: str = "mujoco") -> 
     metrics: dict[str, dict] = {}
     results: dict[str, SimResult] = {}
     for kind in kinds:
-        sc = scenario.model_copy(update={"controller": controller_for(scenario, kind)})
+        sc = with_changes(scenario, f"{scenario.name} with controller {kind}", controller=controller_for(scenario, kind))
         results[kind] = simulate(sc, plant)
         metrics[kind] = metrics_of(results[kind])
     return metrics, results
@@ -109,44 +105,3 @@ def plot_compare(results: dict[str, SimResult], path: Path) -> None:
     for ax in axes:
         ax.grid(True, alpha=0.3)
     write_atomic(path, lambda fh: fig.savefig(fh, format="png"), ".png")
-
-
-def _parse_kinds(text: str) -> list[str]:
-    kinds = [k.strip() for k in text.split(",") if k.strip()]
-    bad = [k for k in kinds if k not in CONTROLLER_KINDS]
-    if not kinds or bad:
-        raise cli.UsageError(
-            f"--controllers: expected a comma-separated list of {', '.join(CONTROLLER_KINDS)} (got {text!r})"
-        )
-    if len(set(kinds)) != len(kinds):
-        raise cli.UsageError(f"--controllers: each controller once (got {text!r})")
-    return kinds
-
-
-def _cmd_compare(args: argparse.Namespace) -> int:
-    from twir_mj.outputs import write_json
-
-    kinds = _parse_kinds(args.controllers)
-    scenario = load_scenario(args.scenario)
-    metrics, results = compare(scenario, kinds, args.plant)
-    print(f"{scenario.name} on {args.plant}")
-    print(table(metrics))
-    if args.out:
-        out = Path(args.out)
-        write_json(out / COMPARE_JSON, metrics)
-        plot_compare(results, out / COMPARE_PNG)
-        print(f"→ {out / COMPARE_JSON}, {out / COMPARE_PNG}")
-    return cli.EXIT_OK
-
-
-def _add_compare(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("compare", help="run one scenario with several controllers; table, compare.json, plots")
-    p.add_argument("scenario", help="scenario YAML file")
-    p.add_argument("--controllers", required=True, help=f"comma-separated, of: {', '.join(CONTROLLER_KINDS)}")
-    p.add_argument("--out", help="output directory for compare.json and compare.png")
-    p.add_argument("--plant", choices=PLANTS, default="mujoco", help="plant to simulate (default: mujoco)")
-    p.set_defaults(func=_cmd_compare)
-
-
-if _add_compare not in cli.COMMANDS:
-    cli.COMMANDS.append(_add_compare)

@@ -1,8 +1,12 @@
 """The paper's controllers: compound disturbance observer (§3.2), state feedback (31), tracking (39).
 
-Controllers are small objects with `reset(x0)` and `step(t, x, ref) -> u`; they see only the
-sensed state, the reference and the *nominal* linear model (A, B) they were built with, never the
-plant's (possibly perturbed) parameters. This module does not import MuJoCo.
+A controller is a *law* (the torque a feedback rule asks for: `StateFeedbackLaw` of eq. 31,
+`TrackingLaw` of eq. 33/39, the baselines of `twir_mj.baselines`) composed with the disturbance
+compensation: `WithObserver(law, observer)` subtracts the compound observer's estimate d̂ (§3.2)
+in one place, `WithoutObserver(law)` applies the law as it is. Both have `reset(x0)`,
+`step(t, x, ref) -> u` and `note_applied(u)`. A controller sees only the sensed state, the
+reference and the *nominal* linear model (A, B) it was built with, never the plant's (possibly
+perturbed) parameters. This module does not import MuJoCo.
 
 Timing convention (one control period T_s, zero-order hold): at t_k the controller reads x_k,
 updates the observer with the torque it actually applied over [t_{k−1}, t_k), and returns the
@@ -29,10 +33,12 @@ __all__ = [
     "lqr_gain",
     "RefSample",
     "CompoundDisturbanceObserver",
+    "Law",
     "Controller",
-    "StateFeedback",
-    "TrackingController",
-    "CONTROLLER_KINDS",
+    "WithoutObserver",
+    "WithObserver",
+    "StateFeedbackLaw",
+    "TrackingLaw",
 ]
 
 Vector = NDArray[np.float64]
@@ -47,7 +53,7 @@ PAPER_K: Matrix = np.array(
 """The printed LQR gain of eq. (45), u = −K x."""
 
 PAPER_QC: Matrix = np.diag([4.0, 3.0, 20.0, 3.5, 0.001, 0.9])
-"""The state weight Q_c stated in §4 (it does *not* give eq. 45; see docs/gain.md)."""
+"""The state weight Q_c stated in §4 (it does *not* give eq. 45; see docs/paper_notes.md)."""
 
 PAPER_RC: Matrix = np.eye(NU)
 """The input weight R_c stated in §4."""
@@ -106,81 +112,121 @@ class CompoundDisturbanceObserver:
         return self.d_hat
 
 
+class Law(Protocol):
+    """A feedback rule: the torque it asks for, before any disturbance compensation."""
+
+    def reset(self, x0: Vector) -> None:
+        """Forget the past (called at t_0 with the first sensed state x0 (6,))."""
+
+    def command(self, t: float, x: Vector, ref: RefSample) -> Vector:
+        """Torque [τ_L, τ_R] [N·m], shape (2,), from sensed state x (6,) at time t [s]."""
+        ...
+
+
 class Controller(Protocol):
-    """Interface of every controller in the testbed."""
+    """Interface of every controller in the testbed (what the closed loop calls)."""
 
     name: str
-    d_hat: Vector  # the observer's current estimate, zeros without an observer
+    d_hat: Vector  # the observer's current estimate [N·m] (2,), zeros without an observer
 
-    def reset(self, x0: Vector) -> None: ...
+    def reset(self, x0: Vector) -> None:
+        """Forget the past; x0 (6,) is the first sensed state."""
 
     def step(self, t: float, x: Vector, ref: RefSample) -> Vector:
         """Torque [τ_L, τ_R] [N·m] to hold over the next period, from sensed state x (6,)."""
         ...
 
+    def note_applied(self, u_applied: Vector) -> None:
+        """The torque the motors actually hold over the coming period (after latency, limits)."""
 
-class StateFeedback:
-    """u = −K (x − x_d) − d̂ (eq. 31, with a setpoint x_d; plain LQR when observer is None).
 
-    For a setpoint with x_d in the equilibrium set [*, 0, *, 0, 0, 0], −K(x − x_d) is eq. (31)
-    in shifted coordinates. On a moving reference this is the paper's "state feedback law"
-    that case 4 compares with the tracking law.
+class WithoutObserver:
+    """A law applied as it is: u = law(t, x, ref); d̂ stays zero."""
+
+    def __init__(self, law: Law, name: str) -> None:
+        self.law = law
+        self.name = name
+        self.observer: CompoundDisturbanceObserver | None = None
+        self.d_hat = np.zeros(NU)
+
+    def reset(self, x0: Vector) -> None:
+        self.law.reset(x0)
+
+    def step(self, t: float, x: Vector, ref: RefSample) -> Vector:
+        return self.law.command(t, x, ref)
+
+    def note_applied(self, u_applied: Vector) -> None:
+        """Nothing to integrate without an observer."""
+
+
+class WithObserver:
+    """A law with the compound disturbance observer's compensation: u = law(t, x, ref) − d̂ (eq. 31, 39).
+
+    At t_k (k ≥ 1) the observer is updated with the sensed x_k and the torque applied over
+    [t_{k−1}, t_k) (the command, or what `note_applied` reported the motors held), giving d̂_k;
+    at t_0, d̂_0 = 0 (step 1 of the paper's algorithm).
     """
 
-    def __init__(self, K: Matrix, observer: CompoundDisturbanceObserver | None = None, name: str = "lqr") -> None:
-        self.K = np.asarray(K, dtype=float)
+    def __init__(self, law: Law, observer: CompoundDisturbanceObserver, name: str) -> None:
+        self.law = law
         self.observer = observer
         self.name = name
         self.d_hat = np.zeros(NU)
-        self._u = np.zeros(NU)
+        self._u = np.zeros(NU)  # torque applied over the last period [N·m]
         self._first = True
 
     def reset(self, x0: Vector) -> None:
         """Forget the past: no torque applied yet, observer at d̂_0 = 0, z_0 = x0."""
+        self.law.reset(x0)
         self._u = np.zeros(NU)
         self._first = True
         self.d_hat = np.zeros(NU)
-        if self.observer is not None:
-            self.observer.reset(x0)
+        self.observer.reset(x0)
 
     def note_applied(self, u_applied: Vector) -> None:
-        """The torque actually held over the coming period, when the actuator changed the command
-        (saturation, latency): the observer must integrate what was applied, not what was asked."""
+        """The torque actually held over the coming period: what the observer must integrate."""
         self._u = np.array(u_applied, dtype=float)
 
-    def _feedforward(self, ref: RefSample) -> Vector:
-        """Feedforward torque [N·m] subtracted from the feedback; none for the setpoint law."""
-        return np.zeros(NU)
-
     def step(self, t: float, x: Vector, ref: RefSample) -> Vector:
-        if self.observer is not None and not self._first:
+        if not self._first:
             self.d_hat = self.observer.update(x, self._u)
         self._first = False
-        self._u = -self.K @ (x - ref.x) - self._feedforward(ref) - self.d_hat
+        self._u = self.law.command(t, x, ref) - self.d_hat
         return self._u
 
 
-class TrackingController(StateFeedback):
-    """Tracking law (39): u = −K e − (BᵀB)⁻¹Bᵀ(A x_d − ẋ_d) − d̂, with e = x − x_d.
+class StateFeedbackLaw:
+    """u = −K (x − x_d) (eq. 31 without d̂; with a setpoint x_d, eq. 31 in shifted coordinates).
 
-    Without an observer it is eq. (33). A, B are the nominal model the feedforward is built on.
+    For x_d in the equilibrium set [*, 0, *, 0, 0, 0] this is the LQR law; on a moving reference
+    it is the paper's "state feedback law" that case 4 compares with the tracking law.
     """
 
-    def __init__(
-        self,
-        K: Matrix,
-        A: Matrix,
-        B: Matrix,
-        observer: CompoundDisturbanceObserver | None = None,
-        name: str = "tracking",
-    ) -> None:
-        super().__init__(K, observer, name)
-        self.A = np.asarray(A, dtype=float)
-        self._pinv_b = np.linalg.solve(B.T @ B, B.T)  # (BᵀB)⁻¹Bᵀ, 2×6
+    def __init__(self, K: Matrix) -> None:
+        self.K = np.asarray(K, dtype=float)
 
-    def _feedforward(self, ref: RefSample) -> Vector:
+    def reset(self, x0: Vector) -> None:
+        """Stateless."""
+
+    def command(self, t: float, x: Vector, ref: RefSample) -> Vector:
+        return -self.K @ (x - ref.x)
+
+
+class TrackingLaw(StateFeedbackLaw):
+    """Tracking law (33): u = −K e − (BᵀB)⁻¹Bᵀ(A x_d − ẋ_d), e = x − x_d; with d̂ it is eq. (39).
+
+    A, B are the nominal model the feedforward is built on.
+    """
+
+    def __init__(self, K: Matrix, A: Matrix, B: Matrix) -> None:
+        super().__init__(K)
+        self.A = np.asarray(A, dtype=float)
+        self.B = np.asarray(B, dtype=float)
+        self._pinv_b = np.linalg.solve(self.B.T @ self.B, self.B.T)  # (BᵀB)⁻¹Bᵀ, 2×6
+
+    def feedforward(self, ref: RefSample) -> Vector:
+        """(BᵀB)⁻¹Bᵀ(A x_d − ẋ_d) [N·m], subtracted from the feedback."""
         return self._pinv_b @ (self.A @ ref.x - ref.dx)
 
-
-CONTROLLER_KINDS = ("lqr", "lqr_dob", "tracking", "tracking_dob", "hinf_relin", "pd_cascade", "pd_cascade_dob")
-"""Controller names, the same in YAML and on the command line."""
+    def command(self, t: float, x: Vector, ref: RefSample) -> Vector:
+        return -self.K @ (x - ref.x) - self.feedforward(ref)

@@ -13,11 +13,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from twir_mj.params import PAPER, Params
+from twir_mj.params import DEFAULT_FRICTION, PAPER, Params
+from twir_mj.resources import models_dir
 
 __all__ = ["MODELS_DIR", "SCENE_XML", "ROBOT_XML", "Names", "NAMES", "build_spec", "build_model", "DEFAULT_FRICTION"]
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+MODELS_DIR = models_dir()
 SCENE_XML = MODELS_DIR / "scene.xml"
 ROBOT_XML = MODELS_DIR / "twir.xml"
 
@@ -25,8 +26,6 @@ ROBOT_XML = MODELS_DIR / "twir.xml"
 _TYRE_HALF_WIDTH_PER_RADIUS = 0.25
 _CHASSIS_HALF_DEPTH = 0.03  # [m]
 
-DEFAULT_FRICTION = 20.0
-"""Sliding friction coefficient of wheel–floor contact: high, as the paper assumes no slip (see twir.xml)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,7 +11,11 @@ from dataclasses import dataclass, fields, replace
 from types import MappingProxyType
 from typing import Mapping
 
-__all__ = ["Params", "Perturbation", "PAPER", "PERTURBATIONS", "perturbed"]
+__all__ = ["Params", "Perturbation", "PAPER", "PERTURBATIONS", "perturbed", "DEFAULT_FRICTION"]
+
+DEFAULT_FRICTION = 20.0
+"""Sliding friction coefficient of wheel–floor contact (MuJoCo plant): high, as the paper assumes
+no slip (models/twir.xml and docs/paper_notes.md say why 20)."""
 
 
 @dataclass(frozen=True, slots=True)

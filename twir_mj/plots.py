@@ -11,7 +11,6 @@ PNG files written in DIR (Matplotlib, Agg backend, each file written atomically)
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 from typing import Mapping
@@ -19,7 +18,7 @@ from typing import Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj import cli
+from twir_mj.errors import UsageError
 from twir_mj.state import S
 
 __all__ = ["plot_run", "save_figure", "new_figure", "reference_path_xy", "is_trajectory", "PLOT_FILES", "DPI", "ZOOM_S"]
@@ -154,52 +153,19 @@ def load_run(directory: Path) -> tuple[dict[str, Array], dict]:
     log_path, summary_path = directory / "log.npz", directory / "summary.json"
     for p in (log_path, summary_path):
         if not p.is_file():
-            raise cli.UsageError(f"{p}: expected the output of `twir run` (file missing)")
+            raise UsageError(f"{p}: expected the output of `twir run` (file missing)")
     try:
         log = read_log(log_path)
     except Exception as exc:  # noqa: BLE001 - any unreadable archive is bad input
-        raise cli.UsageError(f"{log_path}: expected a readable log.npz ({type(exc).__name__})") from None
+        raise UsageError(f"{log_path}: expected a readable log.npz ({type(exc).__name__})") from None
     try:
         summary = json.loads(summary_path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        raise cli.UsageError(f"{summary_path}: expected valid JSON") from None
+        raise UsageError(f"{summary_path}: expected valid JSON") from None
     needed = ("t", "x", "x_ref", "dx_ref", "u", "d_true", "d_hat", "pos_xy")
     missing = [k for k in needed if k not in log]
     if missing:
-        raise cli.UsageError(f"{log_path}: expected arrays {', '.join(needed)} (missing {', '.join(missing)})")
+        raise UsageError(f"{log_path}: expected arrays {', '.join(needed)} (missing {', '.join(missing)})")
     if len(log["t"]) < 2:
-        raise cli.UsageError(f"{log_path}: t: expected at least 2 rows")
+        raise UsageError(f"{log_path}: t: expected at least 2 rows")
     return log, summary
-
-
-def _cmd_plot(args: argparse.Namespace) -> int:
-    log, summary = load_run(Path(args.dir))
-    for p in plot_run(log, summary, Path(args.dir)):
-        print(p)
-    return cli.EXIT_OK
-
-
-def _add_plot_command(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("plot", help="plot an existing run (DIR/log.npz + summary.json) into DIR/*.png")
-    p.add_argument("dir", help="output directory of `twir run`")
-    p.set_defaults(func=_cmd_plot)
-
-
-class PlotsHook(cli.RunHook):
-    """`twir run ... --plots`: the PNGs of plot_run beside the log."""
-
-    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("--plots", action="store_true", help="also write DIR/*.png plots")
-
-    def wanted(self, args: argparse.Namespace) -> bool:
-        return bool(getattr(args, "plots", False))
-
-    def run(self, args: argparse.Namespace, result, out: Path) -> None:
-        from twir_mj.metrics import summarize
-
-        paths = plot_run(result.arrays(), summarize(result), out)
-        print(f"  plots: {', '.join(p.name for p in paths)}")
-
-
-cli.COMMANDS.append(_add_plot_command)
-cli.RUN_HOOKS.append(PlotsHook())

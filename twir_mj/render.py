@@ -20,7 +20,6 @@ small text overlay (time, θ, ψ, d̂) drawn with a built-in 3×5 bitmap font.
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import subprocess
@@ -33,7 +32,8 @@ from typing import Iterator, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj import cli
+from twir_mj.errors import UsageError
+from twir_mj.progress import progress_bar
 from twir_mj.plots import is_trajectory, reference_path_xy
 from twir_mj.state import S
 
@@ -68,7 +68,7 @@ _PROBE = (
 )
 
 
-class BackendError(cli.UsageError):
+class BackendError(UsageError):
     """No headless OpenGL backend works here (exit 2, one line)."""
 
 
@@ -189,16 +189,16 @@ class VideoOptions:
     def validate(self, camera_names: tuple[str, ...] = (), flag: str = "--") -> None:
         """Raise UsageError naming the option (flag prefix `flag`, e.g. "--video-") on a bad value."""
         if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096):
-            raise cli.UsageError(f"{flag}width/{flag}height: expected 16…4096 pixels (got {self.width}×{self.height})")
+            raise UsageError(f"{flag}width/{flag}height: expected 16…4096 pixels (got {self.width}×{self.height})")
         if self.width % 2 or self.height % 2:
-            raise cli.UsageError(f"{flag}width/{flag}height: expected even numbers for H.264 (got {self.width}×{self.height})")
+            raise UsageError(f"{flag}width/{flag}height: expected even numbers for H.264 (got {self.width}×{self.height})")
         if not (1 <= self.fps <= 240) or not math.isfinite(self.fps):
-            raise cli.UsageError(f"{flag}fps: expected 1…240 frames per second (got {self.fps})")
+            raise UsageError(f"{flag}fps: expected 1…240 frames per second (got {self.fps})")
         if self.quality not in ("high", "fast"):
-            raise cli.UsageError(f"{flag}quality: expected high or fast (got {self.quality!r})")
+            raise UsageError(f"{flag}quality: expected high or fast (got {self.quality!r})")
         names = (FOLLOW_CAMERA, *camera_names)
         if camera_names and self.camera not in names:
-            raise cli.UsageError(f"{flag}camera: expected one of {', '.join(names)} (got {self.camera!r})")
+            raise UsageError(f"{flag}camera: expected one of {', '.join(names)} (got {self.camera!r})")
 
 
 def frame_times(t_end: float, fps: float) -> Array:
@@ -383,7 +383,7 @@ def write_video(path: Path, frames: Iterator[NDArray[np.uint8]], fps: float, siz
 def render_result(result, path: Path, options: VideoOptions, *, label: str = "render") -> int:
     """Render a SimResult (or anything with .arrays() and .scenario) to `path`. Returns frames."""
     scenario = result.scenario
-    update, close = cli.progress_bar(label)
+    update, close = progress_bar(label)
     try:
         frames = render_frames(
             result.arrays(), scenario.plant.params(), options=options, friction=scenario.plant.friction, progress=update
@@ -393,102 +393,11 @@ def render_result(result, path: Path, options: VideoOptions, *, label: str = "re
         close()
 
 
-# --------------------------------------------------------------------------------------------
-# CLI
-
-
-def _add_video_options(p: argparse.ArgumentParser, prefix: str = "") -> None:
-    p.add_argument(f"--{prefix}camera", default=FOLLOW_CAMERA, help="camera: follow (default), track or side")
-    p.add_argument(f"--{prefix}width", type=int, default=640, help="frame width [px] (default 640)")
-    p.add_argument(f"--{prefix}height", type=int, default=480, help="frame height [px] (default 480)")
-    p.add_argument(f"--{prefix}fps", type=float, default=30.0, help="frames per second (default 30)")
-    p.add_argument(f"--{prefix}quality", choices=("high", "fast"), default="high", help="fast: no shadows/MSAA")
-
-
-def _options(args: argparse.Namespace, prefix: str = "") -> VideoOptions:
-    g = lambda k: getattr(args, prefix + k)  # noqa: E731
-    return VideoOptions(camera=g("camera"), width=g("width"), height=g("height"), fps=g("fps"), quality=g("quality"))
-
-
-def _with_duration(scenario, duration: float | None):
-    if duration is None:
-        return scenario
-    if not (duration > 0 and math.isfinite(duration)):
-        raise cli.UsageError(f"--duration: expected a positive number of seconds (got {duration})")
-    duration = min(duration, scenario.duration)
-    n = round(duration / scenario.control_period)
-    if n < 1 or abs(n * scenario.control_period - duration) > 1e-9 * max(1.0, duration):
-        raise cli.UsageError(f"--duration: expected a whole number of control periods (got {duration})")
-    return scenario.model_copy(update={"duration": duration})
-
-
-def _cmd_render(args: argparse.Namespace) -> int:
-    from twir_mj.scenario import load_scenario
-    from twir_mj.sim import simulate
-
-    out = Path(args.output)
-    if out.suffix.lower() != ".mp4":
-        raise cli.UsageError(f"-o: expected a .mp4 file name (got {args.output!r})")
-    options = _options(args)
-    options.validate()
+def check_video(options: VideoOptions, flag: str = "--") -> None:
+    """Raise UsageError before any run if `options` cannot be rendered: a bad value, an unknown
+    camera of models/twir.xml, or no working GL backend (the flags are named with prefix `flag`)."""
     from twir_mj.mjcf import build_model
 
-    options.validate(_camera_names(build_model()))
-    scenario = _with_duration(load_scenario(args.scenario), args.duration)
+    options.validate(flag=flag)
+    options.validate(_camera_names(build_model()), flag=flag)
     select_backend()
-    update, close = cli.progress_bar(f"{scenario.name} [{args.plant}]")
-    try:
-        result = simulate(scenario, args.plant, progress=update)
-    finally:
-        close()
-    import time
-
-    start = time.perf_counter()
-    n = render_result(result, out, options, label=f"render {out.name}")
-    wall = time.perf_counter() - start
-    print(
-        f"{out}: {n} frames {options.width}×{options.height} at {options.fps:g} fps "
-        f"({result.status}, {result.t_end:.2f} s simulated), rendered in {wall:.1f} s "
-        f"({n / max(wall, 1e-9):.1f} frames/s, backend {select_backend()}), {out.stat().st_size / 1e6:.2f} MB"
-    )
-    return cli.EXIT_OK
-
-
-def _add_render_command(sub: argparse._SubParsersAction) -> None:
-    from twir_mj.plants import PLANTS
-
-    p = sub.add_parser("render", help="run a scenario and render it off-screen to an mp4 video")
-    p.add_argument("scenario", help="scenario YAML file")
-    p.add_argument("-o", "--output", required=True, help="output video file (.mp4)")
-    p.add_argument("--plant", choices=PLANTS, default="mujoco", help="plant to simulate (default: mujoco)")
-    p.add_argument("--duration", type=float, default=None, help="render only the first SECONDS of the run")
-    _add_video_options(p)
-    p.set_defaults(func=_cmd_render)
-
-
-class VideoHook(cli.RunHook):
-    """`twir run ... --video`: DIR/video.mp4 beside the log."""
-
-    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        g = parser.add_argument_group("video (--video)")
-        g.add_argument("--video", action="store_true", help="also render DIR/video.mp4")
-        _add_video_options(g, prefix="video-")
-
-    def wanted(self, args: argparse.Namespace) -> bool:
-        return bool(getattr(args, "video", False))
-
-    def check(self, args: argparse.Namespace) -> None:
-        from twir_mj.mjcf import build_model
-
-        options = _options(args, "video_")
-        options.validate(flag="--video-")
-        options.validate(_camera_names(build_model()), flag="--video-")  # the cameras of models/twir.xml
-        select_backend()
-
-    def run(self, args: argparse.Namespace, result: object, out: Path) -> None:
-        n = render_result(result, out / "video.mp4", _options(args, "video_"), label="video")
-        print(f"  video: {out / 'video.mp4'} ({n} frames)")
-
-
-cli.COMMANDS.append(_add_render_command)
-cli.RUN_HOOKS.append(VideoHook())

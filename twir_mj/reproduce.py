@@ -23,7 +23,6 @@ Criteria (each claim's test, in one place; the report prints them):
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import time
@@ -34,13 +33,13 @@ from typing import Any
 import numpy as np
 import yaml
 
-from twir_mj import cli
+from twir_mj.errors import UsageError
+from twir_mj.resources import scenarios_dir
 from twir_mj.state import S
 
 __all__ = ["reproduce", "evaluate_claims", "gain_finding", "Claim", "SCENARIO_GLOB", "ALT_Q"]
 
-ROOT = Path(__file__).resolve().parent.parent
-SCENARIO_DIR = ROOT / "scenarios"
+SCENARIO_DIR = scenarios_dir()
 SCENARIO_GLOB = "paper_case*.yaml"
 COMPARATOR_KIND = "hinf_relin"
 
@@ -88,7 +87,7 @@ def _scenarios(comparator: bool = True) -> tuple[list[Any], list[str]]:
     scenarios, notes = [], []
     files = sorted(SCENARIO_DIR.glob(SCENARIO_GLOB))
     if not files:
-        raise cli.UsageError(f"{SCENARIO_DIR}: expected {SCENARIO_GLOB} scenario files (none found)")
+        raise UsageError(f"{SCENARIO_DIR}: expected {SCENARIO_GLOB} scenario files (none found)")
     for f in files:
         try:
             scenarios.append(load_scenario(f))
@@ -572,45 +571,3 @@ def _jsonable(v):
     if isinstance(v, float) and not math.isfinite(v):
         return None
     return v
-
-
-def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from twir_mj.plants import PLANTS
-
-    plants = [args.plant] if args.plant else list(PLANTS)
-    import sys
-
-    from tqdm import tqdm
-
-    bar = tqdm(total=None, desc="reproduce", unit="run", disable=not sys.stderr.isatty(), leave=False)
-    try:
-        if args.jobs < 1:
-            raise cli.UsageError(f"--jobs: expected a positive number of processes (got {args.jobs})")
-        res = reproduce(
-            Path(args.out), plants, jobs=args.jobs, comparator=not args.no_comparator,
-            progress=lambda n, p: (bar.set_postfix_str(f"{n} [{p}]"), bar.update(1)),
-        )
-    finally:
-        bar.close()
-    for c in res["claims"]:
-        verdict = ", ".join(f"{p}: {'yes' if h else ('n/a' if h is None else 'NO')}" for p, (_, h) in c.results.items())
-        print(f"{c.key:36s} {verdict}")
-    for n in res["notes"]:
-        print(f"note: {n}")
-    print(f"report: {Path(args.out) / 'report.md'}")
-    return cli.EXIT_OK
-
-
-def _add_reproduce_command(sub: argparse._SubParsersAction) -> None:
-    from twir_mj.plants import PLANTS
-
-    p = sub.add_parser("reproduce", help="run the paper's cases, write Figures 2–6 analogues and report.md")
-    p.add_argument("--out", default="reproduction", help="output directory (default: reproduction)")
-    p.add_argument("--plant", choices=PLANTS, default=None, help="only this plant (default: all)")
-    p.add_argument("--jobs", type=int, default=max(1, min(4, os.cpu_count() or 1)),
-                   help="runs at a time, in worker processes (default: CPU count, at most 4)")
-    p.add_argument("--no-comparator", action="store_true", help="leave out the ref. [20] comparator (hinf_relin, slow)")
-    p.set_defaults(func=_cmd_reproduce)
-
-
-cli.COMMANDS.append(_add_reproduce_command)

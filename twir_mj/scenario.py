@@ -8,6 +8,7 @@ control period and the seed. Unknown keys are errors. See README.md ("Scenario f
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
@@ -15,26 +16,17 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from twir_mj import control, disturbances, references
-from twir_mj.mjcf import DEFAULT_FRICTION
-from twir_mj.model import linear_ab
-from twir_mj.params import PAPER, PERTURBATIONS, Params, perturbed
-from twir_mj.state import NU, NX
+from twir_mj import disturbances, references
+from twir_mj.controller_specs import CONTROLLER_KINDS, KIND_OPTIONS, ControllerSpec, build_controller
+from twir_mj.errors import ScenarioError
+from twir_mj.params import DEFAULT_FRICTION, PERTURBATIONS, Params, perturbed
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "build_controller"]
+__all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "build_controller", "with_changes", "shortened"]
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Pair = tuple[Finite, Finite]
-
-
-class ScenarioError(ValueError):
-    """A scenario that cannot be used: names the file, the key and what was expected."""
-
-    def __init__(self, source: str, key: str, expected: str) -> None:
-        self.source, self.key, self.expected = source, key, expected
-        super().__init__(f"{source}: {key}: {expected}")
 
 
 class _Strict(BaseModel):
@@ -92,80 +84,6 @@ class CircleSpec(_Strict):
 
     def build(self) -> references.Reference:
         return references.Circle(self.speed, self.yaw_rate, self.psi0, self.x0)
-
-
-class LqrWeights(_Strict):
-    """Diagonals of Q_c (6, state) and R_c (2, input) of eq. (40)."""
-
-    Q: tuple[Finite, Finite, Finite, Finite, Finite, Finite]
-    R: Pair
-
-
-class LqrGainSpec(_Strict):
-    lqr: LqrWeights
-
-
-class ExplicitGainSpec(_Strict):
-    K: tuple[tuple[Finite, Finite, Finite, Finite, Finite, Finite], tuple[Finite, Finite, Finite, Finite, Finite, Finite]]
-
-
-GainSpec = Union[Literal["paper_eq45"], LqrGainSpec, ExplicitGainSpec]
-
-
-Six = tuple[Finite, Finite, Finite, Finite, Finite, Finite]
-
-_CONTROLLER_OPTIONS: dict[str, tuple[str, ...]] = {
-    "lqr": ("gain",),
-    "lqr_dob": ("gain",),
-    "tracking": ("gain",),
-    "tracking_dob": ("gain",),
-    "hinf_relin": ("Q", "R", "gamma", "relinearize_every"),
-    "pd_cascade": ("kp_theta", "kd_theta", "kp_x", "kd_x", "kp_psi", "kd_psi", "theta_ref_limit"),
-    "pd_cascade_dob": ("kp_theta", "kd_theta", "kp_x", "kd_x", "kp_psi", "kd_psi", "theta_ref_limit"),
-}
-"""Options each controller kind accepts in its YAML mapping (besides `kind`)."""
-
-
-class ControllerSpec(_Strict):
-    """The controller and its options; an option of another kind is an error.
-
-    lqr, lqr_dob, tracking, tracking_dob: `gain` (paper_eq45, {lqr: {Q, R}} or {K}).
-    hinf_relin: `Q` (6, diag), `R` (2, diag), `gamma` (attenuation level, γ² > max R),
-    `relinearize_every` (control periods between re-linearisations, default 1).
-    pd_cascade, pd_cascade_dob: the PD gains of baselines.PDGains (SI units).
-    """
-
-    kind: Literal["lqr", "lqr_dob", "tracking", "tracking_dob", "hinf_relin", "pd_cascade", "pd_cascade_dob"]
-    gain: GainSpec = "paper_eq45"
-    Q: Optional[tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat]] = None
-    R: Optional[tuple[PositiveFloat, PositiveFloat]] = None
-    gamma: Optional[PositiveFloat] = None
-    relinearize_every: Optional[Annotated[int, Field(ge=1)]] = None
-    kp_theta: Optional[Finite] = None
-    kd_theta: Optional[Finite] = None
-    kp_x: Optional[Finite] = None
-    kd_x: Optional[Finite] = None
-    kp_psi: Optional[Finite] = None
-    kd_psi: Optional[Finite] = None
-    theta_ref_limit: Optional[PositiveFloat] = None
-
-    @model_validator(mode="after")
-    def _options_of_kind(self) -> "ControllerSpec":
-        allowed = _CONTROLLER_OPTIONS[self.kind]
-        for key in sorted(self.model_fields_set - {"kind"}):
-            if key not in allowed:
-                raise ValueError(
-                    f"{key}: not an option of controller kind {self.kind!r} (its options: {', '.join(allowed)})"
-                )
-        if self.kind == "hinf_relin" and self.gamma is not None:
-            r_max = max(self.R or (1.0, 1.0))
-            if self.gamma**2 <= r_max:
-                raise ValueError(f"gamma: expected gamma² > max(R) = {r_max:g} (got {self.gamma!r})")
-        return self
-
-    def options(self) -> dict[str, Any]:
-        """The options set in the file (besides kind)."""
-        return {k: getattr(self, k) for k in self.model_fields_set - {"kind"}}
 
 
 class SinusoidSpec(_Strict):
@@ -371,16 +289,37 @@ class Scenario(_Strict):
 
 
 def _describe(err: dict[str, Any]) -> tuple[str, str]:
+    """(key, what was expected) of pydantic's first error, in the file's own terms."""
     loc = [p for p in err["loc"] if not str(p).startswith(("function-", "tagged-union"))]
     msg = err["msg"].removeprefix("Value error, ")
     if err["type"] == "missing" and loc and isinstance(loc[-1], int):  # a list too short for a tuple
         msg = f"too few values: expected an item at index {loc.pop()}"
+    if len(loc) >= 2 and loc[0] == "controller" and loc[1] in CONTROLLER_KINDS:
+        kind = str(loc.pop(1))  # the union's tag: the file says it as controller.kind
+        if err["type"] == "extra_forbidden" and len(loc) == 2 and any(loc[1] in o for o in KIND_OPTIONS.values()):
+            own = ", ".join(KIND_OPTIONS[kind]) or "none"
+            return f"controller.{loc[1]}", f"not an option of controller kind {kind!r} (its options: {own})"
     key = ".".join(str(p) for p in loc)
+    if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
+        ctx = err.get("ctx", {})
+        where = f"{key}.kind" if key else "kind"
+        if "tag" not in ctx:
+            return where, "expected a kind (required)"
+        return where, f"expected one of {ctx.get('expected_tags', '').replace(chr(39), '')} (got {_short(ctx['tag'])})"
+    field_msg = re.match(r"(\w+): (.*)", msg)
+    if err["type"] == "value_error" and field_msg:  # a model validator naming the field it rejects
+        return f"{key}.{field_msg[1]}" if key else field_msg[1], field_msg[2]
     if err["type"] == "extra_forbidden":
         msg = "unknown key"
     elif "input" in err and err["type"] != "missing":
-        msg = f"{msg} (got {err['input']!r})"
+        msg = f"{msg} (got {_short(err['input'])})"
     return key or "(top level)", msg
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    """repr(value), cut to `limit` characters: an error line stays one short line."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def parse_scenario(data: Any, source: str = "<scenario>", default_name: str = "scenario") -> Scenario:
@@ -415,42 +354,22 @@ def load_scenario(path: str | Path) -> Scenario:
     return parse_scenario(data, str(path), default_name=path.stem)
 
 
-def resolve_gain(spec: GainSpec, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """The 2×6 gain K: eq. (45) as printed, an explicit K, or LQR from diag(Q), diag(R)."""
-    if spec == "paper_eq45":
-        return control.PAPER_K.copy()
-    if isinstance(spec, ExplicitGainSpec):
-        return np.array(spec.K, dtype=float)
-    assert isinstance(spec, LqrGainSpec)
-    return control.lqr_gain(A, B, np.diag(spec.lqr.Q), np.diag(spec.lqr.R))
+def with_changes(scenario: Scenario, source: str = "<edited scenario>", **updates: Any) -> Scenario:
+    """A copy of `scenario` with top-level keys replaced, validated like a file (ScenarioError).
+
+    Use this instead of `model_copy(update=…)`, which skips validation.
+    """
+    data = scenario.model_dump(mode="python", exclude_unset=True, round_trip=True) | {"name": scenario.name}
+    data |= updates
+    return parse_scenario(data, source, default_name=scenario.name)
 
 
-def build_controller(spec: ControllerSpec, Ts: float, nominal: Params = PAPER) -> control.Controller:
-    """The controller `spec` describes, built on the nominal model (never the plant's parameters)."""
-    A, B = linear_ab(nominal)
-    if spec.kind == "hinf_relin" or spec.kind.startswith("pd_cascade"):
-        return _build_baseline(spec, A, B, Ts, nominal)
-    K = resolve_gain(spec.gain, A, B)
-    if K.shape != (NU, NX):  # pragma: no cover - guaranteed by the schema
-        raise ValueError("gain must be 2×6")
-    observer = control.CompoundDisturbanceObserver(A, B, Ts) if spec.kind.endswith("_dob") else None
-    if spec.kind.startswith("tracking"):
-        return control.TrackingController(K, A, B, observer, name=spec.kind)
-    return control.StateFeedback(K, observer, name=spec.kind)
-
-
-def _build_baseline(spec: ControllerSpec, A: np.ndarray, B: np.ndarray, Ts: float, nominal: Params) -> control.Controller:
-    """hinf_relin, pd_cascade, pd_cascade_dob (twir_mj.baselines), with the file's options."""
-    from twir_mj import baselines  # baselines imports control and model only: no cycle
-
-    if spec.kind == "hinf_relin":
-        Q = np.diag(spec.Q if spec.Q is not None else baselines.DEFAULT_HINF_Q)
-        R = np.diag(spec.R if spec.R is not None else baselines.DEFAULT_HINF_R)
-        gamma = spec.gamma if spec.gamma is not None else baselines.DEFAULT_GAMMA
-        return baselines.HinfRelin(Q, R, gamma, nominal, relinearize_every=spec.relinearize_every or 1, name=spec.kind)
-    defaults = baselines.PDGains()
-    gains = baselines.PDGains(
-        **{f: (getattr(spec, f) if getattr(spec, f) is not None else getattr(defaults, f)) for f in defaults.__slots__}
-    )
-    observer = control.CompoundDisturbanceObserver(A, B, Ts) if spec.kind.endswith("_dob") else None
-    return baselines.PDCascade(gains, observer, name=spec.kind)
+def shortened(scenario: Scenario, duration: float, option: str = "duration") -> Scenario:
+    """The first `duration` [s] of `scenario` (no longer than it); `option` names the flag in errors."""
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise ScenarioError(option, "(value)", f"expected a positive number of seconds (got {duration!r})")
+    duration = min(float(duration), scenario.duration)
+    n = round(duration / scenario.control_period)
+    if n < 1 or abs(n * scenario.control_period - duration) > 1e-9 * max(1.0, duration):
+        raise ScenarioError(option, "(value)", f"expected a whole number of control periods (got {duration!r})")
+    return with_changes(scenario, f"{scenario.name} ({option} {duration:g})", duration=duration)

@@ -1,9 +1,12 @@
-"""The closed loop: plant ↔ controller at T_s with zero-order hold, one logged row per period.
+"""The closed loop: a controller driving an `Environment` at T_s with zero-order hold, one logged
+row per control period.
 
-At each control instant t_k = k T_s (k = 0 … N): sense x_k, evaluate the reference, let the
-controller compute u_k, log the row, check for a fall or divergence, then hold u_k (plus the
-unknown disturbance d(t)) on the plant over [t_k, t_{k+1}). The run ends early, and says so,
-when the robot falls (|θ| > π/2) or the state stops being finite.
+At each control instant t_k = k T_s (k = 0 … N): the environment observes (events, true and
+sensed state, reference, disturbance); a diverged state ends the run; the controller computes
+u_k; the row is logged; a fall or a non-finite torque ends the run; the actuator turns u_k into
+the applied torque, which the controller is told (`note_applied`) and the plant holds over
+[t_k, t_{k+1}). The run ends early, and says so, when the robot falls (|θ| > π/2) or the state
+or the torque stops being finite.
 
 Conditions of the scenario (issue 5), and when they act:
 - input torques d(t) (sinusoid, constant, step, ramp) and pushes (forces on the body): functions
@@ -16,27 +19,25 @@ Conditions of the scenario (issue 5), and when they act:
   command as u and the torque actually applied as u_applied, and the controller is told the
   applied torque (note_applied) so that its observer integrates it.
 - slope: the whole run; payload and friction change: at the first control instant t_k ≥ t.
+Each of these is a part of `twir_mj.conditions`, composed by `twir_mj.env.Environment`.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.plants import AnalyticPlant, Plant, make_plant
-from twir_mj.scenario import Scenario, ScenarioError, build_controller
-from twir_mj.state import NU, NX, S
+from twir_mj.control import Controller
+from twir_mj.env import FALL_PITCH, Environment, Observation
+from twir_mj.plant_api import Plant
+from twir_mj.scenario import Scenario, build_controller
+from twir_mj.state import NU, NX
 
-__all__ = ["SimResult", "simulate", "FALL_PITCH", "Status"]
-
-FALL_PITCH = math.pi / 2
-"""|θ| beyond which the robot has fallen over [rad]."""
+__all__ = ["SimResult", "simulate", "run_loop", "RunLog", "FALL_PITCH", "Status"]
 
 Status = Literal["completed", "fell", "diverged"]
 Array = NDArray[np.float64]
@@ -68,7 +69,7 @@ class SimResult:
         return self.status == "fell"
 
     def arrays(self) -> dict[str, Array]:
-        """The arrays of log.npz (DESIGN.md contract: t, x, x_ref, u, d_true, d_hat, and more)."""
+        """The arrays of log.npz (t, x, x_ref, dx_ref, u, d_true, d_hat, pos_xy, and `logs`)."""
         return {
             "t": self.t,
             "x": self.x,
@@ -79,6 +80,79 @@ class SimResult:
             "d_hat": self.d_hat,
             "pos_xy": self.pos_xy,
         } | self.logs
+
+
+class RunLog:
+    """Preallocated arrays for the rows t_0 … t_N of one run, filled one control instant at a time."""
+
+    def __init__(self, n_rows: int) -> None:
+        self.n_rows = n_rows
+        self.x = np.full((n_rows, NX), np.nan)
+        self.x_true = np.full((n_rows, NX), np.nan)
+        self.x_ref = np.zeros((n_rows, NX))
+        self.dx_ref = np.zeros((n_rows, NX))
+        self.u = np.zeros((n_rows, NU))
+        self.u_applied = np.zeros((n_rows, NU))
+        self.d_true = np.zeros((n_rows, NU))
+        self.d_hat = np.zeros((n_rows, NU))
+        self.f_push = np.zeros((n_rows, 2))
+        self.pos_xy = np.zeros((n_rows, 2))
+        self.compute = np.zeros(n_rows)  # controller time per step [s]
+
+    def observe(self, obs: Observation) -> None:
+        """The environment's side of row k."""
+        k = obs.k
+        self.x[k], self.x_true[k], self.x_ref[k], self.dx_ref[k] = obs.x, obs.x_true, obs.ref.x, obs.ref.dx
+        self.d_true[k], self.f_push[k], self.pos_xy[k] = obs.d_true, obs.f_push, obs.pos_xy
+
+    def command(self, k: int, u: NDArray[np.float64], d_hat: NDArray[np.float64], compute: float) -> None:
+        """The controller's side of row k: torque commanded, its estimate d̂, its compute time [s]."""
+        self.u[k], self.d_hat[k], self.compute[k] = u, d_hat, compute
+
+
+def run_loop(
+    env: Environment,
+    controller: Controller,
+    *,
+    seed: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[RunLog, int, Status, str]:
+    """Drive `env` with `controller` from reset to the end of the run or a termination.
+
+    Returns the log, the index of its last row, the status and the reason (see module docstring).
+    """
+    n = env.n_periods + 1  # rows at t_0 … t_N
+    log = RunLog(n)
+    obs = env.reset(seed)
+    controller.reset(obs.x)
+    status: Status = "completed"
+    reason = ""
+    k = 0
+    while True:
+        k = obs.k
+        log.observe(obs)
+        ended = env.termination(obs)
+        if ended is not None and ended.status == "diverged":
+            status, reason = ended.status, ended.reason
+            break
+        c0 = time.perf_counter()
+        u = controller.step(obs.t, obs.x, obs.ref)
+        log.command(k, u, controller.d_hat, time.perf_counter() - c0)
+        if ended is not None:
+            status, reason = ended.status, ended.reason
+            break
+        if not np.all(np.isfinite(u)):
+            status, reason = "diverged", f"{controller.name} returned a non-finite torque"
+            break
+        u_applied = env.actuate(u)
+        log.u_applied[k] = u_applied
+        controller.note_applied(u_applied)
+        if progress is not None and (k % 500 == 0 or k == n - 1):
+            progress(k + 1, n)
+        if k + 1 >= n:
+            break
+        obs = env.advance(u_applied)
+    return log, k, status, reason
 
 
 def simulate(
@@ -93,127 +167,35 @@ def simulate(
         scenario: the validated scenario.
         plant: plant name or an already built plant (its parameters are the plant's truth).
         progress: called as progress(done_steps, total_steps) every few hundred steps.
+
+    Raises:
+        ScenarioError: a condition the plant cannot represent (before anything runs).
     """
-    params = scenario.plant.params()
-    plant_obj = make_plant(plant, params, friction=scenario.plant.friction) if isinstance(plant, str) else plant
-    plant_name = plant if isinstance(plant, str) else type(plant).__name__
-    Ts = scenario.control_period
-    n = scenario.steps + 1  # rows at t_0 … t_N
-    reference = scenario.reference.build()
-    disturbance = scenario.disturbance()
-    pushes = scenario.pushes()
-    controller = build_controller(scenario.controller, Ts)
-    env, sensor_spec, act = scenario.environment, scenario.sensor, scenario.actuator
-    noise_std, bias = sensor_spec.noise_std.vector(), sensor_spec.bias.vector()
-    noisy = bool(np.any(noise_std > 0))
-    rng = np.random.default_rng(scenario.seed)
-    limit = act.torque_limit
-    pending: deque[Array] = deque(np.zeros(NU) for _ in range(act.latency_periods))
-    tell_applied = getattr(controller, "note_applied", None)
-
-    t = np.arange(n) * Ts
-    x = np.full((n, NX), np.nan)
-    x_true = np.full((n, NX), np.nan)
-    x_ref = np.zeros((n, NX))
-    dx_ref = np.zeros((n, NX))
-    u = np.zeros((n, NU))
-    u_applied = np.zeros((n, NU))
-    d_true = np.zeros((n, NU))
-    d_hat = np.zeros((n, NU))
-    f_push = np.zeros((n, 2))
-    pos_xy = np.zeros((n, 2))
-    compute = np.zeros(n)
-
-    if env.friction_change is not None and isinstance(plant_obj, AnalyticPlant):
-        raise ScenarioError(
-            scenario.name, "environment.friction_change", "expected --plant mujoco (the analytic plant never slips)"
-        )
-    x0 = scenario.initial_state.vector()
-    plant_obj.reset(x0)
-    if env.slope is not None:
-        plant_obj.set_slope(env.slope.angle, env.slope.direction)
-    payload_done = friction_done = False
-
-    def measure(xt: Array) -> Array:
-        return xt + bias + (noise_std * rng.standard_normal(NX) if noisy else 0.0)
-
-    x_meas0 = measure(plant_obj.sense())
-    controller.reset(x_meas0)
-    status: Status = "completed"
-    reason = ""
-    last = n - 1
+    env = Environment(scenario, plant)
+    controller = build_controller(scenario.controller, scenario.control_period)
     start = time.perf_counter()
-    for k in range(n):
-        tk = float(t[k])
-        if env.payload is not None and not payload_done and tk >= env.payload.t - 1e-12:
-            plant_obj.add_payload(env.payload.mass, env.payload.height)
-            payload_done = True
-        if env.friction_change is not None and not friction_done and tk >= env.friction_change.t - 1e-12:
-            plant_obj.set_friction(env.friction_change.friction)
-            friction_done = True
-        xt = plant_obj.sense()
-        xk = x_meas0 if k == 0 else measure(xt)
-        ref = reference(tk)
-        x[k], x_true[k], x_ref[k], dx_ref[k] = xk, xt, ref.x, ref.dx
-        d_true[k] = disturbance(tk)
-        if pushes is not None:
-            f_push[k] = pushes(tk)
-        pos_xy[k] = plant_obj.position_xy()
-        if not np.all(np.isfinite(xt)):
-            status, last = "diverged", k
-            reason = getattr(plant_obj, "failure_reason", "") or "the plant's state is not finite"
-            break
-        c0 = time.perf_counter()
-        uk = controller.step(tk, xk, ref)
-        compute[k] = time.perf_counter() - c0
-        u[k], d_hat[k] = uk, controller.d_hat
-        if abs(xt[S.THETA]) > FALL_PITCH:
-            status, last = "fell", k
-            reason = f"|θ| = {abs(xt[S.THETA]):.3f} rad > π/2"
-            break
-        if not np.all(np.isfinite(uk)):
-            status, last = "diverged", k
-            reason = f"{controller.name} returned a non-finite torque"
-            break
-        if pending:
-            pending.append(np.array(uk, dtype=float))
-            ua = pending.popleft()
-        else:
-            ua = uk
-        if limit is not None:
-            ua = np.clip(ua, -limit, limit)
-        u_applied[k] = ua
-        if tell_applied is not None and (pending or limit is not None):
-            tell_applied(ua)
-        if k + 1 < n:
-            if pushes is None:
-                plant_obj.advance(ua, disturbance, tk, Ts)
-            else:
-                plant_obj.advance(ua, disturbance, tk, Ts, push=pushes)
-        if progress is not None and (k % 500 == 0 or k == n - 1):
-            progress(k + 1, n)
+    log, last, status, reason = run_loop(env, controller, progress=progress)
     wall = time.perf_counter() - start
     rows = slice(0, last + 1)
-    steps_run = compute[: last + 1]
-    logs = {"x_true": x_true[rows], "u_applied": u_applied[rows], "f_push": f_push[rows]}
+    steps_run = log.compute[rows]
     return SimResult(
         scenario=scenario,
-        plant=plant_name,
-        t=t[rows],
-        x=x[rows],
-        x_ref=x_ref[rows],
-        dx_ref=dx_ref[rows],
-        u=u[rows],
-        d_true=d_true[rows],
-        d_hat=d_hat[rows],
-        pos_xy=pos_xy[rows],
+        plant=env.plant_name,
+        t=env.times[rows],
+        x=log.x[rows],
+        x_ref=log.x_ref[rows],
+        dx_ref=log.dx_ref[rows],
+        u=log.u[rows],
+        d_true=log.d_true[rows],
+        d_hat=log.d_hat[rows],
+        pos_xy=log.pos_xy[rows],
         status=status,
         reason=reason,
-        t_end=float(t[last]),
+        t_end=float(env.times[last]),
         wall_time=wall,
         extras={
             "compute_per_step_mean_s": float(np.mean(steps_run)),
             "compute_per_step_max_s": float(np.max(steps_run)),
         },
-        logs=logs,
+        logs={"x_true": log.x_true[rows], "u_applied": log.u_applied[rows], "f_push": log.f_push[rows]},
     )

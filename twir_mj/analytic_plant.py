@@ -1,0 +1,110 @@
+"""The paper's analytic plant: the nonlinear model of eq. (5) integrated with fixed-step RK4.
+
+Input torques d(t) and pushes are evaluated at every RK4 stage; the heading-frame kinematics give
+the floor path (x_w, y_w). Conditions, as far as the contact-free model can express them:
+- push(t): its component along the heading F_h enters as the generalized forces
+  (Q_x, Q_θ) = (F_h, F_h l cos θ) (virtual work on the CoM at x + l sin θ); the lateral component
+  would only roll the robot, which the model excludes.
+- set_slope(angle, direction): g → g cos α in eq. (5), plus the along-floor gravity
+  a_t = −g sin α cos(ψ − direction) as (Q_x, Q_θ) = ((M + 2m) a_t, M l a_t cos θ).
+- set_friction: not representable (the model rolls without slip): ConditionError.
+- add_payload(mass, height): the body becomes plant_api.payload_params'.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from twir_mj.model import dynamics
+from twir_mj.params import Params
+from twir_mj.plant_api import ConditionError, DisturbanceFn, PushFn, payload_params
+from twir_mj.state import NX, S
+
+__all__ = ["AnalyticPlant"]
+
+Vector = NDArray[np.float64]
+
+
+class AnalyticPlant:
+    """The paper's nonlinear model, eq. (5), integrated with fixed-step RK4."""
+
+    def __init__(self, params: Params, substeps: int = 2) -> None:
+        if substeps < 1:
+            raise ValueError("substeps must be ≥ 1")
+        self.params = params
+        self.substeps = substeps
+        self._x = np.zeros(NX)
+        self._xy = np.zeros(2)
+        self._slope = (0.0, 0.0)  # (angle, uphill direction) [rad]
+        self._p_eff = params  # params with g → g cos(slope)
+        self.failure_reason = ""
+
+    can_slip = False
+    """The model rolls without slip."""
+
+    def set_slope(self, angle: float, direction: float = 0.0) -> None:
+        """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
+        self._slope = (float(angle), float(direction))
+        self._p_eff = replace(self.params, g=self.params.g * math.cos(angle))
+
+    def set_friction(self, mu: float) -> None:
+        raise ConditionError("the analytic plant rolls without slip: a friction change needs --plant mujoco")
+
+    def add_payload(self, mass: float, height: float) -> None:
+        """Fix a payload to the body from now on (see the module docstring)."""
+        self.params = payload_params(self.params, mass, height)
+        self.set_slope(*self._slope)
+
+    def _generalized_accel(self, x: Vector, f_heading: float) -> tuple[float, float]:
+        """(ẍ, θ̈) [m/s², rad/s²] of the extra generalized forces of a push / slope (mass matrix of eq. 5)."""
+        p = self.params
+        th = x[S.THETA]
+        a_t = -p.g * math.sin(self._slope[0]) * math.cos(x[S.PSI] - self._slope[1])  # along-floor gravity
+        q_x = f_heading + (p.M + 2 * p.m) * a_t
+        q_th = (f_heading + p.M * a_t) * p.l * math.cos(th)
+        a = p.M + 2 * p.m + 2 * p.J / p.r**2
+        b = p.M * p.l * math.cos(th)
+        c = p.M * p.l**2 + p.I2
+        det = a * c - b * b
+        return (c * q_x - b * q_th) / det, (a * q_th - b * q_x) / det
+
+    def reset(self, x0: Vector) -> None:
+        self._x = np.array(x0, dtype=float)
+        psi = float(x0[S.PSI])
+        self._xy = float(x0[S.X]) * np.array([math.cos(psi), math.sin(psi)])
+
+    def sense(self) -> Vector:
+        return self._x.copy()
+
+    def position_xy(self) -> Vector:
+        return self._xy.copy()
+
+    def _rhs(self, t: float, y: Vector, u: Vector, disturbance: DisturbanceFn, push: PushFn | None = None) -> Vector:
+        x = y[:NX]
+        dx = dynamics(x, u + disturbance(t), self._p_eff)
+        speed, psi = x[S.DX], x[S.PSI]
+        if push is not None or self._slope[0] != 0.0:
+            f = push(t) if push is not None else np.zeros(2)
+            ddx, ddth = self._generalized_accel(x, float(f[0] * math.cos(psi) + f[1] * math.sin(psi)))
+            dx[S.DX] += ddx
+            dx[S.DTHETA] += ddth
+        return np.concatenate((dx, (speed * math.cos(psi), speed * math.sin(psi))))
+
+    def advance(
+        self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None
+    ) -> None:
+        h = duration / self.substeps
+        y = np.concatenate((self._x, self._xy))
+        t = t0
+        for _ in range(self.substeps):
+            k1 = self._rhs(t, y, u, disturbance, push)
+            k2 = self._rhs(t + h / 2, y + h / 2 * k1, u, disturbance, push)
+            k3 = self._rhs(t + h / 2, y + h / 2 * k2, u, disturbance, push)
+            k4 = self._rhs(t + h, y + h * k3, u, disturbance, push)
+            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            t += h
+        self._x, self._xy = y[:NX], y[NX:]

@@ -1,0 +1,51 @@
+"""`twir compare SCENARIO --controllers a,b,c [--out DIR] [--plant P]`: one situation, several controllers."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from twir_mj.commands.options import add_plant, add_scenario
+from twir_mj.controller_specs import CONTROLLER_KINDS
+from twir_mj.errors import EXIT_OK, UsageError
+
+__all__ = ["add_parser", "parse_kinds"]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("compare", help="run one scenario with several controllers; table, compare.json, plots")
+    add_scenario(p)
+    p.add_argument("--controllers", required=True, help=f"comma-separated, of: {', '.join(CONTROLLER_KINDS)}")
+    p.add_argument("--out", help="output directory for compare.json and compare.png")
+    add_plant(p)
+    p.set_defaults(func=_run)
+
+
+def parse_kinds(text: str) -> list[str]:
+    """The controller kinds of a comma-separated list; UsageError on an unknown or repeated kind."""
+    kinds = [k.strip() for k in text.split(",") if k.strip()]
+    bad = [k for k in kinds if k not in CONTROLLER_KINDS]
+    if not kinds or bad:
+        raise UsageError(f"--controllers: expected a comma-separated list of {', '.join(CONTROLLER_KINDS)} (got {text!r})")
+    if len(set(kinds)) != len(kinds):
+        raise UsageError(f"--controllers: each controller once (got {text!r})")
+    return kinds
+
+
+def _run(args: argparse.Namespace) -> int:
+    from twir_mj.compare import COMPARE_JSON, COMPARE_PNG, compare, plot_compare, table
+    from twir_mj.outputs import write_json
+    from twir_mj.resources import resolve_scenario
+    from twir_mj.scenario import load_scenario
+
+    kinds = parse_kinds(args.controllers)
+    scenario = load_scenario(resolve_scenario(args.scenario))
+    metrics, results = compare(scenario, kinds, args.plant)
+    print(f"{scenario.name} on {args.plant}")
+    print(table(metrics))
+    if args.out:
+        out = Path(args.out)
+        write_json(out / COMPARE_JSON, metrics)
+        plot_compare(results, out / COMPARE_PNG)
+        print(f"→ {out / COMPARE_JSON}, {out / COMPARE_PNG}")
+    return EXIT_OK

@@ -1,0 +1,167 @@
+"""The step-level seam: one robot in one scenario, stepped one control period at a time.
+
+`Environment(scenario, plant)` composes a plant (`twir_mj.plant_api.Plant`) with the scenario's
+reference, input disturbances and pushes, sensor errors, actuator and timed events
+(`twir_mj.conditions`). It knows nothing of controllers: the closed loop (`twir_mj.sim.simulate`),
+a batched engine or a Gymnasium environment drive it the same way:
+
+    obs = env.reset(seed)                      # t_0: sensed state, reference, d(t_0), …
+    while True:
+        u = controller.step(obs.t, obs.x, obs.ref)
+        obs, info = env.step(u)                # hold u (after the actuator) over [t_k, t_{k+1})
+        if info.termination or obs.k == env.n_periods: break
+
+`step(u)` is `actuate(u)` (latency, torque limit) then `advance(u_applied)`; both are public so
+that a caller can log the applied torque of the last instant without stepping past the run.
+At every control instant t_k = k T_s the timed events due are applied, then the plant is sensed
+(x_true) and measured (x, what a controller reads). A robot has fallen when |θ_true| > π/2; a
+run has diverged when the true state is not finite.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from twir_mj.conditions import Actuator, FrictionChange, Payload, Sensor, TimedEvents
+from twir_mj.control import RefSample
+from twir_mj.errors import ScenarioError
+from twir_mj.plant_api import Plant
+from twir_mj.plants import make_plant
+from twir_mj.scenario import Scenario
+from twir_mj.state import S
+
+__all__ = ["Environment", "Observation", "StepInfo", "Termination", "FALL_PITCH"]
+
+Vector = NDArray[np.float64]
+
+FALL_PITCH = math.pi / 2
+"""|θ| beyond which the robot has fallen over [rad]."""
+
+
+@dataclass(frozen=True, slots=True)
+class Termination:
+    """Why a run cannot go on: the robot fell, or the simulation diverged; `reason` in words."""
+
+    status: Literal["fell", "diverged"]
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """Everything known at control instant t_k; arrays in the paper's state and input order."""
+
+    k: int  # index of the control instant
+    t: float  # t_k = k T_s [s]
+    x: Vector  # (6,) sensed paper state: what a controller reads
+    x_true: Vector  # (6,) the state before sensor bias and noise
+    ref: RefSample  # the reference x_d(t_k), ẋ_d(t_k)
+    d_true: Vector  # (2,) input disturbance at t_k [N·m] (unknown to a controller)
+    f_push: Vector  # (2,) horizontal push on the body at t_k, world frame [N]
+    pos_xy: Vector  # (2,) axle midpoint on the floor [m]
+
+
+@dataclass(frozen=True, slots=True)
+class StepInfo:
+    """What `step` did besides observing: the torque the motors held, and a termination, if any."""
+
+    u_applied: Vector  # (2,) [N·m]
+    termination: Termination | None
+
+
+class Environment:
+    """One robot in one scenario, stepped one control period at a time (see the module docstring).
+
+    Args:
+        scenario: the validated scenario.
+        plant: "mujoco", "analytic" or a built Plant (its parameters are the plant's truth).
+
+    Raises:
+        ScenarioError: a condition the plant cannot represent (a friction change without slip).
+    """
+
+    def __init__(self, scenario: Scenario, plant: str | Plant = "mujoco") -> None:
+        self.scenario = scenario
+        if isinstance(plant, str):
+            self.plant_name = plant
+            self.plant: Plant = make_plant(plant, scenario.plant.params(), friction=scenario.plant.friction)
+        else:
+            self.plant_name, self.plant = type(plant).__name__, plant
+        env = scenario.environment
+        if env.friction_change is not None and not self.plant.can_slip:
+            raise ScenarioError(
+                scenario.name, "environment.friction_change", f"expected --plant mujoco (the {self.plant_name} plant never slips)"
+            )
+        self.control_period = scenario.control_period
+        self.n_periods = scenario.steps
+        self.times = np.arange(self.n_periods + 1) * self.control_period  # t_0 … t_N [s]
+        self.reference = scenario.reference.build()
+        self.disturbance = scenario.disturbance()
+        self.pushes = scenario.pushes()
+        self.sensor = Sensor(scenario.sensor.noise_std.vector(), scenario.sensor.bias.vector())
+        self.actuator = Actuator(scenario.actuator.torque_limit, scenario.actuator.latency_periods)
+        self.events = TimedEvents(
+            Payload(env.payload.t, env.payload.mass, env.payload.height) if env.payload else None,
+            FrictionChange(env.friction_change.t, env.friction_change.friction) if env.friction_change else None,
+        )
+        self._k = 0
+
+    def time(self, k: int) -> float:
+        """t_k [s]."""
+        return float(self.times[k]) if k <= self.n_periods else k * self.control_period
+
+    def reset(self, seed: int | None = None) -> Observation:
+        """Start the run: the initial state on the scenario's floor, sensor noise from `seed`
+        (default: the scenario's seed). Returns the observation at t_0."""
+        self.plant.reset(self.scenario.initial_state.vector())
+        slope = self.scenario.environment.slope
+        if slope is not None:
+            self.plant.set_slope(slope.angle, slope.direction)
+        self.sensor.reset(np.random.default_rng(self.scenario.seed if seed is None else seed))
+        self.actuator.reset()
+        self.events.reset()
+        self._k = 0
+        return self._observe()
+
+    def actuate(self, u: Vector) -> Vector:
+        """The torque the motors hold over the coming period when `u` [N·m] is commanded now."""
+        return self.actuator(u)
+
+    def advance(self, u_applied: Vector) -> Observation:
+        """Hold `u_applied` (plus d(t) and pushes) over [t_k, t_{k+1}); the observation at t_{k+1}."""
+        self.plant.advance(u_applied, self.disturbance, self.time(self._k), self.control_period, push=self.pushes)
+        self._k += 1
+        return self._observe()
+
+    def step(self, u: Vector) -> tuple[Observation, StepInfo]:
+        """actuate(u), then advance: the observation at t_{k+1} and what happened."""
+        u_applied = self.actuate(u)
+        obs = self.advance(u_applied)
+        return obs, StepInfo(u_applied, self.termination(obs))
+
+    def termination(self, obs: Observation) -> Termination | None:
+        """Diverged (the true state is not finite) or fell (|θ| > π/2), else None."""
+        if not np.all(np.isfinite(obs.x_true)):
+            return Termination("diverged", self.plant.failure_reason or "the plant's state is not finite")
+        if abs(obs.x_true[S.THETA]) > FALL_PITCH:
+            return Termination("fell", f"|θ| = {abs(obs.x_true[S.THETA]):.3f} rad > π/2")
+        return None
+
+    def _observe(self) -> Observation:
+        t = self.time(self._k)
+        self.events.apply_due(self.plant, t)
+        x_true = self.plant.sense()
+        return Observation(
+            k=self._k,
+            t=t,
+            x=self.sensor.measure(x_true),
+            x_true=x_true,
+            ref=self.reference(t),
+            d_true=self.disturbance(t),
+            f_push=self.pushes(t) if self.pushes is not None else np.zeros(2),
+            pos_xy=self.plant.position_xy(),
+        )

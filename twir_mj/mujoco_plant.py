@@ -1,0 +1,161 @@
+"""The MuJoCo plant: the MJCF robot (models/twir.xml) built for a parameter set, stepped by MuJoCo.
+
+Input torques d(t) and pushes are sampled at the start of every physics step (the timestep in
+models/twir.xml). Conditions:
+- push(t): data.xfrc_applied on the chassis, a horizontal world-frame force at its CoM.
+- set_slope(angle, direction): gravity tilted by `angle` (the floor stays the world's xy plane,
+  so θ is measured from the floor normal).
+- set_friction(mu): the wheel and floor geoms' sliding friction (MuJoCo takes the larger).
+- add_payload(mass, height): the chassis' mass, CoM and inertias become plant_api.payload_params'.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from twir_mj.mjcf import DEFAULT_FRICTION, NAMES, build_model
+from twir_mj.params import Params
+from twir_mj.plant_api import DisturbanceFn, PushFn, payload_params
+from twir_mj.sensing import StateSensor, embed_state
+from twir_mj.state import NX, S
+
+__all__ = ["MujocoPlant", "rest_height"]
+
+Vector = NDArray[np.float64]
+
+
+_log = logging.getLogger("twir_mj.mujoco")
+_last_mujoco_warning: list[str] = [""]
+
+
+def _on_mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings go to the `twir_mj.mujoco` logger instead of stderr and MUJOCO_LOG.TXT;
+    a diverged run reports the last one as its reason."""
+    _last_mujoco_warning[0] = message.strip()
+    _log.info("%s", message.strip())
+
+
+mujoco.set_mju_user_warning(_on_mujoco_warning)
+
+
+class MujocoPlant:
+    """The MJCF robot (models/twir.xml) in MuJoCo, built for parameter set `params`."""
+
+    def __init__(
+        self, params: Params, model: mujoco.MjModel | None = None, *, friction: float = DEFAULT_FRICTION
+    ) -> None:
+        self.params = params
+        self.model = build_model(params, friction=friction) if model is None else model
+        self.data = mujoco.MjData(self.model)
+        self.sensor = StateSensor(self.model, params)
+        self.rest_height = rest_height(self.model, params)
+        self._ctrl_l = int(self.model.actuator(NAMES.left_wheel).id)
+        self._ctrl_r = int(self.model.actuator(NAMES.right_wheel).id)
+        self._chassis = int(self.model.body(NAMES.chassis).id)
+        self.diverged = False
+        self.failure_reason = ""
+
+    can_slip = True
+    """Wheel–floor contact with friction: the wheels can slip."""
+
+    def set_slope(self, angle: float, direction: float = 0.0) -> None:
+        """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
+        g = self.params.g
+        self.model.opt.gravity[:] = (
+            -g * math.sin(angle) * math.cos(direction),
+            -g * math.sin(angle) * math.sin(direction),
+            -g * math.cos(angle),
+        )
+
+    def set_friction(self, mu: float) -> None:
+        """Wheel–floor sliding friction coefficient, from now on (MuJoCo takes the larger of the pair)."""
+        for name in (NAMES.wheel_collision(NAMES.left_wheel), NAMES.wheel_collision(NAMES.right_wheel), NAMES.floor):
+            self.model.geom_friction[self.model.geom(name).id, 0] = mu
+
+    def add_payload(self, mass: float, height: float) -> None:
+        """Fix a payload to the body from now on (see the module docstring)."""
+        p = payload_params(self.params, mass, height)
+        b = self._chassis
+        self.model.body_mass[b] = p.M
+        self.model.body_ipos[b] = (0.0, 0.0, p.l)
+        self.model.body_inertia[b] = (p.I1, p.I2, p.I3)
+        self.params = p
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def timestep(self) -> float:
+        """Physics timestep [s]."""
+        return float(self.model.opt.timestep)
+
+    def reset(self, x0: Vector) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:], self.data.qvel[:] = embed_state(self.model, self.params, x0, self.rest_height)
+        mujoco.mj_forward(self.model, self.data)
+        self.sensor.reset(float(x0[S.PSI]))
+        self.diverged = False
+        self.failure_reason = ""
+
+    def sense(self) -> Vector:
+        """Paper state; all NaN once MuJoCo reported an unstable (non-finite) acceleration."""
+        if self.diverged:
+            return np.full(NX, np.nan)
+        return self.sensor.read(self.data)
+
+    def position_xy(self) -> Vector:
+        return self.sensor.axle_xy(self.data)
+
+    def advance(
+        self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None
+    ) -> None:
+        n = max(1, round(duration / self.timestep))
+        ctrl = self.data.ctrl
+        xfrc = self.data.xfrc_applied[self._chassis]
+        for i in range(n):
+            ti = t0 + i * self.timestep
+            d = disturbance(ti)
+            ctrl[self._ctrl_l] = u[0] + d[0]
+            ctrl[self._ctrl_r] = u[1] + d[1]
+            if push is not None:
+                xfrc[:2] = push(ti)
+            mujoco.mj_step(self.model, self.data)
+            self._after_step()
+        if push is not None:
+            xfrc[:] = 0.0
+        # MuJoCo resets the state to qpos0 when an acceleration is non-finite and counts a warning.
+        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 and not self.diverged:
+            self.diverged = True
+            self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0]}"
+        # Sensors are computed at the start of mj_step; refresh them for the state after the step.
+        mujoco.mj_forward(self.model, self.data)
+        self._after_period()
+
+    def _after_step(self) -> None:
+        """Hook called after every physics step, with data as that step left it (none here)."""
+
+    def _after_period(self) -> None:
+        """Hook called at the end of every advance(), after the sensors are refreshed (none here)."""
+
+
+def rest_height(model: mujoco.MjModel, params: Params, iterations: int = 60) -> float:
+    """Axle height [m] at which the soft wheel contacts carry the robot's weight (upright, at rest).
+
+    MuJoCo's contacts are soft, so at rest the wheels sink slightly below the floor; starting
+    there avoids a drop transient. Found by bisection on the vertical acceleration of the chassis.
+    """
+    data = mujoco.MjData(model)
+    vz = int(model.joint(NAMES.root_joint).dofadr[0]) + 2
+    lo, hi = params.r - 0.05 * params.r, params.r + 0.01 * params.r
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        data.qpos[:], data.qvel[:] = embed_state(model, params, np.zeros(NX), mid)
+        mujoco.mj_forward(model, data)
+        if data.qacc[vz] > 0:  # pushed up: too deep
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
