@@ -1,4 +1,4 @@
-"""Layering rules of DESIGN.md that code review alone would not keep."""
+"""Layering rules of docs/architecture.md that code review alone would not keep."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Baseline controllers (issue 5): H∞ re-linearised (ref. [20]) and PD cascade, with and without observer."""
+"""Baseline controllers: H∞ re-linearised (ref. [20]) and PD cascade, with and without observer."""
 
 from __future__ import annotations
 

@@ -90,7 +90,7 @@ def test_energy_is_conserved_without_friction_and_torque() -> None:
 
 
 def test_positive_torque_drives_forward_and_pitches_back() -> None:
-    """DESIGN.md signs: positive wheel torque drives forward; θ̈ < 0; ψ̈ ∝ τ_R − τ_L."""
+    """Signs of README.md "Conventions": positive wheel torque drives forward; θ̈ < 0; ψ̈ ∝ τ_R − τ_L."""
     f = dynamics(np.zeros(6), np.array([0.1, 0.1]), PAPER)
     assert f[S.DX] > 0 and f[S.DTHETA] < 0 and f[S.DPSI] == 0
     f = dynamics(np.zeros(6), np.array([-0.1, 0.1]), PAPER)

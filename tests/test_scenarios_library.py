@@ -1,4 +1,4 @@
-"""The scenario library (issue 5): each condition does what its physics says, on both plants."""
+"""The scenario library: each condition does what its physics says, on both plants."""
 
 from __future__ import annotations
 

@@ -36,6 +36,7 @@ class AnalyticPlant:
         if substeps < 1:
             raise ValueError("substeps must be ≥ 1")
         self.params = params
+        self._params0 = params
         self.substeps = substeps
         self._x = np.zeros(NX)
         self._xy = np.zeros(2)
@@ -73,6 +74,10 @@ class AnalyticPlant:
         return (c * q_x - b * q_th) / det, (a * q_th - b * q_x) / det
 
     def reset(self, x0: Vector) -> None:
+        """Place the robot at x0 on the plant as built (level floor, no payload)."""
+        self.params = self._params0
+        self.set_slope(0.0, 0.0)
+        self.failure_reason = ""
         self._x = np.array(x0, dtype=float)
         psi = float(x0[S.PSI])
         self._xy = float(x0[S.X]) * np.array([math.cos(psi), math.sin(psi)])
@@ -97,14 +102,23 @@ class AnalyticPlant:
     def advance(
         self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None
     ) -> None:
+        if self.failure_reason:
+            return
         h = duration / self.substeps
         y = np.concatenate((self._x, self._xy))
         t = t0
-        for _ in range(self.substeps):
-            k1 = self._rhs(t, y, u, disturbance, push)
-            k2 = self._rhs(t + h / 2, y + h / 2 * k1, u, disturbance, push)
-            k3 = self._rhs(t + h / 2, y + h / 2 * k2, u, disturbance, push)
-            k4 = self._rhs(t + h, y + h * k3, u, disturbance, push)
-            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            t += h
+        try:
+            with np.errstate(all="ignore"):
+                for _ in range(self.substeps):
+                    k1 = self._rhs(t, y, u, disturbance, push)
+                    k2 = self._rhs(t + h / 2, y + h / 2 * k1, u, disturbance, push)
+                    k3 = self._rhs(t + h / 2, y + h / 2 * k2, u, disturbance, push)
+                    k4 = self._rhs(t + h, y + h * k3, u, disturbance, push)
+                    y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                    t += h
+        except (ValueError, OverflowError, ZeroDivisionError) as exc:  # math.cos(inf): a state it cannot take
+            self.failure_reason = f"analytic model: state out of range at t = {t:.4f} s ({exc})"
+            y = np.full_like(y, np.nan)
+        if not self.failure_reason and not np.all(np.isfinite(y)):
+            self.failure_reason = f"analytic model: state not finite at t = {t0 + duration:.4f} s"
         self._x, self._xy = y[:NX], y[NX:]

@@ -1,4 +1,4 @@
-"""Baseline controllers to compare with the paper's observer-based laws (issue 5).
+"""Baseline controllers to compare with the paper's observer-based laws.
 
 Each is a *law* (`control.Law`: `reset(x0)`, `command(t, x, ref) -> u` [N·m]), composed into a
 controller by `control.WithoutObserver` or `control.WithObserver` (pd_cascade_dob), exactly like
@@ -157,7 +157,7 @@ class PDCascade:
     τ_common = kp_θ (θ − θ_ref) + kd_θ θ̇, τ_diff = kp_ψ (ψ_d − ψ) + kd_ψ (ψ̇_d − ψ̇),
     τ_L = τ_common − τ_diff, τ_R = τ_common + τ_diff (minus d̂ within control.WithObserver).
 
-    Signs (DESIGN.md): a forward tilt θ > 0 is caught by a positive (forward) wheel torque; to
+    Signs (README.md, "Conventions"): a forward tilt θ > 0 is caught by a positive (forward) wheel torque; to
     move forward the body must first tilt forward, so the outer loop asks for θ_ref > 0 when
     x < x_d; ψ̈ grows with τ_R − τ_L.
     """

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 from typing import Sequence
 
 from twir_mj.commands import compare, linearize, plot, render, reproduce, run, validate
@@ -33,15 +35,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: outputs in progress are removed, nothing half-written stays."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return int(args.func(args))
     except BadInput as exc:
         print(f"twir: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("twir: interrupted", file=sys.stderr)
+    except BrokenPipeError:  # `twir run … | head`: the reader left; the outputs are already in place
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_FAILURE
+    except KeyboardInterrupt as exc:
+        print(f"twir: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; nothing written", file=sys.stderr)
         return EXIT_FAILURE
     except Exception as exc:  # noqa: BLE001 - one line for the user; details with TWIR_DEBUG=1
         if os.environ.get("TWIR_DEBUG"):

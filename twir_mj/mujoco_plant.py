@@ -24,9 +24,20 @@ from twir_mj.plant_api import DisturbanceFn, PushFn, payload_params
 from twir_mj.sensing import StateSensor, embed_state
 from twir_mj.state import NX, S
 
-__all__ = ["MujocoPlant", "rest_height"]
+__all__ = ["MujocoPlant", "rest_height", "SIMULATION_CHANGING_WARNINGS"]
 
 Vector = NDArray[np.float64]
+
+SIMULATION_CHANGING_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+    mujoco.mjtWarning.mjWARN_CONTACTFULL,
+    mujoco.mjtWarning.mjWARN_CNSTRFULL,
+)
+"""MuJoCo warnings after which the simulation is not the one asked for: a reset state, zeroed
+controls, dropped contacts or constraints. Any of them ends the run as diverged."""
 
 
 _log = logging.getLogger("twir_mj.mujoco")
@@ -59,6 +70,16 @@ class MujocoPlant:
         self._chassis = int(self.model.body(NAMES.chassis).id)
         self.diverged = False
         self.failure_reason = ""
+        self._nominal_timestep = float(self.model.opt.timestep)
+        self._period, self._steps = math.nan, 0
+        self._params0 = params
+        self._as_built = {  # what conditions change, restored by reset()
+            "body_mass": self.model.body_mass.copy(),
+            "body_ipos": self.model.body_ipos.copy(),
+            "body_inertia": self.model.body_inertia.copy(),
+            "geom_friction": self.model.geom_friction.copy(),
+        }
+        self._gravity0 = self.model.opt.gravity.copy()
 
     can_slip = True
     """Wheel–floor contact with friction: the wheels can slip."""
@@ -93,7 +114,14 @@ class MujocoPlant:
         return float(self.model.opt.timestep)
 
     def reset(self, x0: Vector) -> None:
+        """Place the robot at x0 on the plant as built: conditions of an earlier run (slope,
+        payload, friction change) are undone."""
+        for name, value in self._as_built.items():
+            getattr(self.model, name)[:] = value
+        self.model.opt.gravity[:] = self._gravity0
+        self.params = self._params0
         mujoco.mj_resetData(self.model, self.data)
+        _last_mujoco_warning[0] = ""
         self.data.qpos[:], self.data.qvel[:] = embed_state(self.model, self.params, x0, self.rest_height)
         mujoco.mj_forward(self.model, self.data)
         self.sensor.reset(float(x0[S.PSI]))
@@ -101,7 +129,7 @@ class MujocoPlant:
         self.failure_reason = ""
 
     def sense(self) -> Vector:
-        """Paper state; all NaN once MuJoCo reported an unstable (non-finite) acceleration."""
+        """Paper state; all NaN once MuJoCo reported a warning that changed the simulation."""
         if self.diverged:
             return np.full(NX, np.nan)
         return self.sensor.read(self.data)
@@ -109,10 +137,20 @@ class MujocoPlant:
     def position_xy(self) -> Vector:
         return self.sensor.axle_xy(self.data)
 
+    def physics_steps(self, duration: float) -> int:
+        """Physics steps in `duration` [s]: the fewest whose length, duration / n, is at most the
+        model's timestep (models/twir.xml); the model's timestep is set to that length, so any
+        control period is simulated exactly (1 ms: two steps of 0.5 ms, as written)."""
+        if duration != self._period:
+            n = max(1, math.ceil(duration / self._nominal_timestep * (1 - 1e-12)))
+            self.model.opt.timestep = self._nominal_timestep if n * self._nominal_timestep == duration else duration / n
+            self._period, self._steps = duration, n
+        return self._steps
+
     def advance(
         self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None
     ) -> None:
-        n = max(1, round(duration / self.timestep))
+        n = self.physics_steps(duration)
         ctrl = self.data.ctrl
         xfrc = self.data.xfrc_applied[self._chassis]
         for i in range(n):
@@ -126,10 +164,14 @@ class MujocoPlant:
             self._after_step()
         if push is not None:
             xfrc[:] = 0.0
-        # MuJoCo resets the state to qpos0 when an acceleration is non-finite and counts a warning.
-        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 and not self.diverged:
-            self.diverged = True
-            self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0]}"
+        # MuJoCo resets the state (bad qpos, qvel, qacc) or zeroes the controls (bad ctrl) and
+        # counts a warning: the simulation is no longer the one asked for, so the run has diverged.
+        if not self.diverged:
+            for w in SIMULATION_CHANGING_WARNINGS:
+                if self.data.warning[w].number > 0:
+                    self.diverged = True
+                    self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0] or w.name}"
+                    break
         # Sensors are computed at the start of mj_step; refresh them for the state after the step.
         mujoco.mj_forward(self.model, self.data)
         self._after_period()

@@ -1,16 +1,18 @@
-"""Writing a run's outputs: DIR/log.npz and DIR/summary.json, atomically (never half-written)."""
+"""Writing outputs atomically: each file via a temporary file and a rename, and a run's whole
+folder via a temporary folder moved into place (`RunDirectory`): never half-written, never mixed."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["write_atomic", "write_log", "write_json", "read_log", "default_file_mode"]
+__all__ = ["write_atomic", "write_log", "write_json", "read_log", "default_file_mode", "RunDirectory"]
 
 
 def default_file_mode() -> int:
@@ -18,6 +20,13 @@ def default_file_mode() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return 0o666 & ~mask
+
+
+def default_dir_mode() -> int:
+    """The mode a plainly created folder gets (0777 less the umask)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o777 & ~mask
 
 
 def write_atomic(path: Path, write: Any, suffix: str) -> None:
@@ -50,3 +59,85 @@ def read_log(path: Path) -> dict[str, np.ndarray]:
     """The arrays of a log.npz."""
     with np.load(path) as data:
         return {k: data[k] for k in data.files}
+
+
+PARTIAL_MARK = ".partial-"
+"""Infix of the hidden temporary folder a run's outputs are written into: .<DIR name>.partial-<pid>-…"""
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+def _remove_stale_partials(out: Path) -> None:
+    """Temporary folders of runs into `out` whose process is gone (killed with SIGKILL)."""
+    for tmp in out.parent.glob(f".{out.name}{PARTIAL_MARK}*"):
+        pid = tmp.name.removeprefix(f".{out.name}{PARTIAL_MARK}").split("-", 1)[0]
+        if pid.isdigit() and not _pid_alive(int(pid)):
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+class RunDirectory:
+    """A run's output folder, written whole or not at all.
+
+    `prepare()` checks `out` before anything runs (not an existing file; its parent can be
+    created and written) and makes a hidden temporary folder beside it; the outputs are written
+    there (`path`); `commit()` moves it into place, replacing an earlier run's folder whole (so
+    no old plot stays beside a new log, and two runs into the same `out` leave one complete run);
+    `discard()` (or leaving a `with` block by an exception, Ctrl-C or SIGTERM) removes it.
+    """
+
+    def __init__(self, out: Path) -> None:
+        self.out = Path(out)
+        self.path: Path | None = None
+
+    def prepare(self) -> Path:
+        from twir_mj.errors import UsageError
+
+        out = self.out
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out: {out} exists and is not a directory")
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            _remove_stale_partials(out)
+            self.path = Path(tempfile.mkdtemp(prefix=f".{out.name}{PARTIAL_MARK}{os.getpid()}-", dir=out.parent))
+        except OSError as exc:
+            raise UsageError(f"--out: cannot write {out} ({exc.strerror or exc})") from None
+        os.chmod(self.path, default_dir_mode())  # mkdtemp's 0700 is not what a plain mkdir gives
+        return self.path
+
+    def commit(self) -> None:
+        """Move the finished outputs into place (replacing an earlier folder at `out` whole)."""
+        assert self.path is not None, "prepare() first"
+        while True:
+            try:
+                os.rename(self.path, self.out)
+                break
+            except OSError:  # `out` exists (and is not empty): set it aside, then try again
+                old = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.old-", dir=self.out.parent))
+                try:
+                    os.rename(self.out, old / self.out.name)
+                except FileNotFoundError:  # another run moved it first
+                    pass
+                shutil.rmtree(old, ignore_errors=True)
+        self.path = None
+
+    def discard(self) -> None:
+        if self.path is not None:
+            shutil.rmtree(self.path, ignore_errors=True)
+            self.path = None
+
+    def __enter__(self) -> Path:
+        return self.prepare()
+
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.discard()

@@ -8,7 +8,7 @@ the applied torque, which the controller is told (`note_applied`) and the plant 
 [t_k, t_{k+1}). The run ends early, and says so, when the robot falls (|θ| > π/2) or the state
 or the torque stops being finite.
 
-Conditions of the scenario (issue 5), and when they act:
+Conditions of the scenario, and when they act:
 - input torques d(t) (sinusoid, constant, step, ramp) and pushes (forces on the body): functions
   of continuous time, sampled by the plant at every physics step (MuJoCo) / RK4 stage (analytic);
   logged at t_k as d_true and f_push.

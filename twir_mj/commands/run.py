@@ -1,7 +1,10 @@
 """`twir run SCENARIO --out DIR [--plant P] [--video] [--plots]`: one closed-loop run.
 
 Writes DIR/log.npz and DIR/summary.json (and DIR/video.mp4, DIR/*.png when asked) and prints a
-short summary. Options that cannot work (a bad camera, no GL backend) are found before the run.
+short summary. Options that cannot work (a bad camera, no GL backend, an --out that cannot be
+written) are found before the run; the outputs are written into a hidden folder beside DIR and
+moved into place whole at the end (`outputs.RunDirectory`), so DIR holds one complete run or,
+after an interruption, what it held before.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from twir_mj.metrics import summarize
-    from twir_mj.outputs import write_json, write_log
+    from twir_mj.outputs import RunDirectory, write_json, write_log
     from twir_mj.progress import progress_bar
     from twir_mj.resources import resolve_scenario
     from twir_mj.scenario import load_scenario
@@ -43,25 +46,29 @@ def _run(args: argparse.Namespace) -> int:
 
         options = video_options(args, "video_")
         check_video(options, flag="--video-")
-    update, close = progress_bar(f"{scenario.name} [{args.plant}]")
-    try:
-        result = simulate(scenario, args.plant, progress=update)
-    finally:
-        close()
-    summary = summarize(result)
     out = Path(args.out)
-    write_log(out / "log.npz", result.arrays())
-    write_json(out / "summary.json", summary)
-    if options is not None:
-        from twir_mj.render import render_result
+    with RunDirectory(out) as tmp:  # checked before the run; moved into place whole at the end
+        update, close = progress_bar(f"{scenario.name} [{args.plant}]")
+        try:
+            result = simulate(scenario, args.plant, progress=update)
+        finally:
+            close()
+        summary = summarize(result)
+        write_log(tmp / "log.npz", result.arrays())
+        write_json(tmp / "summary.json", summary)
+        notes = []
+        if options is not None:
+            from twir_mj.render import render_result
 
-        n = render_result(result, out / "video.mp4", options, label="video")
-        print(f"  video: {out / 'video.mp4'} ({n} frames)")
-    if args.plots:
-        from twir_mj.plots import plot_run
+            n = render_result(result, tmp / "video.mp4", options, label="video")
+            notes.append(f"  video: {out / 'video.mp4'} ({n} frames)")
+        if args.plots:
+            from twir_mj.plots import plot_run
 
-        paths = plot_run(result.arrays(), summary, out)
-        print(f"  plots: {', '.join(p.name for p in paths)}")
+            paths = plot_run(result.arrays(), summary, tmp)
+            notes.append(f"  plots: {', '.join(p.name for p in paths)}")
+    for note in notes:
+        print(note)
     print_summary(summary, out)
     return EXIT_OK
 
@@ -76,5 +83,5 @@ def print_summary(s: dict[str, Any], out: Path) -> None:
     print(f"{s['scenario']} on {s['plant']} ({s['controller']}): {status}")
     print(f"  {'':8s}{'rms':>10s}{'final':>10s}")
     for k in ("x", "theta", "psi"):
-        print(f"  {k:8s}{_num(s['rms_error'][k], '10.4f')}{_num(s['final_error'][k], '10.4f')}")
-    print(f"  max |u| = {_num(s['max_abs_torque'], '.3f')} N·m, wall time {s['wall_time_s']:.2f} s → {out}")
+        print(f"  {k:8s}{_num(s['rms_error'][k], '10.4g')}{_num(s['final_error'][k], '10.4g')}")
+    print(f"  max |u| = {_num(s['max_abs_torque'], '.4g')} N·m, wall time {s['wall_time_s']:.2f} s → {out}")

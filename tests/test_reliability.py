@@ -1,0 +1,173 @@
+"""The run contract under faults and signals: the physics time asked for, divergence reported as
+divergence, outputs complete or absent (never partial, never mixed), SIGINT and SIGTERM handled."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from twir_mj.outputs import PARTIAL_MARK
+from twir_mj.params import PAPER
+from twir_mj.plant_api import no_disturbance
+from twir_mj.plants import AnalyticPlant, MujocoPlant
+from twir_mj.scenario import parse_scenario
+from twir_mj.sim import simulate
+from twir_mj.state import NX, S
+
+ROOT = Path(__file__).resolve().parent.parent
+BALANCE = {"reference": {"kind": "setpoint"}, "controller": {"kind": "lqr_dob"}, "initial_state": {"theta": 0.1}}
+
+
+def write(path: Path, data: dict) -> Path:
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize("period, steps", [(0.001, 2), (0.0003, 1), (0.0012, 3), (0.0001, 1), (0.0025, 5)])
+def test_mujoco_simulates_exactly_the_control_period(period: float, steps: int) -> None:
+    """The physics step is the longest ≤ the model's 0.5 ms that divides T_s; time advances by T_s."""
+    plant = MujocoPlant(PAPER)
+    plant.reset(np.zeros(NX))
+    for _ in range(7):
+        plant.advance(np.zeros(2), no_disturbance, 0.0, period)
+    assert plant.physics_steps(period) == steps
+    assert plant.data.time == pytest.approx(7 * period, rel=1e-12)
+    assert plant.timestep <= 0.0005 + 1e-15
+
+
+def test_a_run_at_any_period_covers_the_duration_and_agrees_with_the_default_period() -> None:
+    """Open loop from a tilt: the body falls the same way whatever the control period (the
+    physics step only changes from 0.5 to 0.3 ms), to within the O(h) of the integrator."""
+    finals = {}
+    for period in (0.001, 0.0003, 0.0012):
+        sc = parse_scenario(
+            BALANCE | {"duration": 0.3 - 0.3 % period if period == 0.0012 else 0.3, "control_period": period,
+                       "controller": {"kind": "lqr", "gain": {"K": [[0] * 6, [0] * 6]}}}
+        )
+        r = simulate(sc, "mujoco")
+        assert r.status == "completed" and r.t_end == pytest.approx(sc.duration, abs=1e-12)
+        finals[period] = np.interp(0.288, r.t, r.x[:, S.THETA])
+    assert finals[0.0003] == pytest.approx(finals[0.001], abs=2e-3)
+    assert finals[0.0012] == pytest.approx(finals[0.001], abs=2e-3)
+    assert finals[0.001] > 0.15  # it did fall forward from 0.1 rad (free fall: θ grows)
+
+
+@pytest.mark.parametrize("plant, reason", [("mujoco", "MuJoCo: Nan, Inf or huge value in CTRL"), ("analytic", "analytic model")])
+def test_absurd_sensor_noise_ends_as_diverged_not_completed(tmp_path: Path, plant: str, reason: str, capsys) -> None:
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.5, "sensor": {"noise_std": {"theta": 1e300}}})
+    assert main(["run", str(sc), "--out", str(tmp_path / "o"), "--plant", plant]) == EXIT_OK
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["status"] == "diverged" and summary["reason"].startswith(reason), summary["reason"]
+    assert summary["t_end"] < 0.01
+    assert "DIVERGED" in capsys.readouterr().out
+
+
+def test_a_huge_gain_is_a_diverged_result_with_a_printed_summary(tmp_path: Path, capsys) -> None:
+    big = [[-1e12] * 6, [-1e12] * 6]
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.2, "controller": {"kind": "lqr", "gain": {"K": big}}})
+    for plant in ("mujoco", "analytic"):
+        assert main(["run", str(sc), "--out", str(tmp_path / plant), "--plant", plant]) == EXIT_OK
+        assert json.loads((tmp_path / plant / "summary.json").read_text())["status"] == "diverged"
+    assert capsys.readouterr().out.count("DIVERGED") == 2
+
+
+def test_analytic_plant_reports_a_state_it_cannot_take() -> None:
+    plant = AnalyticPlant(PAPER)
+    x0 = np.zeros(NX)
+    x0[S.DPSI] = np.inf
+    plant.reset(x0)
+    plant.advance(np.zeros(2), no_disturbance, 0.0, 1e-3)
+    assert not np.any(np.isfinite(plant.sense())) and "analytic model" in plant.failure_reason
+
+
+def test_reset_undoes_the_conditions_of_an_earlier_run() -> None:
+    for plant in (MujocoPlant(PAPER), AnalyticPlant(PAPER)):
+        plant.reset(np.zeros(NX))
+        plant.add_payload(1.0, 0.2)
+        plant.set_slope(0.1)
+        plant.reset(np.zeros(NX))
+        assert plant.params == PAPER
+        plant.advance(np.zeros(2), no_disturbance, 0.0, 0.05)
+        assert abs(plant.sense()[S.X]) < 1e-6  # level floor again: upright at rest stays put
+
+
+def test_out_that_is_a_file_is_bad_input_before_the_run(tmp_path: Path, capsys) -> None:
+    (tmp_path / "taken").write_text("x")
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 20.0})
+    start = time.perf_counter()
+    assert main(["run", str(sc), "--out", str(tmp_path / "taken")]) == EXIT_BAD_INPUT
+    assert time.perf_counter() - start < 5.0  # refused before 20 s of simulation (≈ 2.5 s wall)
+    assert "--out" in capsys.readouterr().err
+    assert (tmp_path / "taken").read_text() == "x"
+
+
+def test_rerun_replaces_the_whole_folder(tmp_path: Path) -> None:
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "state.png").write_text("an old plot")
+    assert main(["run", str(sc), "--out", str(out), "--plant", "analytic"]) == EXIT_OK
+    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "summary.json"]
+    assert not [p for p in tmp_path.iterdir() if PARTIAL_MARK in p.name]
+
+
+def _twir(args: list[str], cwd: Path) -> subprocess.Popen[str]:
+    code = "import sys; from twir_mj.cli import main; sys.exit(main(sys.argv[1:]))"
+    return subprocess.Popen([sys.executable, "-c", code, *args], cwd=cwd, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _complete_run(out: Path) -> dict:
+    """The summary of a complete run folder, checking its log is the same run's."""
+    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "summary.json"], list(out.iterdir())
+    summary = json.loads((out / "summary.json").read_text())
+    with np.load(out / "log.npz") as log:
+        assert len(log["t"]) == summary["steps"]
+    return summary
+
+
+def test_concurrent_runs_into_one_folder_leave_one_complete_run(tmp_path: Path) -> None:
+    a = write(tmp_path / "a.yaml", BALANCE | {"duration": 0.3})
+    b = write(tmp_path / "b.yaml", BALANCE | {"duration": 0.4})
+    procs = [_twir(["run", str(s), "--out", "o", "--plant", "analytic"], tmp_path) for s in (a, b, a, b)]
+    assert [p.wait(120) for p in procs] == [0, 0, 0, 0]
+    assert _complete_run(tmp_path / "o")["scenario"] in ("a", "b")
+    assert not [p for p in tmp_path.iterdir() if PARTIAL_MARK in p.name or ".old-" in p.name]
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_at_any_moment_leaves_the_old_run_or_the_new_one(tmp_path: Path, signum: int) -> None:
+    """Kill `twir run` at random moments (seeded): the folder holds the earlier complete run or the
+    new complete one, never a mix or a part; no temporary folder stays behind."""
+    case = write(tmp_path / "c.yaml", yaml.safe_load((ROOT / "scenarios/paper_case1.yaml").read_text()) | {"duration": 2.0})
+    out = tmp_path / "o"
+    assert main(["run", str(case), "--out", str(out), "--plant", "analytic"]) == EXIT_OK
+    old = _complete_run(out)
+    rng = random.Random(signum)
+    outcomes = set()
+    for delay in [rng.uniform(0.0, 2.5) for _ in range(4)] + [0.05]:
+        proc = _twir(["run", str(case), "--out", "o", "--plant", "analytic"], tmp_path)
+        time.sleep(delay)
+        proc.send_signal(signum)
+        rc = proc.wait(120)
+        summary = _complete_run(out)
+        # 0: it finished first; 1: handled (Ctrl-C, SIGTERM); −signum: it came before Python could
+        # handle it (interpreter start-up), when nothing has been written yet.
+        assert rc in (0, 1, -signum), proc.stderr.read()
+        outcomes.add("new" if summary["wall_time_s"] != old["wall_time_s"] else "old")
+        if rc != 0:
+            assert summary["wall_time_s"] == old["wall_time_s"]
+        old = summary
+        assert not [p for p in tmp_path.iterdir() if PARTIAL_MARK in p.name or ".old-" in p.name]
+    assert "old" in outcomes  # at least one signal arrived mid-run (0.05 s: during imports/simulation)
