@@ -1,6 +1,6 @@
-"""Cross-validation (twir_mj.validate, `twir validate`): MuJoCo against the paper's analytic model.
+"""Cross-validation (twir_mj.validation, `twir validate`): MuJoCo against the paper's analytic model.
 
-Every bound is a named tolerance of twir_mj.validate (its docstring derives it from the physics);
+Every bound is a named tolerance of twir_mj.validation (twir_mj/validation/checks.py; its docstring derives it from the physics);
 the mutation tests show the checks catch a 20 % error in the wheel damping or the body inertia.
 Expensive runs are shared through module-scoped fixtures; closed-loop runs are shortened to the
 start transient (1 s), where the largest differences between the plants occur.
@@ -11,18 +11,19 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Sequence
 
 import mujoco
 import numpy as np
 import pytest
 
-from twir_mj import validate as V
+from twir_mj import validation as V
 from twir_mj.cli import EXIT_BAD_INPUT, main
 from twir_mj.mjcf import NAMES, build_model, build_spec
 from twir_mj.model import linear_ab
 from twir_mj.params import PAPER, perturbed
 from twir_mj.plants import MujocoPlant, no_disturbance
-from twir_mj.scenario import load_scenario
+from twir_mj.scenario import load_scenario, shortened
 from twir_mj.state import S
 
 PARAM_SETS = ("none", "case3")
@@ -33,12 +34,12 @@ SHORT_CLOSED_LOOP = 1.0
 differences; after it the feedback keeps both plants together (the full runs are in the report)."""
 
 
-def failed(checks: list[V.Check]) -> list[str]:
+def failed(checks: Sequence[V.Check]) -> list[str]:
     return [f"{c.case}/{c.name}: {c.measured} vs {c.expected} (tol {c.tol})" for c in checks if not c.ok]
 
 
 @pytest.fixture(scope="module", params=PARAM_SETS)
-def lin(request) -> dict:
+def lin(request) -> V.Linearisation:
     return V.compare_linearization(perturbed(request.param), case=request.param)
 
 
@@ -84,10 +85,10 @@ def test_parameter_check_catches_a_20_percent_error(kwargs: dict, wrong: set[str
 # 2. Linearisation ----------------------------------------------------------------------------
 
 
-def test_linearisation_entries_within_the_contact_tolerance(lin: dict) -> None:
-    assert not failed(lin["checks"])
-    for row in lin["entries"]:
-        assert abs(row["rel_diff_damping_part"]) <= V.LIN_REL_TOL, row
+def test_linearisation_entries_within_the_contact_tolerance(lin: V.Linearisation) -> None:
+    assert not failed(lin.checks)
+    for row in lin.entries:
+        assert abs(row.rel_diff_damping_part) <= V.LIN_REL_TOL, row
 
 
 def test_closed_forms_reproduce_the_printed_eq_43_44() -> None:
@@ -99,22 +100,22 @@ def test_closed_forms_reproduce_the_printed_eq_43_44() -> None:
 def test_contact_term_is_the_only_large_residual_of_a44() -> None:
     """Raw a44 differs by ≈ 1 % (measured −32.17 vs −32.47); the C = 0 linearisation explains it."""
     out = V.compare_linearization(PAPER, printed=False)
-    a44 = next(r for r in out["entries"] if r["entry"] == "a44")
-    assert 0 < a44["contact_term"] < 0.02 * abs(a44["closed_form"])  # soft contact: small, anti-damping
-    assert abs(a44["rel_diff_damping_part"]) < abs(a44["rel_diff"])
+    a44 = next(r for r in out.entries if r.entry == "a44")
+    assert 0 < a44.contact_term < 0.02 * abs(a44.closed_form)  # soft contact: small, anti-damping
+    assert abs(a44.rel_diff_damping_part) < abs(a44.rel_diff)
 
 
-def test_eigenvalues_within_their_propagated_bands(lin: dict) -> None:
-    for key, ev in lin["eigenvalues"].items():
-        assert np.all(np.abs(ev["mujoco"] - ev["closed_form"]) <= ev["tol"]), key
+def test_eigenvalues_within_their_propagated_bands(lin: V.Linearisation) -> None:
+    for key, ev in lin.eigenvalues.items():
+        assert np.all(np.abs(ev.mujoco - ev.closed_form) <= ev.tol), key
     # The printed eq. (43)–(45) closed loop is stable, on both models.
-    assert np.all(lin["eigenvalues"]["A-BK"]["mujoco"].real < 0)
+    assert np.all(lin.eigenvalues["A-BK"].mujoco.real < 0)
 
 
 @pytest.mark.parametrize("kwargs", [{"damping": MUTATION}, {"inertia": MUTATION}], ids=["damping", "inertia"])
 def test_linearisation_check_catches_a_20_percent_error(kwargs: dict) -> None:
     out = V.compare_linearization(PAPER, model=mutated_model(PAPER, **kwargs), printed=False)
-    bad = {c.name.split()[0] for c in out["checks"] if not c.ok and c.section == "linearisation"}
+    bad = {c.name.split()[0] for c in out.checks if not c.ok and c.section == "linearisation"}
     if "damping" in kwargs:
         assert {"a44", "a45", "a54", "a55", "a66"} <= bad
     else:  # I2 enters Λ (pitch and forward entries), I1 = I3 the yaw inertia (a66 via C, b6)
@@ -134,44 +135,43 @@ def test_contact_recorder_steps_exactly_like_the_plain_plant() -> None:
         plain.advance(u, no_disturbance, k * 1e-3, 1e-3)
         rec.advance(u, no_disturbance, k * 1e-3, 1e-3)
     assert np.array_equal(plain.sense(), rec.sense())
-    assert len(rec.log()["t"]) == 100
+    assert len(rec.log().t) == 100
 
 
 @pytest.fixture(scope="module")
-def open_loop_runs() -> dict:
+def open_loop_runs() -> dict[tuple[str, str], V.OpenLoopRun]:
     return {(name, e.name): V.open_loop(perturbed(name), e, case=name) for name in PARAM_SETS for e in V.OPEN_LOOP_INPUTS}
 
 
 def test_open_loop_plants_agree_over_their_valid_horizon(open_loop_runs: dict) -> None:
     for key, run in open_loop_runs.items():
-        assert not failed(run["checks"]), key
-        assert run["horizon"] > 0.3, key  # at least 0.3 s compared before a fall
-        diff = run["x_mujoco"] - run["x_analytic"]
+        assert not failed(run.checks), key
+        assert run.horizon > 0.3, key  # at least 0.3 s compared before a fall
+        diff = run.x_mujoco - run.x_analytic
         assert np.max(np.abs(diff[:, S.THETA])) <= V.OPEN_LOOP_ANGLE_TOL
 
 
 def test_open_loop_fall_time_agrees(open_loop_runs: dict) -> None:
     for name in PARAM_SETS:
-        tf = open_loop_runs[(name, "tilt_zero_torque")]["t_fall"]
-        assert tf["mujoco"] == pytest.approx(tf["analytic"], rel=V.OPEN_LOOP_TFALL_TOL)
+        tf = open_loop_runs[(name, "tilt_zero_torque")].t_fall
+        assert tf.mujoco == pytest.approx(tf.analytic, rel=V.OPEN_LOOP_TFALL_TOL)
 
 
 def test_open_loop_catches_a_wrong_body_inertia() -> None:
     """With I2 20 % too large the MuJoCo robot falls measurably later than the analytic one."""
     exp = V.OPEN_LOOP_INPUTS[0]
     run = V.open_loop(PAPER, exp, model=mutated_model(PAPER, inertia=MUTATION))
-    assert failed(run["checks"])
+    assert failed(run.checks)
 
 
 # 4–5. Closed loop and contact -----------------------------------------------------------------
 
 
 @pytest.fixture(scope="module")
-def closed_loop_runs() -> dict:
+def closed_loop_runs() -> dict[str, V.ClosedLoopRun]:
     out = {}
     for f in V.paper_cases():
-        sc = load_scenario(f)
-        sc = sc.model_copy(update={"duration": SHORT_CLOSED_LOOP})
+        sc = shortened(load_scenario(f), SHORT_CLOSED_LOOP)
         out[sc.name] = V.closed_loop(sc)
     return out
 
@@ -179,65 +179,65 @@ def closed_loop_runs() -> dict:
 def test_closed_loop_paper_cases_agree_on_both_plants(closed_loop_runs: dict) -> None:
     assert len(closed_loop_runs) == 7
     for name, cl in closed_loop_runs.items():
-        assert cl["status"] == {"mujoco": "completed", "analytic": "completed"}, name
-        assert not failed(cl["checks"]), name
-        assert cl["diffs"]["psi"]["max"] <= V.CLOSED_LOOP_PSI_TOL, name
-        if cl["contact"]["events"]["event_duration"] == 0:  # rolling throughout: nominal bounds
-            assert cl["diffs"]["theta"]["max"] <= V.CLOSED_LOOP_THETA_TOL, name
-            assert cl["diffs"]["x"]["max"] <= V.CLOSED_LOOP_X_TOL, name
-            assert cl["diffs"]["d_hat"]["max"] <= V.CLOSED_LOOP_DHAT_TOL, name
+        assert cl.status == V.ByPlant(mujoco="completed", analytic="completed"), name
+        assert not failed(cl.checks), name
+        assert cl.diffs.psi.max <= V.CLOSED_LOOP_PSI_TOL, name
+        if cl.contact.events.event_duration == 0:  # rolling throughout: nominal bounds
+            assert cl.diffs.theta.max <= V.CLOSED_LOOP_THETA_TOL, name
+            assert cl.diffs.x.max <= V.CLOSED_LOOP_X_TOL, name
+            assert cl.diffs.d_hat.max <= V.CLOSED_LOOP_DHAT_TOL, name
 
 
 def test_no_paper_case_lifts_a_wheel_so_no_tolerance_is_widened(closed_loop_runs: dict) -> None:
     """With the adopted contact (solref 16 ms, solimp 0.9125 0.96) no paper case lifts a wheel;
     case 3's first compensation only holds friction at its limit for a few ms (measured), so every
     closed-loop check passes with the nominal bounds."""
-    widened = {name for name, cl in closed_loop_runs.items() if any(c.widened for c in cl["checks"])}
+    widened = {name for name, cl in closed_loop_runs.items() if any(c.widened for c in cl.checks)}
     assert widened == set()
-    assert all(cl["contact"]["events"]["liftoff_periods"] == 0 for cl in closed_loop_runs.values())
-    ev = closed_loop_runs["paper_case3"]["contact"]["events"]
-    assert ev["saturated_periods"] > 0 and ev["t_last_event"] <= V.CONTACT_EVENT_WINDOW
+    assert all(cl.contact.events.liftoff_periods == 0 for cl in closed_loop_runs.values())
+    ev = closed_loop_runs["paper_case3"].contact.events
+    assert ev.saturated_periods > 0 and ev.t_last_event is not None and ev.t_last_event <= V.CONTACT_EVENT_WINDOW
 
 
 def test_the_previous_stiffer_contact_lifts_a_wheel_in_case_3() -> None:
     """The options experiment's "solref0.012" contact (the default before the comparison):
     case 3's start lifts a wheel, and only that contact event widens the closed-loop bounds."""
-    sc = load_scenario(V.paper_cases()[3]).model_copy(update={"duration": SHORT_CLOSED_LOOP})
+    sc = shortened(load_scenario(V.paper_cases()[3]), SHORT_CLOSED_LOOP)
     assert sc.name == "paper_case3"
     cl = V.closed_loop(sc, model=V.variant_model("solref0.012", sc.plant.params()))
-    ev = cl["contact"]["events"]
-    assert ev["liftoff_periods"] > 0 and ev["saturated_periods"] > 0
-    theta = next(c for c in cl["checks"] if c.name == "max |Δθ|")
+    ev = cl.contact.events
+    assert ev.liftoff_periods > 0 and ev.saturated_periods > 0
+    theta = next(c for c in cl.checks if c.name == "max |Δθ|")
     assert theta.measured > V.CLOSED_LOOP_THETA_TOL and theta.widened and "lifted off" in theta.cause
-    assert not failed(cl["checks"])
+    assert not failed(cl.checks)
 
 
 def test_contact_diagnostics_are_physical(closed_loop_runs: dict) -> None:
     for name, cl in closed_loop_runs.items():
-        c = cl["contact"]
-        p = cl["result_mujoco"].scenario.plant.params()
-        assert c["ncon_max"] == 2, name  # one point per sphere wheel, the chassis never touches
-        assert 0 < c["max_penetration"] < 0.1 * p.r, name
-        assert 0.0 <= c["left_share_min"] <= c["left_share_mean"] <= c["left_share_max"] <= 1.0, name
-        assert c["max_friction_ratio"] <= V.FRICTION_RATIO_LIMIT * (1 + 1e-6), name
-        assert c["max_friction_ratio_after_window"] < V.SATURATION_FRACTION * V.FRICTION_RATIO_LIMIT, name
-        assert c["max_slip_speed_after_50ms"] <= V.SLIP_SPEED_TOL, name
+        c = cl.contact.summary
+        p = cl.result_mujoco.scenario.plant.params()
+        assert c.ncon_max == 2, name  # one point per sphere wheel, the chassis never touches
+        assert 0 < c.max_penetration < 0.1 * p.r, name
+        assert 0.0 <= c.left_share_min <= c.left_share_mean <= c.left_share_max <= 1.0, name
+        assert c.max_friction_ratio <= V.FRICTION_RATIO_LIMIT * (1 + 1e-6), name
+        assert cl.contact.max_friction_ratio_after_window < V.SATURATION_FRACTION * V.FRICTION_RATIO_LIMIT, name
+        assert c.max_slip_speed_after_50ms <= V.SLIP_SPEED_TOL, name
 
 
 def test_odometry_over_reads_by_the_rolling_radius_deficit() -> None:
     """Rolling without slip on a soft contact: the path is r − δ/2 per radian, odometry reads r."""
-    sc = load_scenario(V.paper_cases()[0]).model_copy(update={"duration": 6.0})
+    sc = shortened(load_scenario(V.paper_cases()[0]), 6.0)
     p = sc.plant.params()
     sc_plant = V.ContactRecorder(p)
     from twir_mj.sim import simulate
 
     res = simulate(sc, sc_plant)
     odo = V.odometry_vs_path(res.t, res.x, res.pos_xy)
-    delta = V._rest_penetration(build_model(p), p)
+    delta = V.rest_penetration(build_model(p), p)
     predicted = delta / (2 * p.r)
-    assert odo["path_length"] > 1.0
-    assert odo["final_error"] / odo["path_length"] == pytest.approx(predicted, rel=0.25)
-    assert odo["rel_error"] <= V.ODOMETRY_REL_TOL
+    assert odo.path_length > 1.0
+    assert odo.final_error / odo.path_length == pytest.approx(predicted, rel=0.25)
+    assert odo.rel_error <= V.ODOMETRY_REL_TOL
 
 
 # CLI -----------------------------------------------------------------------------------------

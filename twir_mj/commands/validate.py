@@ -23,7 +23,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from twir_mj.params import PERTURBATIONS
     from twir_mj.progress import progress_bar
-    from twir_mj.validate import print_table, run_validation, write_report
+    from twir_mj.validation import print_table, run_validation, write_report
 
     if args.perturbation == "all":
         perts = list(PERTURBATIONS)
