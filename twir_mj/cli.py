@@ -56,7 +56,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_FAILURE
     except KeyboardInterrupt as exc:
-        print(f"twir: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; nothing written", file=sys.stderr)
+        print(f"twir: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}", file=sys.stderr)
         return EXIT_FAILURE
     except Exception as exc:  # noqa: BLE001 - one line for the user; details with TWIR_DEBUG=1
         if os.environ.get("TWIR_DEBUG"):

@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
@@ -62,8 +61,11 @@ PAPER_RC: Matrix = np.eye(NU)
 def lqr_gain(A: Matrix, B: Matrix, Q: Matrix, R: Matrix) -> Matrix:
     """LQR gain K (2×6) of eq. (41)–(42), minimising F = ½∫(xᵀQx + uᵀRu) dt with u = −Kx.
 
-    K = R⁻¹BᵀP, with P the stabilising solution of PBR⁻¹BᵀP − PA − AᵀP = Q (python-control).
+    K = R⁻¹BᵀP, with P the stabilising solution of PBR⁻¹BᵀP − PA − AᵀP = Q (python-control,
+    imported here: it loads scipy.signal and scipy.stats, ~1 s that a run with a given gain skips).
     """
+    import control as ct
+
     K, _, _ = ct.lqr(A, B, Q, R)
     return np.asarray(K, dtype=float)
 

@@ -92,11 +92,13 @@ class MujocoPlant:
             -g * math.sin(angle) * math.sin(direction),
             -g * math.cos(angle),
         )
+        mujoco.mj_forward(self.model, self.data)  # the bias forces of mj_step1 change with gravity
 
     def set_friction(self, mu: float) -> None:
         """Wheel–floor sliding friction coefficient, from now on (MuJoCo takes the larger of the pair)."""
         for name in (NAMES.wheel_collision(NAMES.left_wheel), NAMES.wheel_collision(NAMES.right_wheel), NAMES.floor):
             self.model.geom_friction[self.model.geom(name).id, 0] = mu
+        mujoco.mj_forward(self.model, self.data)  # mj_step1's contacts carry the friction
 
     def add_payload(self, mass: float, height: float) -> None:
         """Fix a payload to the body from now on (see the module docstring)."""
@@ -151,36 +153,42 @@ class MujocoPlant:
         self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None
     ) -> None:
         n = self.physics_steps(duration)
-        ctrl = self.data.ctrl
-        xfrc = self.data.xfrc_applied[self._chassis]
+        model, data = self.model, self.data
+        ctrl = data.ctrl
+        xfrc = data.xfrc_applied[self._chassis]
+        h = model.opt.timestep
+        # MuJoCo's control-callback pattern: data holds mj_step1's positions, velocities and
+        # sensors of the current state (from reset's mj_forward or the previous step); the
+        # controls are set, mj_step2 finishes the step, mj_step1 prepares the next one. Together
+        # they are mj_step, and the sensors are valid after the period with no extra mj_forward.
         for i in range(n):
-            ti = t0 + i * self.timestep
+            ti = t0 + i * h
             d = disturbance(ti)
             ctrl[self._ctrl_l] = u[0] + d[0]
             ctrl[self._ctrl_r] = u[1] + d[1]
             if push is not None:
                 xfrc[:2] = push(ti)
-            mujoco.mj_step(self.model, self.data)
+            mujoco.mj_step2(model, data)
             self._after_step()
+            mujoco.mj_step1(model, data)
         if push is not None:
             xfrc[:] = 0.0
         # MuJoCo resets the state (bad qpos, qvel, qacc) or zeroes the controls (bad ctrl) and
         # counts a warning: the simulation is no longer the one asked for, so the run has diverged.
         if not self.diverged:
             for w in SIMULATION_CHANGING_WARNINGS:
-                if self.data.warning[w].number > 0:
+                if data.warning[w].number > 0:
                     self.diverged = True
                     self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0] or w.name}"
                     break
-        # Sensors are computed at the start of mj_step; refresh them for the state after the step.
-        mujoco.mj_forward(self.model, self.data)
         self._after_period()
 
     def _after_step(self) -> None:
-        """Hook called after every physics step, with data as that step left it (none here)."""
+        """Hook called after every physics step (after mj_step2: the new state, with the contacts
+        and forces the step computed), before the next mj_step1 (none here)."""
 
     def _after_period(self) -> None:
-        """Hook called at the end of every advance(), after the sensors are refreshed (none here)."""
+        """Hook called at the end of every advance(), with the sensors of the new state (none here)."""
 
 
 def rest_height(model: mujoco.MjModel, params: Params, iterations: int = 60) -> float:
