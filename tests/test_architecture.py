@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,9 +14,36 @@ from twir_mj.params import PAPER
 from twir_mj.scenario import build_controller, parse_scenario
 
 
-@pytest.mark.parametrize("module", ["twir_mj.control", "twir_mj.model", "twir_mj.params", "twir_mj.references"])
-def test_pure_layers_do_not_import_mujoco(module: str) -> None:
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_import_contracts_hold() -> None:
+    """pyproject.toml's import-linter contracts: the layers of docs/architecture.md, no MuJoCo in
+    the pure layers (function-level imports included)."""
+    lint = Path(sys.executable).parent / "lint-imports"
+    done = subprocess.run([str(lint)], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    assert "0 broken" in done.stdout
+
+
+@pytest.mark.parametrize(
+    "module",
+    ["twir_mj.control", "twir_mj.model", "twir_mj.params", "twir_mj.references", "twir_mj.scenario",
+     "twir_mj.plots", "twir_mj.metrics", "twir_mj.sim", "twir_mj.env", "twir_mj.cli"],
+)
+def test_importing_the_library_loads_no_mujoco(module: str) -> None:
+    """Only simulating on the MuJoCo plant (or rendering, validating) loads MuJoCo."""
     code = f"import sys, {module}; sys.exit(1 if 'mujoco' in sys.modules else 0)"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_the_analytic_plant_runs_without_mujoco() -> None:
+    code = (
+        "import sys; from twir_mj.scenario import parse_scenario; from twir_mj.sim import simulate; "
+        "r = simulate(parse_scenario({'duration': 0.01, 'reference': {'kind': 'setpoint'}, "
+        "'controller': {'kind': 'lqr_dob'}}), 'analytic'); "
+        "sys.exit(1 if 'mujoco' in sys.modules or r.status != 'completed' else 0)"
+    )
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 
