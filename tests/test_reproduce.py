@@ -10,16 +10,12 @@ import numpy as np
 import pytest
 
 from twir_mj import reproduce as rp
+from twir_mj.claims import CLAIMS, COMPARATOR_RUN, claim
+from twir_mj.errors import UsageError
 
-PAPER_CLAIMS = (
-    "estimate_converges_cases_1_2",
-    "estimate_converges_case_3",
-    "observer_keeps_case1_performance",
-    "plain_lqr_fails_case_3",
-    "tracking_beats_state_feedback",
-    "tracking_errors_converge",
-    "smooth_control",
-)
+COMPARATOR_CLAIMS = {c.key for c in CLAIMS if COMPARATOR_RUN in c.runs}
+PAPER_CLAIMS = tuple(c.key for c in CLAIMS if c.key not in COMPARATOR_CLAIMS)
+"""The claims measured without the (slow) comparator."""
 
 
 @pytest.fixture(scope="module")
@@ -30,26 +26,29 @@ def reproduction(tmp_path_factory):
     return out, res
 
 
-def test_paper_claims_hold_on_the_analytic_plant(reproduction) -> None:
+def test_claims_have_their_documented_outcome_on_the_analytic_plant(reproduction) -> None:
+    """What `twir reproduce` reports is the table's verdict (tests/test_paper_cases.py checks the
+    table itself on both plants)."""
     _, res = reproduction
     claims = {c.key: c for c in res["claims"]}
+    assert list(claims) == [c.key for c in CLAIMS]
     for key in PAPER_CLAIMS:
         value, holds = claims[key].results["analytic"]
-        assert holds is True, f"{key}: {value}"
+        assert holds is claim(key).expected("analytic"), f"{key}: {value}"
     # The comparator was not run: its claims are 'not measured' (None), never a pass.
-    for key in ("tracking_beats_ref20_steady_state", "tracking_smoother_than_ref20"):
-        assert claims[key].results["analytic"][1] is None
+    for key in COMPARATOR_CLAIMS:
+        value, holds = claims[key].results["analytic"]
+        assert holds is None and COMPARATOR_RUN in value
 
 
-def test_measured_figures_match_the_paper(reproduction) -> None:
+def test_figures_hold_the_measured_values(reproduction) -> None:
+    """results.json's figures are the values the claims judged (one measurement, no second copy)."""
     _, res = reproduction
     fig = res["figures"]["analytic"]
-    t3 = fig["d_conv_time"]["paper_case3"]
-    assert 1.0 <= t3 <= 3.0  # "about 2 seconds"
-    assert fig["d_conv_time"]["paper_case1"] < 0.1  # nonzero only briefly
-    assert fig["lqr_only_heading_offset"] > 0.1 > 100 * fig["dob_heading_offset"]
-    rms = fig["case4_rms"]
-    assert rms["x"]["tracking"] < 0.1 * rms["x"]["state_feedback"]
+    assert set(fig["d_conv_time"]) == {"paper_case1", "paper_case2", "paper_case3"}
+    assert fig["d_conv_time"]["paper_case3"] is not None
+    assert set(fig["case4_rms"]) == {"x", "θ", "ψ"}
+    assert set(fig["case4_tracking_final_rates"]) == {"ẋ", "θ̇", "ψ̇"}
 
 
 def test_claims_can_fail(reproduction) -> None:
@@ -71,8 +70,9 @@ def test_figures_and_report_are_written(reproduction) -> None:
         w, h = struct.unpack(">II", head[16:24])
         assert w >= 800 and h >= 400
     report = (out / "report.md").read_text(encoding="utf-8")
-    assert report.count("**holds**") >= len(PAPER_CLAIMS)
+    assert report.count("**holds**") >= sum(claim(k).expected("analytic") for k in PAPER_CLAIMS)
     assert "comparator was left out" in report
+    assert all(c.why_fails in report for c in CLAIMS if c.fails_on)  # known failures say why
     import re
 
     claims_table = report.split("## Claims", 1)[1].split("## Runs", 1)[0]
@@ -81,7 +81,10 @@ def test_figures_and_report_are_written(reproduction) -> None:
     for row in rows:  # claim | measured | analytic: |x| inside a cell must be escaped
         assert len(re.findall(r"(?<!\\)\|", row)) == 4, row
     results = json.loads((out / "results.json").read_text(encoding="utf-8"))
-    assert {c["key"] for c in results["claims"]} >= set(PAPER_CLAIMS)
+    assert [c["key"] for c in results["claims"]] == [c.key for c in CLAIMS]
+    for entry in results["claims"]:  # each claim carries its criterion, from the table
+        assert [(x["quantity"], x["value"]) for x in entry["criteria"]] == [
+            (lim.quantity, lim.value) for lim in claim(entry["key"]).limits]
 
 
 def test_missing_comparator_kind_is_reported(monkeypatch) -> None:
@@ -100,3 +103,22 @@ def test_gain_finding() -> None:
     assert g["max_abs_diff_stated"] > 1.0
     assert g["max_abs_diff_alt"] <= 1e-3 and g["alt_within_last_digit"]  # the alternative Q does
     assert g["alt_matches_truncated"]  # every printed digit of eq. (45), truncated
+
+
+@pytest.mark.parametrize(("plants", "jobs", "match"), [
+    ([], 1, "plants"), (["nowhere"], 1, "nowhere"), (["analytic"], 0, "jobs"),
+])
+def test_bad_input_is_a_usage_error(tmp_path, plants, jobs, match) -> None:
+    with pytest.raises(UsageError, match=match):
+        rp.reproduce(tmp_path, plants, jobs=jobs, comparator=False)
+    assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_comparator_scenario_is_the_case4_circle_with_hinf_relin() -> None:
+    from twir_mj.scenario import load_scenario
+
+    sc = rp.comparator_scenario()
+    base = load_scenario(rp.SCENARIO_DIR / rp.COMPARATOR_BASE)
+    assert sc.name == COMPARATOR_RUN and sc.controller.kind == rp.COMPARATOR_KIND
+    same = {"name", "description", "controller"}
+    assert sc.model_dump(exclude=same) == base.model_dump(exclude=same)

@@ -1,4 +1,9 @@
-"""Scalar figures of a run: tracking errors, torques, observer error, settling; for summary.json."""
+"""Scalar figures of a run: tracking errors, torques, observer error, settling; for summary.json.
+
+Each figure has one implementation here, used by `summarize` (summary.json) and by the paper's
+claims (twir_mj/claims.py): RMS and final tracking errors, the observer's estimation error and its
+settling time, and signal rates.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +15,19 @@ import numpy as np
 from twir_mj.sim import SimResult
 from twir_mj.state import S
 
-__all__ = ["summarize", "ERROR_COMPONENTS", "settling_time"]
+__all__ = [
+    "summarize",
+    "ERROR_COMPONENTS",
+    "FINAL_WINDOW",
+    "settling_time",
+    "tracking_error",
+    "rms_error",
+    "final_error",
+    "estimate_error",
+    "estimate_settling_time",
+    "estimate_rms_error",
+    "max_rate",
+]
 
 ERROR_COMPONENTS = {"x": S.X, "theta": S.THETA, "psi": S.PSI}
 """The tracking errors reported everywhere: name → state index."""
@@ -29,13 +46,50 @@ def settling_time(t: np.ndarray, err: np.ndarray, band: float) -> float | None:
     return float(t[outside[-1] + 1])
 
 
+def tracking_error(result: SimResult, i: int) -> np.ndarray:
+    """e_i = x_i − x_ref,i at every logged instant, (N,) [m, rad, m/s or rad/s by component `i` (S)]."""
+    return result.x[:, i] - result.x_ref[:, i]
+
+
+def rms_error(result: SimResult, i: int) -> float:
+    """RMS of the tracking error of component `i` (S) over the whole run [unit of that component]."""
+    return float(np.sqrt(np.mean(tracking_error(result, i) ** 2)))
+
+
+def final_error(result: SimResult, i: int, window: float = FINAL_WINDOW) -> float:
+    """Mean |e_i| over the last `window` seconds of the run (t ≥ t_end − window) [unit of component `i`]."""
+    tail = result.t >= result.t_end - window
+    return float(np.mean(np.abs(result.x[tail, i] - result.x_ref[tail, i])))
+
+
+def estimate_error(result: SimResult) -> np.ndarray:
+    """max over the wheels of |d̂_k − d_k| at every instant, (N,) [N·m] (observer error, eq. 26)."""
+    return np.max(np.abs(result.d_hat - result.d_true), axis=1)
+
+
+def estimate_settling_time(result: SimResult, band: float) -> float | None:
+    """First time [s] after which the observer error `estimate_error` stays within `band` [N·m]."""
+    return settling_time(result.t, estimate_error(result), band)
+
+
+def estimate_rms_error(result: SimResult, t_from: float) -> float | None:
+    """RMS over both wheels of d̂ − d for t ≥ `t_from` [N·m]; None if no instant is that late."""
+    after = result.t >= t_from
+    if not after.any():
+        return None
+    return float(np.sqrt(np.mean((result.d_hat[after] - result.d_true[after]) ** 2)))
+
+
+def max_rate(values: np.ndarray, period: float) -> np.ndarray:
+    """max over the columns of |Δv| / `period` per step, (N − 1,) [unit of v per s]: v = u or d."""
+    return np.max(np.abs(np.diff(values, axis=0)), axis=1) / period
+
+
 def summarize(result: SimResult) -> dict[str, Any]:
     """The figures of summary.json (see README, "Outputs")."""
     sc = result.scenario
     e = result.x - result.x_ref
-    tail = result.t >= result.t_end - FINAL_WINDOW
-    d_err = result.d_hat - result.d_true
-    after_2s = result.t >= 2.0
+    d_rms = estimate_rms_error(result, 2.0)
     du = np.diff(result.u, axis=0) / sc.control_period if len(result.t) > 1 else np.zeros((1, 2))
 
     def finite(v: float) -> float | None:
@@ -55,9 +109,9 @@ def summarize(result: SimResult) -> dict[str, Any]:
         "control_period": sc.control_period,
         "steps": int(len(result.t)),
         "seed": sc.seed,
-        "rms_error": {k: finite(np.sqrt(np.mean(e[:, i] ** 2))) for k, i in ERROR_COMPONENTS.items()},
+        "rms_error": {k: finite(rms_error(result, i)) for k, i in ERROR_COMPONENTS.items()},
         "max_abs_error": {k: finite(np.max(np.abs(e[:, i]))) for k, i in ERROR_COMPONENTS.items()},
-        "final_error": {k: finite(np.mean(np.abs(e[tail, i]))) for k, i in ERROR_COMPONENTS.items()},
+        "final_error": {k: finite(final_error(result, i)) for k, i in ERROR_COMPONENTS.items()},
         "settling_time_5pct": {
             "x": settling_time(result.t, e[:, S.X], 0.05 * max(abs(e[0, S.X]), 1e-3)),
             "theta": settling_time(result.t, e[:, S.THETA], 0.01),
@@ -65,7 +119,7 @@ def summarize(result: SimResult) -> dict[str, Any]:
         },
         "max_abs_torque": finite(np.max(np.abs(result.u))),
         "rms_torque_rate": finite(np.sqrt(np.mean(du**2))),
-        "d_hat_rms_error_after_2s": finite(np.sqrt(np.mean(d_err[after_2s] ** 2))) if after_2s.any() else None,
+        "d_hat_rms_error_after_2s": finite(d_rms) if d_rms is not None else None,
         "wall_time_s": result.wall_time,
         "compute_per_step_mean_s": result.extras.get("compute_per_step_mean_s"),
     }
