@@ -4,6 +4,9 @@ to `twir plot` exits 2 without writing anything."""
 from __future__ import annotations
 
 import struct
+import subprocess
+import sys
+import unicodedata
 from pathlib import Path
 
 import numpy as np
@@ -79,6 +82,21 @@ def test_plot_disturbance_figure_shows_true_and_estimate() -> None:
     assert len(zoom.get_lines()) == 2
     assert zoom.get_lines()[0].get_xdata().max() <= plots.ZOOM_S
     assert axes[1].get_lines()[0].get_xdata().max() == pytest.approx(t[-1])
+    # The estimate's label is mathtext, so its hat is drawn: two distinct entries, not "d" twice.
+    labels = [line.get_label() for line in zoom.get_lines()]
+    assert labels == ["true $d$", r"estimate $\hat{d}$"]
+    assert [x.get_text() for x in zoom.get_legend().get_texts()] == labels
+    # No text of any figure uses a combining accent (the default font draws it without the accent).
+    for name, f in captured.items():
+        for text in f.findobj(lambda o: hasattr(o, "get_text")):
+            assert not any(unicodedata.combining(c) for c in text.get_text()), (name, text.get_text())
+
+
+def test_importing_plots_loads_neither_mujoco_nor_pyplot() -> None:
+    code = "import sys, twir_mj.plots; print('mujoco' in sys.modules, 'matplotlib.pyplot' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "False"]
 
 
 @pytest.mark.parametrize("setup", ["missing", "bad_npz", "bad_json"])

@@ -16,7 +16,7 @@ CASE3 = ROOT / "scenarios" / "paper_case3.yaml"
 
 # Runs in a fresh interpreter with MUJOCO_GL set; prints one JSON line of measured properties.
 _SCRIPT = r"""
-import json, sys
+import dataclasses, json, sys
 import numpy as np
 import imageio_ffmpeg
 from pathlib import Path
@@ -30,6 +30,7 @@ result = simulate(scenario, "analytic")
 opts = VideoOptions(width=160, height=120, fps=10, quality="fast")
 log, params = result.arrays(), scenario.plant.params()
 frames = list(render_frames(log, params, options=opts))
+plain = list(render_frames(log, params, options=dataclasses.replace(opts, overlay=False)))
 seg = list(render_frames(log, params, options=opts, segmentation=True))
 import mujoco
 from twir_mj.mjcf import build_model
@@ -40,7 +41,7 @@ def robot_mask(s):
     body = np.where(geom, model.geom_bodyid[np.clip(ids, 0, model.ngeom - 1)], 0)
     return body > 0
 masks = [robot_mask(s) for s in seg]
-ys, xs = np.nonzero(masks[0]); ye, xe = np.nonzero(masks[-1])
+changed = [np.nonzero(np.any(f != g, axis=2)) for f, g in zip(frames, plain)]
 video = Path(sys.argv[2])
 n_written = write_video(video, iter(frames), opts.fps, (opts.height, opts.width))
 n_read, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
@@ -52,6 +53,8 @@ print(json.dumps({
     "mask_iou_first_last": float((masks[0] & masks[-1]).sum() / max(1, (masks[0] | masks[-1]).sum())),
     "frame_diff_first_last": float(np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean()),
     "robot_diff_first_last": float(np.abs(frames[0].astype(int) - frames[-1].astype(int))[masks[0] | masks[-1]].mean()),
+    "overlay_px": [int(len(ys)) for ys, _ in changed],
+    "overlay_extent": [int(max(ys.max() for ys, _ in changed)), int(max(xs.max() for _, xs in changed))],
     "n_written": n_written, "n_read": n_read, "size": video.stat().st_size,
 }))
 """
@@ -84,6 +87,9 @@ def test_backend_renders_a_moving_robot(backend: str, tmp_path: Path) -> None:
     # the image: its silhouettes overlap less than 90 %, and its pixels changed.
     assert r["mask_iou_first_last"] < 0.9
     assert r["robot_diff_first_last"] > 5.0
+    # The overlay is drawn: only a box at the top left differs from the frames rendered without it.
+    assert min(r["overlay_px"]) > 200, r["overlay_px"]
+    assert r["overlay_extent"][0] < 0.6 * 120 and r["overlay_extent"][1] < 0.8 * 160, r["overlay_extent"]
     # The mp4 holds every frame.
     assert r["n_written"] == r["n_read"] == 11
     assert r["size"] > 1000
@@ -113,33 +119,60 @@ def test_bad_video_options_exit_2_before_running(tmp_path: Path) -> None:
     assert not list(tmp_path.iterdir())
 
 
-def test_overlay_font_draws_text() -> None:
+def test_overlay_text_is_drawn_by_pillow_without_missing_glyphs() -> None:
+    import unicodedata
+
     import numpy as np
 
-    from twir_mj.render import draw_text, overlay_lines
+    from twir_mj.render import _GREEK, draw_text, has_glyphs, overlay_font, overlay_lines
 
-    img = np.full((40, 200, 3), 128, np.uint8)
-    draw_text(img, "t 1.25 s", 2, 2, scale=2)
-    assert (img == 255).all(axis=2).sum() > 40  # glyph pixels set
-    assert img[30:].min() == 128  # nothing drawn below the text box
-    lines = overlay_lines(1.0, np.array([0, 0.1, -0.2, 0, 0, 0.0]), np.array([0.3, -0.4]))
-    assert lines[1] == "θ +0.100" and lines[2] == "ψ -0.200" and "+0.30" in lines[3]
+    img = np.full((60, 200, 3), 128, np.uint8)
+    box = draw_text(img, ["t 1.25 s", "psi +0.5"], 2, 2, size=12)
+    assert box is not None
+    x0, y0, x1, y1 = box
+    assert (img[y0:y1, x0:x1] > 200).all(axis=2).sum() > 40  # glyph pixels, white on the dark box
+    assert (img[y0:y1, x0:x1] < 60).all(axis=2).sum() > 100  # the darkened box behind them
+    outside = np.ones(img.shape[:2], bool)
+    outside[y0:y1, x0:x1] = False
+    assert (img[outside] == 128).all()  # nothing drawn outside the box
+    assert draw_text(img, ["x"], 500, 500) is None  # off the image: nothing drawn
+    x = np.array([0, 0.1, -0.2, 0, 0, 0.0])
+    d = np.array([0.3, -0.4])
+    ascii_lines = overlay_lines(1.0, x, d)
+    assert ascii_lines == ["t 1.00 s", "theta +0.100", "psi -0.200", "d_hat L +0.30 R -0.40"]
+    assert overlay_lines(1.0, x, d, greek=True)[1:3] == ["θ +0.100", "ψ -0.200"]
+    font = overlay_font(12)
+    assert has_glyphs(font, "".join(ascii_lines))
+    # Pillow's default font has no θ, ψ or combining circumflex: the overlay must spell them out
+    # (has_glyphs decides), never draw the missing-glyph box.
+    greek = has_glyphs(font, "".join(_GREEK.values()))
+    lines = overlay_lines(1.0, x, d, greek=greek)
+    assert has_glyphs(font, "".join(lines))
+    assert not any(unicodedata.combining(c) for c in "".join(lines)) or greek
 
 
 def test_backend_is_chosen_automatically_without_mujoco_gl(tmp_path: Path) -> None:
-    """With MUJOCO_GL unset (mujoco already imported with its default context), egl is probed first
-    and installed in-process; the clip renders."""
+    """With MUJOCO_GL unset and mujoco not imported yet, egl is probed first, then osmesa; the
+    choice is put in MUJOCO_GL before mujoco is imported, and `twir render` renders with it."""
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     script = (
-        "import mujoco, json\n"
+        "import json, os, sys\n"
         "from twir_mj import render\n"
-        "print(json.dumps({'egl': render.probe_backend('egl'), 'osmesa': render.probe_backend('osmesa'),"
-        " 'chosen': render.select_backend()}))\n"
+        "before = 'mujoco' in sys.modules\n"
+        "probes = {'egl': render.probe_backend('egl'), 'osmesa': render.probe_backend('osmesa')}\n"
+        "chosen = render.select_backend()\n"
+        "import mujoco\n"
+        "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"0.1\"/></worldbody></mujoco>')\n"
+        "r = mujoco.Renderer(m, 16, 16); d = mujoco.MjData(m); mujoco.mj_forward(m, d); r.update_scene(d)\n"
+        "std = float(r.render().std()); r.close()\n"
+        "print(json.dumps(dict(probes, chosen=chosen, env=os.environ['MUJOCO_GL'], before=before, std=std)))\n"
     )
     done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert done.returncode == 0, done.stderr[-2000:]
     r = json.loads(done.stdout.strip().splitlines()[-1])
-    assert r["chosen"] == ("egl" if r["egl"] else "osmesa")
+    assert r["before"] is False  # importing twir_mj.render loads no mujoco
+    assert r["chosen"] == r["env"] == ("egl" if r["egl"] else "osmesa")
+    assert r["std"] > 0
     out = tmp_path / "auto.mp4"
     run = subprocess.run(
         [sys.executable, "-c", _MAIN, "render", str(CASE3), "-o", str(out), "--duration", "0.2",
@@ -151,3 +184,41 @@ def test_backend_is_chosen_automatically_without_mujoco_gl(tmp_path: Path) -> No
     import imageio_ffmpeg
 
     assert imageio_ffmpeg.count_frames_and_secs(str(out))[0] == 3
+
+
+def test_mujoco_imported_without_mujoco_gl_is_a_one_line_error() -> None:
+    """mujoco imported before MUJOCO_GL is set fixes its default backend (glfw, no display here):
+    select_backend cannot change it through MuJoCo's public API, and says what to set."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")}
+    script = (
+        "import mujoco\n"
+        "from twir_mj import render\n"
+        "try:\n"
+        "    print('chose', render.select_backend())\n"
+        "except render.BackendError as exc:\n"
+        "    print('error', exc)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=180, cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-2000:]
+    out = done.stdout.strip().splitlines()
+    assert len(out) == 1 and out[0].startswith("error "), out
+    assert "mujoco was imported with MUJOCO_GL unset" in out[0]
+    assert "set MUJOCO_GL=egl" in out[0] or "set MUJOCO_GL=osmesa" in out[0] or "libosmesa6" in out[0]
+
+
+def test_simulating_then_rendering_in_one_process_works_headless(tmp_path: Path) -> None:
+    """twir_mj imported first (as a notebook or the Gymnasium env does): its headless default GL
+    backend lets a MuJoCo run be rendered in the same process."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY", "TWIR_MJ_DEFAULT_GL")}
+    script = (
+        "import sys\n"
+        "from twir_mj.scenario import load_scenario, shortened\n"
+        "from twir_mj.sim import simulate\n"
+        "from twir_mj.render import VideoOptions, render_result\n"
+        "r = simulate(shortened(load_scenario(sys.argv[1]), 0.2), 'mujoco')\n"
+        "print(render_result(r, __import__('pathlib').Path(sys.argv[2]), VideoOptions(width=64, height=48, fps=10)))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script, str(CASE3), str(tmp_path / "c.mp4")], env=env,
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert int(done.stdout.strip().splitlines()[-1]) == 3 and (tmp_path / "c.mp4").stat().st_size > 0

@@ -1,6 +1,7 @@
 """twir_mj: a MuJoCo testbed for two-wheeled inverted robots (see README.md)."""
 
 import os
+import sys
 
 # The testbed's linear algebra is on 6×6 matrices, where BLAS threads only cost. With two runs
 # side by side on a 2-core machine (pytest -n 2, `twir reproduce --jobs 2`), a 2-thread OpenBLAS
@@ -8,5 +9,14 @@ import os
 # (benchmarks/bench_blas_threads.py). A value the user set wins; this must run before numpy is
 # first imported, so it holds when twir_mj is imported before numpy (as the `twir` command does).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+# MuJoCo fixes its OpenGL backend when it is first imported. On a machine without a display its
+# default (GLFW) cannot render, so a program that simulates and then renders in one process
+# (a notebook, the Gymnasium env's rgb_array) would fail; headless, default to EGL, marked as our
+# default so that twir_mj.render.select_backend may still choose OSMesa before MuJoCo is loaded.
+_headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+if "MUJOCO_GL" not in os.environ and _headless and "mujoco" not in sys.modules:
+    os.environ["MUJOCO_GL"] = "egl"
+    os.environ["TWIR_MJ_DEFAULT_GL"] = "egl"
 
 __version__ = "0.1.0"

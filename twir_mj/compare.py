@@ -98,8 +98,8 @@ def plot_compare(results: dict[str, SimResult], path: Path) -> None:
             ax.set_ylabel(lab)
         axes[3].plot(r.t, r.u[:, 0], lw=0.8, label=name)
         axes[4].plot(r.t, r.u[:, 1], lw=0.8, label=name)
-    axes[3].set_ylabel("τ_L [N·m]")
-    axes[4].set_ylabel("τ_R [N·m]")
+    axes[3].set_ylabel(r"$\tau_L$ [N·m]")
+    axes[4].set_ylabel(r"$\tau_R$ [N·m]")
     axes[4].set_xlabel("t [s]")
     axes[0].legend(loc="best", fontsize=8)
     for ax in axes:

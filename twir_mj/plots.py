@@ -4,8 +4,9 @@ PNG files written in DIR (Matplotlib, Agg backend, each file written atomically)
 - state.png        x, θ, ψ against the reference
 - errors.png       tracking errors x − x_d, θ − θ_d, ψ − ψ_d
 - torques.png      commanded wheel torques τ_L, τ_R
-- disturbance.png  true vs estimated input disturbance per wheel, full run and the first 0.5 s
-                   (the form of the paper's Fig. 2–3)
+- disturbance.png  true d vs estimate d̂ per wheel, full run and the first 0.5 s (the form of the
+                   paper's Fig. 2–3); accented symbols in labels are mathtext ($\\hat{d}$), never
+                   combining characters (Matplotlib does not place them: d̂ reads as d)
 - path.png         the floor path against the reference path (trajectories only)
 """
 
@@ -104,8 +105,8 @@ def plot_run(log: Mapping[str, Array], summary: Mapping, out: Path) -> list[Path
     written.append(save_figure(fig, out / "errors.png"))
 
     fig, ax = new_figure(1, size=(8.0, 4.0))
-    ax[0, 0].plot(t, u[:, 0], label="τ_L")
-    ax[0, 0].plot(t, u[:, 1], label="τ_R")
+    ax[0, 0].plot(t, u[:, 0], label=r"$\tau_L$")
+    ax[0, 0].plot(t, u[:, 1], label=r"$\tau_R$")
     ax[0, 0].set_ylabel("commanded torque [N·m]")
     ax[0, 0].set_xlabel("t [s]")
     ax[0, 0].legend(loc="best")
@@ -118,8 +119,8 @@ def plot_run(log: Mapping[str, Array], summary: Mapping, out: Path) -> list[Path
     for wheel, name in ((0, "left"), (1, "right")):
         for col, sel, what in ((0, zoom, f"first {ZOOM_S:g} s"), (1, slice(None), "full run")):
             a = ax[wheel, col]
-            a.plot(t[sel], log["d_true"][sel, wheel], label="true d")
-            a.plot(t[sel], log["d_hat"][sel, wheel], "--", label="estimate d̂")
+            a.plot(t[sel], log["d_true"][sel, wheel], label="true $d$")
+            a.plot(t[sel], log["d_hat"][sel, wheel], "--", label=r"estimate $\hat{d}$")
             a.set_title(f"{name} wheel, {what}")
             a.set_ylabel("disturbance [N·m]")
             a.grid(alpha=0.3)

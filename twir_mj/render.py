@@ -5,37 +5,44 @@ the robot's qpos is rebuilt from the logged paper state x (N×6) and floor posit
 with `sensing.embed_state`, so the analytic plant renders exactly like the MuJoCo one. The wheels
 are turned by their own odometry, φ_{L,R} = (x ∓ d ψ / 2) / r − θ.
 
-Headless OpenGL: MuJoCo picks its GL backend from MUJOCO_GL when `mujoco` is first imported.
-`select_backend()` keeps a MUJOCO_GL given by the user; otherwise it probes egl, then osmesa, each
-in a subprocess (a failed GL initialisation cannot be undone in-process), and installs the first
-that works as MuJoCo's GL context class. When none works it raises BackendError (exit 2) naming
-the system packages to install.
+Headless OpenGL, through MuJoCo's public API only: `mujoco.Renderer` takes its GL backend from
+MUJOCO_GL as it was when `mujoco` was first imported. `select_backend()` keeps a MUJOCO_GL given by
+the user; otherwise it probes egl, then osmesa, each in a subprocess (a failed GL initialisation
+cannot be undone in-process), and sets MUJOCO_GL to the first that works, before anything here
+imports mujoco. When none works, or mujoco was imported earlier with a backend that cannot render
+here, it raises BackendError (exit 2) saying what to install or set.
 
 The scene shows the floor, the robot seen by a camera that follows it ("follow", default; or any
 camera of models/twir.xml, e.g. "track", "side"), the reference (setpoint: a target disc with an
 arrow at the desired heading, placed the remaining distance ahead along the current heading;
-trajectory: the reference path on the floor and a marker at the current reference point), and a
-small text overlay (time, θ, ψ, d̂) drawn with a built-in 3×5 bitmap font.
+trajectory: the reference path on the floor and a marker at the current reference point), added
+to `Renderer.scene` as decoration geoms, and a small text overlay (time, θ, ψ, d̂) drawn by Pillow
+with its built-in scalable font (labels spelled out in ASCII where that font lacks the glyphs).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import os
+import platform
 import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping, Sequence, Union
 
 import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.errors import UsageError
-from twir_mj.progress import progress_bar
 from twir_mj.plots import is_trajectory, reference_path_xy
+from twir_mj.progress import progress_bar
 from twir_mj.state import S
+
+if TYPE_CHECKING:
+    from PIL.ImageFont import FreeTypeFont, ImageFont
 
 __all__ = [
     "BackendError",
@@ -46,11 +53,17 @@ __all__ = [
     "render_frames",
     "write_video",
     "render_result",
+    "check_video",
+    "overlay_font",
+    "overlay_lines",
+    "draw_text",
     "FOLLOW_CAMERA",
     "INSTALL_HINT",
 ]
 
 Array = NDArray[np.float64]
+Image8 = NDArray[np.uint8]
+Font = Union["FreeTypeFont", "ImageFont"]
 
 BACKENDS = ("egl", "osmesa")
 """Headless backends probed, in order, when MUJOCO_GL is not set."""
@@ -75,10 +88,18 @@ class BackendError(UsageError):
 _selected: str | None = None
 
 
+def _default_backend() -> str:
+    """The backend mujoco picks with MUJOCO_GL unset (its gl_context rule, for messages)."""
+    return "cgl" if platform.system() == "Darwin" else "glfw"
+
+
 def probe_backend(name: str, timeout: float = 60.0) -> bool:
-    """True when a tiny mujoco.Renderer works with MUJOCO_GL=name (tried in a subprocess)."""
-    env = dict(os.environ, MUJOCO_GL=name)
-    env.pop("PYOPENGL_PLATFORM", None)
+    """True when a tiny mujoco.Renderer works with MUJOCO_GL=name ("" = unset), in a subprocess."""
+    env = dict(os.environ)
+    if name:
+        env["MUJOCO_GL"] = name
+    else:
+        env.pop("MUJOCO_GL", None)
     try:
         done = subprocess.run(
             [sys.executable, "-c", _PROBE], env=env, capture_output=True, timeout=timeout, check=False
@@ -88,38 +109,30 @@ def probe_backend(name: str, timeout: float = 60.0) -> bool:
     return done.returncode == 0
 
 
-def _install(name: str) -> None:
-    """Make `name` the GL context class mujoco.Renderer uses in this process."""
-    from mujoco.rendering.classic import gl_context
-
-    if getattr(gl_context, "_MUJOCO_GL", None) == name and hasattr(gl_context, "GLContext"):
-        return  # mujoco was imported with MUJOCO_GL=name already
-    platform = os.environ.get("PYOPENGL_PLATFORM")
-    if "OpenGL" in sys.modules and platform not in (None, name):
-        raise BackendError(f"MUJOCO_GL: PyOpenGL already runs on {platform!r}; start again with MUJOCO_GL={name}")
-    os.environ["MUJOCO_GL"] = name
-    if name == "egl":
-        from mujoco.egl import GLContext
-    elif name == "osmesa":
-        from mujoco.osmesa import GLContext
-    else:
-        from mujoco.glfw import GLContext
-    gl_context.GLContext = GLContext
-
-
 def select_backend() -> str:
-    """The GL backend to render with (MUJOCO_GL if set, else egl, else osmesa), installed.
+    """The GL backend mujoco.Renderer will use here (MUJOCO_GL if set, else egl, else osmesa).
 
-    Raises BackendError with the packages to install when none works.
+    Sets MUJOCO_GL when mujoco is not imported yet. Raises BackendError (what to install or set)
+    when none works, or when mujoco was already imported with a backend that cannot render.
     """
     global _selected
     if _selected is not None:
         return _selected
     given = os.environ.get("MUJOCO_GL", "").strip().lower()
-    candidates = (given,) if given else BACKENDS
-    for name in candidates:
+    defaulted = given != "" and os.environ.get("TWIR_MJ_DEFAULT_GL") == given  # twir_mj's own default
+    if "mujoco" in sys.modules:  # its GL backend is fixed: the one MUJOCO_GL named at import
+        if probe_backend(given):
+            _selected = given or _default_backend()
+            return _selected
+        what = f"MUJOCO_GL={given}" if given else f"MUJOCO_GL unset ({_default_backend()})"
+        hint = next((f"MUJOCO_GL={b}" for b in BACKENDS if b != given and probe_backend(b)), None)
+        fix = f"set {hint} before mujoco is imported" if hint else INSTALL_HINT
+        raise BackendError(f"mujoco was imported with {what}, which cannot render off-screen here; {fix}")
+    for name in (given,) if given and not defaulted else BACKENDS:
         if probe_backend(name):
-            _install(name)
+            os.environ["MUJOCO_GL"] = name  # read by mujoco when it is first imported
+            if defaulted:
+                os.environ["TWIR_MJ_DEFAULT_GL"] = name
             _selected = name
             return name
     if given:
@@ -128,48 +141,76 @@ def select_backend() -> str:
 
 
 # --------------------------------------------------------------------------------------------
-# Overlay: a 3×5 bitmap font, enough for "t 1.234 s", "θ +0.012", "ψ", "d̂L", digits and signs.
+# Overlay: Pillow's built-in scalable font (Pillow ≥ 10.1: no font file to ship).
 
-_FONT_ROWS = {
-    "0": "111101101101111", "1": "010110010010111", "2": "111001111100111", "3": "111001111001111",
-    "4": "101101111001001", "5": "111100111001111", "6": "111100111101111", "7": "111001010010010",
-    "8": "111101111101111", "9": "111101111001111", ".": "000000000000010", "-": "000000111000000",
-    "+": "000010111010000", " ": "000000000000000", ":": "000010000010000", "=": "000111000111000",
-    "t": "010111010010011", "s": "000011110011110", "m": "000111111101101", "N": "101111111111101",
-    "d": "001001111101111", "L": "100100100100111", "R": "110101110101101", "x": "000101010101000",
-    # θ (theta) and ψ (psi): a barred ring and a trident
-    "θ": "111101111101111", "ψ": "101101111010010", "^": "010101000000000", "/": "001001010100100",
-}
-_GLYPHS = {c: np.array([int(b) for b in bits], dtype=bool).reshape(5, 3) for c, bits in _FONT_ROWS.items()}
-_GLYPHS["θ"] = np.array([[0, 1, 0], [1, 0, 1], [1, 1, 1], [1, 0, 1], [0, 1, 0]], dtype=bool)
+_GREEK = {"theta": "θ", "psi": "ψ", "d_hat": "d\u0302"}
+"""The overlay's labels as the font may draw them; spelled out when a glyph is missing."""
 
 
-def draw_text(img: NDArray[np.uint8], text: str, x: int, y: int, scale: int = 2, color=(255, 255, 255)) -> None:
-    """Draw `text` in place at pixel (x, y) (top-left), on a dark box; unknown characters → space."""
-    w = (4 * len(text) + 1) * scale
-    h = 7 * scale
-    y0, y1, x0, x1 = max(y, 0), min(y + h, img.shape[0]), max(x, 0), min(x + w, img.shape[1])
-    if y1 <= y0 or x1 <= x0:
-        return
-    img[y0:y1, x0:x1] = (img[y0:y1, x0:x1] * 0.35).astype(np.uint8)
-    for i, ch in enumerate(text):
-        glyph = _GLYPHS.get(ch, _GLYPHS[" "])
-        mask = np.kron(glyph, np.ones((scale, scale), dtype=bool))
-        gy, gx = y + scale, x + (1 + 4 * i) * scale
-        ys, xs = np.nonzero(mask)
-        ys, xs = ys + gy, xs + gx
-        ok = (ys >= 0) & (ys < img.shape[0]) & (xs >= 0) & (xs < img.shape[1])
-        img[ys[ok], xs[ok]] = color
+@functools.lru_cache(maxsize=8)
+def overlay_font(size: int) -> Font:
+    """Pillow's default font at `size` pixels (a FreeTypeFont; a fixed bitmap font without FreeType)."""
+    from PIL import ImageFont
+
+    return ImageFont.load_default(size=size)
 
 
-def overlay_lines(t: float, x: Array, d_hat: Array) -> list[str]:
-    """The overlay's text lines at one instant."""
+def _ink(font: Font, text: str) -> bytes:
+    """The pixels of `text` drawn alone with `font` (to compare glyphs)."""
+    from PIL import Image, ImageDraw
+
+    size = int(getattr(font, "size", 12))
+    im = Image.new("L", (4 * size, 2 * size))
+    ImageDraw.Draw(im).text((0, 0), text, font=font, fill=255)
+    return im.tobytes()
+
+
+@functools.lru_cache(maxsize=32)
+def has_glyphs(font: Font, chars: str) -> bool:
+    """True when `font` draws every character of `chars` (not as its missing-glyph box)."""
+    missing = _ink(font, "\uffff")
+    return all(_ink(font, c) != missing for c in chars if not c.isspace())
+
+
+def overlay_lines(t: float, x: Array, d_hat: Array, greek: bool = False) -> list[str]:
+    """The overlay's text lines at one instant; Greek labels (θ, ψ, d̂) or ASCII (theta, psi, d_hat)."""
+    name = (lambda k: _GREEK[k]) if greek else (lambda k: k)
     return [
-        f"t {t:6.2f} s",
-        f"θ {x[S.THETA]:+.3f}",
-        f"ψ {x[S.PSI]:+.3f}",
-        f"d^ {d_hat[0]:+.2f} {d_hat[1]:+.2f}",
+        f"t {t:.2f} s",
+        f"{name('theta')} {x[S.THETA]:+.3f}",
+        f"{name('psi')} {x[S.PSI]:+.3f}",
+        f"{name('d_hat')} L {d_hat[0]:+.2f} R {d_hat[1]:+.2f}",
     ]
+
+
+def draw_text(
+    img: Image8, lines: Sequence[str], x: int, y: int, size: int = 12, color: tuple[int, int, int] = (255, 255, 255)
+) -> tuple[int, int, int, int] | None:
+    """Draw `lines` in place at pixel (x, y) (top-left) on a darkened box, with Pillow's default font.
+
+    What follows the first space of each line is aligned in a second column. Returns the changed
+    box (x0, y0, x1, y1), clipped to the image, or None when it lies outside the image.
+    """
+    from PIL import Image, ImageDraw
+
+    font = overlay_font(size)
+    pad, step = max(1, size // 6), round(1.25 * size)
+    cells = [(line.split(" ", 1) + [""])[:2] for line in lines]
+    col = max((font.getlength(a) for a, _ in cells), default=0.0) + font.getlength("  ")
+    width = int(math.ceil(max((col + font.getlength(b) if b else font.getlength(a) for a, b in cells), default=0.0)))
+    x0, y0 = max(x, 0), max(y, 0)
+    x1, y1 = min(x + width + 2 * pad, img.shape[1]), min(y + step * len(lines) + 2 * pad, img.shape[0])
+    if x1 <= x0 or y1 <= y0:
+        return None
+    tile = Image.fromarray((img[y0:y1, x0:x1] * 0.35).astype(np.uint8))
+    draw = ImageDraw.Draw(tile)
+    for j, (a, b) in enumerate(cells):
+        ty = y - y0 + pad + j * step
+        draw.text((x - x0 + pad, ty), a, font=font, fill=color)
+        if b:
+            draw.text((x - x0 + pad + col, ty), b, font=font, fill=color)
+    img[y0:y1, x0:x1] = np.asarray(tile)
+    return x0, y0, x1, y1
 
 
 # --------------------------------------------------------------------------------------------
@@ -207,41 +248,60 @@ def frame_times(t_end: float, fps: float) -> Array:
     return np.arange(n) / fps
 
 
-def _camera_names(model) -> tuple[str, ...]:
+def _camera_names(model: Any) -> tuple[str, ...]:
     return tuple(model.camera(i).name for i in range(model.ncam))
 
 
-def _add_geom(scene, gtype, size, pos, mat, rgba) -> None:
+def _next_geom(scene: Any, gtype: int, size: Any, pos: Any, mat: Any, rgba: Any) -> Any:
+    """Initialise and claim the next free geom of `scene` (a decoration, its own segment), or None."""
     import mujoco
 
     if scene.ngeom >= scene.maxgeom:
-        return
+        return None
     g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, gtype, np.asarray(size, float), np.asarray(pos, float), np.asarray(mat, float).ravel(), np.asarray(rgba, np.float32))
+    mujoco.mjv_initGeom(
+        g, gtype, np.asarray(size, float), np.asarray(pos, float), np.asarray(mat, float).ravel(), np.asarray(rgba, np.float32)
+    )
     g.category = mujoco.mjtCatBit.mjCAT_DECOR
     g.segid = scene.ngeom  # its own segment (objid −1: not a model object)
     scene.ngeom += 1
+    return g
 
 
-def _add_segment(scene, a, b, width, rgba) -> None:
+def _add_geom(scene: Any, gtype: int, size: Any, pos: Any, mat: Any, rgba: Any) -> None:
+    _next_geom(scene, gtype, size, pos, mat, rgba)
+
+
+def _add_segment(scene: Any, a: Any, b: Any, width: float, rgba: Any) -> None:
     import mujoco
 
-    if scene.ngeom >= scene.maxgeom:
-        return
-    g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
-    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width, np.asarray(a, float), np.asarray(b, float))
-    g.segid = scene.ngeom  # its own segment (objid −1: not a model object)
-    scene.ngeom += 1
+    capsule = mujoco.mjtGeom.mjGEOM_CAPSULE
+    g = _next_geom(scene, capsule, np.zeros(3), np.zeros(3), np.eye(3), rgba)
+    if g is not None:
+        mujoco.mjv_connector(g, capsule, width, np.asarray(a, float), np.asarray(b, float))
+
+
+def _open_renderer(model: Any, height: int, width: int) -> Any:
+    """mujoco.Renderer(model, height, width); a GL failure becomes BackendError (one line)."""
+    import mujoco
+
+    try:
+        return mujoco.Renderer(model, height, width)
+    except Exception as exc:  # noqa: BLE001 - any GL initialisation failure is the environment's
+        first = (str(exc).strip().splitlines() or [""])[0]
+        raise BackendError(
+            f"MUJOCO_GL={os.environ.get('MUJOCO_GL', '')}: cannot open an off-screen GL context "
+            f"({type(exc).__name__}: {first}); set MUJOCO_GL before mujoco is imported, or {INSTALL_HINT}"
+        ) from None
 
 
 def render_frames(
     log: Mapping[str, Array],
-    params,
+    params: Any,
     *,
     options: VideoOptions = VideoOptions(),
     friction: float | None = None,
-    progress=None,
+    progress: Callable[[int, int], None] | None = None,
     segmentation: bool = False,
 ) -> Iterator[NDArray]:
     """Frames (H×W×3 uint8) replaying a run's log (arrays t, x, x_ref, dx_ref, d_hat, pos_xy).
@@ -252,15 +312,15 @@ def render_frames(
     Args:
         log: the run's arrays (SimResult.arrays() or log.npz).
         params: the plant's parameters (the robot is drawn with them).
-        options: camera, size, rate, quality.
+        options: camera, size, rate, quality, overlay.
         progress: called as progress(done_frames, total_frames).
     """
+    select_backend()  # before mujoco is imported: it reads MUJOCO_GL then
     import mujoco
 
     from twir_mj.mjcf import NAMES, build_model
     from twir_mj.sensing import embed_state
 
-    select_backend()
     model = build_model(params) if friction is None else build_model(params, friction=friction)
     options.validate(_camera_names(model))
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, options.width)
@@ -285,10 +345,13 @@ def render_frames(
     path = reference_path_xy(t, x_ref, dx_ref, pos_xy[0]) if trajectory else None
     path_pts = path[:: max(1, len(path) // 160)] if path is not None else None
     z_floor = 0.002
+    text_size = max(8, round(options.height / 20))  # 12 px at 240 rows
+    greek = has_glyphs(overlay_font(text_size), "".join(_GREEK.values()))
 
-    renderer = mujoco.Renderer(model, options.height, options.width)
+    renderer = _open_renderer(model, options.height, options.width)
     if segmentation:
         renderer.enable_segmentation_rendering()
+    scene_option = mujoco.MjvOption()
     cam = mujoco.MjvCamera()
     follow = options.camera == FOLLOW_CAMERA
     if follow:
@@ -314,17 +377,16 @@ def render_frames(
                 if not trajectory:  # keep the setpoint marker in view: aim between robot and target
                     centre = 0.5 * (centre + _setpoint_xy(xk, x_ref[k], pos_xy[k]))
                 cam.lookat[:] = [centre[0], centre[1], params.l]
-            renderer.update_scene(data, camera=camera)
+            renderer.update_scene(data, camera=camera, scene_option=scene_option)
             scene = renderer.scene
             if options.quality == "fast":
                 scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
                 scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
             _draw_reference(scene, k, xk, x_ref[k], pos_xy[k], path_pts, path, z_floor)
-            img = renderer.render().copy()
+            img = renderer.render()  # a new array each call
             if options.overlay and not segmentation:
-                scale = max(1, round(options.height / 160))
-                for j, line in enumerate(overlay_lines(float(t[k]), xk, d_hat[k])):
-                    draw_text(img, line, 4 * scale, 4 * scale + j * 8 * scale, scale)
+                margin = text_size // 3
+                draw_text(img, overlay_lines(float(t[k]), xk, d_hat[k], greek), margin, margin, text_size)
             if progress is not None:
                 progress(i + 1, len(rows))
             yield img
@@ -338,7 +400,10 @@ def _setpoint_xy(xk: Array, xr: Array, p: Array) -> Array:
     return p + (xr[S.X] - xk[S.X]) * np.array([math.cos(psi), math.sin(psi)])
 
 
-def _draw_reference(scene, k, xk, xr, p, path_pts, path, z) -> None:
+def _draw_reference(
+    scene: Any, k: int, xk: Array, xr: Array, p: Array, path_pts: Array | None, path: Array | None, z: float
+) -> None:
+    """Add the reference's decoration geoms (setpoint disc and arrow, or path and marker) to `scene`."""
     import mujoco
 
     if path is None:  # setpoint: target disc the remaining distance ahead, arrow at ψ_d
@@ -380,7 +445,7 @@ def write_video(path: Path, frames: Iterator[NDArray[np.uint8]], fps: float, siz
     return n
 
 
-def render_result(result, path: Path, options: VideoOptions, *, label: str = "render") -> int:
+def render_result(result: Any, path: Path, options: VideoOptions, *, label: str = "render") -> int:
     """Render a SimResult (or anything with .arrays() and .scenario) to `path`. Returns frames."""
     scenario = result.scenario
     update, close = progress_bar(label)
@@ -396,8 +461,8 @@ def render_result(result, path: Path, options: VideoOptions, *, label: str = "re
 def check_video(options: VideoOptions, flag: str = "--") -> None:
     """Raise UsageError before any run if `options` cannot be rendered: a bad value, an unknown
     camera of models/twir.xml, or no working GL backend (the flags are named with prefix `flag`)."""
+    options.validate(flag=flag)
+    select_backend()  # before twir_mj.mjcf imports mujoco
     from twir_mj.mjcf import build_model
 
-    options.validate(flag=flag)
     options.validate(_camera_names(build_model()), flag=flag)
-    select_backend()
