@@ -19,7 +19,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.model import dynamics
+from twir_mj.model import accelerations, coefficients
 from twir_mj.params import Params
 from twir_mj.plant_api import ConditionError, DisturbanceFn, PushFn, payload_params
 from twir_mj.state import NX, S
@@ -42,6 +42,7 @@ class AnalyticPlant:
         self._xy = np.zeros(2)
         self._slope = (0.0, 0.0)  # (angle, uphill direction) [rad]
         self._p_eff = params  # params with g → g cos(slope)
+        self._coef = coefficients(params)  # eq. (5)'s coefficients of _p_eff
         self.failure_reason = ""
 
     can_slip = False
@@ -51,6 +52,7 @@ class AnalyticPlant:
         """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
         self._slope = (float(angle), float(direction))
         self._p_eff = replace(self.params, g=self.params.g * math.cos(angle))
+        self._coef = coefficients(self._p_eff)
 
     def set_friction(self, mu: float) -> None:
         raise ConditionError("the analytic plant rolls without slip: a friction change needs --plant mujoco")
@@ -88,37 +90,44 @@ class AnalyticPlant:
     def position_xy(self) -> Vector:
         return self._xy.copy()
 
-    def _rhs(self, t: float, y: Vector, u: Vector, disturbance: DisturbanceFn, push: PushFn | None = None) -> Vector:
-        x = y[:NX]
-        dx = dynamics(x, u + disturbance(t), self._p_eff)
-        speed, psi = x[S.DX], x[S.PSI]
+    def _rhs(
+        self, t: float, y: list[float], u_l: float, u_r: float, disturbance: DisturbanceFn, push: PushFn | None
+    ) -> list[float]:
+        """d/dt of y = [paper state (6), x_w, y_w] at time t, on plain floats (eq. 5 plus the floor path)."""
+        d = disturbance(t)
+        psi, speed = y[S.PSI], y[S.DX]
+        dy = list(accelerations(self._coef, y[S.THETA], speed, y[S.DTHETA], y[S.DPSI], u_l + float(d[0]), u_r + float(d[1])))
         if push is not None or self._slope[0] != 0.0:
             f = push(t) if push is not None else np.zeros(2)
-            ddx, ddth = self._generalized_accel(x, float(f[0] * math.cos(psi) + f[1] * math.sin(psi)))
-            dx[S.DX] += ddx
-            dx[S.DTHETA] += ddth
-        return np.concatenate((dx, (speed * math.cos(psi), speed * math.sin(psi))))
+            ddx, ddth = self._generalized_accel(y, float(f[0] * math.cos(psi) + f[1] * math.sin(psi)))
+            dy[S.DX] += ddx
+            dy[S.DTHETA] += ddth
+        dy.append(speed * math.cos(psi))
+        dy.append(speed * math.sin(psi))
+        return dy
 
     def advance(
         self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None
     ) -> None:
+        """Classical RK4 over [t0, t0 + duration] in `substeps` steps, on plain floats."""
         if self.failure_reason:
             return
         h = duration / self.substeps
-        y = np.concatenate((self._x, self._xy))
+        y = [*self._x.tolist(), *self._xy.tolist()]
+        u_l, u_r = float(u[0]), float(u[1])
         t = t0
         try:
             with np.errstate(all="ignore"):
                 for _ in range(self.substeps):
-                    k1 = self._rhs(t, y, u, disturbance, push)
-                    k2 = self._rhs(t + h / 2, y + h / 2 * k1, u, disturbance, push)
-                    k3 = self._rhs(t + h / 2, y + h / 2 * k2, u, disturbance, push)
-                    k4 = self._rhs(t + h, y + h * k3, u, disturbance, push)
-                    y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                    k1 = self._rhs(t, y, u_l, u_r, disturbance, push)
+                    k2 = self._rhs(t + h / 2, [a + h / 2 * b for a, b in zip(y, k1)], u_l, u_r, disturbance, push)
+                    k3 = self._rhs(t + h / 2, [a + h / 2 * b for a, b in zip(y, k2)], u_l, u_r, disturbance, push)
+                    k4 = self._rhs(t + h, [a + h * b for a, b in zip(y, k3)], u_l, u_r, disturbance, push)
+                    y = [a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
                     t += h
         except (ValueError, OverflowError, ZeroDivisionError) as exc:  # math.cos(inf): a state it cannot take
             self.failure_reason = f"analytic model: state out of range at t = {t:.4f} s ({exc})"
-            y = np.full_like(y, np.nan)
-        if not self.failure_reason and not np.all(np.isfinite(y)):
+            y = [math.nan] * len(y)
+        if not self.failure_reason and not all(math.isfinite(v) for v in y):
             self.failure_reason = f"analytic model: state not finite at t = {t0 + duration:.4f} s"
-        self._x, self._xy = y[:NX], y[NX:]
+        self._x, self._xy = np.array(y[:NX]), np.array(y[NX:])

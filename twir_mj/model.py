@@ -25,6 +25,8 @@ and rounded in others; the tests accept either, to the printed digit.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,7 +34,7 @@ from numpy.typing import NDArray
 from twir_mj.params import Params
 from twir_mj.state import NU, NX, S, U
 
-__all__ = ["dynamics", "linear_ab", "numeric_jacobian", "energy", "Lambda"]
+__all__ = ["dynamics", "accelerations", "coefficients", "Coefficients", "linear_ab", "numeric_jacobian", "energy", "Lambda"]
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -65,28 +67,73 @@ def dynamics(x: Vector, u: Vector, p: Params) -> Vector:
     Returns:
         ẋ, shape (6,).
     """
-    th, dx, dth, dpsi = x[S.THETA], x[S.DX], x[S.DTHETA], x[S.DPSI]
-    tau_sum = u[U.LEFT] + u[U.RIGHT]
-    tau_diff = u[U.RIGHT] - u[U.LEFT]
-    s, c = math.sin(th), math.cos(th)
+    return np.array(accelerations(coefficients(p), float(x[S.THETA]), float(x[S.DX]), float(x[S.DTHETA]),
+                                  float(x[S.DPSI]), float(u[U.LEFT]), float(u[U.RIGHT])))
+
+
+@dataclass(frozen=True, slots=True)
+class Coefficients:
+    """The parameter groups of eq. (5)'s right-hand side, computed once per parameter set."""
+
+    r: float
+    Ml: float  # M l [kg·m]
+    two_C: float  # 2 C [N·m·s/rad]
+    Mgl: float  # M g l [N·m]
+    k_i: float  # M l² + I1 − I3 [kg·m²]
+    k_yaw: float  # I1 − I3 + M l² (the same sum, in the order eq. 3's yaw inertia adds it) [kg·m²]
+    a: float  # M + 2m + 2J/r² [kg]
+    c_: float  # M l² + I2 [kg·m²]
+    i_psi0: float  # I3 + 2K + m d²/2 + J d²/(2r²) [kg·m²]
+    d: float
+    two_r: float
+    C_d2: float  # C d²
+    two_r2: float  # 2 r²
+
+
+@lru_cache(maxsize=64)
+def coefficients(p: Params) -> Coefficients:
+    """Coefficients of `accelerations` for parameter set `p` (cached: Params is immutable)."""
     M, m, l, d, r, C, g = p.M, p.m, p.l, p.d, p.r, p.C, p.g
     I1, I2, I3, J, K = p.I1, p.I2, p.I3, p.J, p.K
-    slip = dx / r - dth  # wheel speed relative to the body, both wheels together [rad/s]
+    return Coefficients(
+        r=r,
+        Ml=M * l,
+        two_C=2 * C,
+        Mgl=M * g * l,
+        k_i=M * l**2 + I1 - I3,
+        k_yaw=I1 - I3 + M * l**2,
+        a=M + 2 * m + 2 * J / r**2,
+        c_=M * l**2 + I2,
+        i_psi0=I3 + 2 * K + m * d**2 / 2 + J * d**2 / (2 * r**2),
+        d=d,
+        two_r=2 * r,
+        C_d2=C * d**2,
+        two_r2=2 * r**2,
+    )
+
+
+def accelerations(
+    k: Coefficients, th: float, dx: float, dth: float, dpsi: float, tau_l: float, tau_r: float
+) -> tuple[float, float, float, float, float, float]:
+    """ẋ = f(x, u) of eq. (5) on plain floats (θ, ẋ, θ̇, ψ̇ [SI], τ_L, τ_R [N·m]): the same
+    arithmetic as `dynamics`, without arrays, for the integrators' inner loop."""
+    tau_sum = tau_l + tau_r
+    tau_diff = tau_r - tau_l
+    s, c = math.sin(th), math.cos(th)
+    slip = dx / k.r - dth  # wheel speed relative to the body, both wheels together [rad/s]
     # Generalised forces on x [N] and θ [N·m] (right-hand sides of eq. 1 and 2).
-    f_x = tau_sum / r - 2 * C * slip / r + M * l * s * (dth**2 + dpsi**2)
-    f_th = -tau_sum + 2 * C * slip + M * g * l * s + (M * l**2 + I1 - I3) * s * c * dpsi**2
+    f_x = tau_sum / k.r - k.two_C * slip / k.r + k.Ml * s * (dth * dth + dpsi * dpsi)
+    f_th = -tau_sum + k.two_C * slip + k.Mgl * s + k.k_i * s * c * (dpsi * dpsi)
     # Mass matrix [[a, b cosθ], [b cosθ, c_]] of the (x, θ) subsystem.
-    a = M + 2 * m + 2 * J / r**2
-    b = M * l * c
-    c_ = M * l**2 + I2
-    det = a * c_ - b * b
-    ddx = (c_ * f_x - b * f_th) / det
-    ddth = (a * f_th - b * f_x) / det
+    b = k.Ml * c
+    det = k.a * k.c_ - b * b
+    ddx = (k.c_ * f_x - b * f_th) / det
+    ddth = (k.a * f_th - b * f_x) / det
     # Yaw (eq. 3 with Ω5, Ω6 of eq. 6).
-    i_psi = I3 + 2 * K + m * d**2 / 2 + J * d**2 / (2 * r**2) + (I1 - I3 + M * l**2) * s * s
-    coriolis = (M * l * dx + 2 * (M * l**2 + I1 - I3) * dth * c) * dpsi * s
-    ddpsi = (tau_diff * d / (2 * r) - coriolis - C * d**2 * dpsi / (2 * r**2)) / i_psi
-    return np.array([dx, dth, dpsi, ddx, ddth, ddpsi])
+    i_psi = k.i_psi0 + k.k_yaw * s * s
+    coriolis = (k.Ml * dx + 2 * k.k_i * dth * c) * dpsi * s
+    ddpsi = (tau_diff * k.d / k.two_r - coriolis - k.C_d2 * dpsi / k.two_r2) / i_psi
+    return dx, dth, dpsi, ddx, ddth, ddpsi
 
 
 def linear_ab(p: Params) -> tuple[Matrix, Matrix]:
