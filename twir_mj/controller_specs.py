@@ -9,13 +9,15 @@ built on the *nominal* parameters, never on the plant's.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Annotated, Any, ClassVar, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Strict, Tag, TypeAdapter, model_validator
+from pydantic_core import PydanticCustomError
 
 from twir_mj import baselines, control
-from twir_mj.model import linear_ab
+from twir_mj.model import linear_ab, numeric_jacobian
 from twir_mj.params import PAPER, Params
 
 __all__ = [
@@ -23,40 +25,115 @@ __all__ = [
     "SPECS",
     "CONTROLLER_KINDS",
     "KIND_OPTIONS",
+    "GAIN_TAGS",
     "GainSpec",
     "controller_spec",
     "build_controller",
     "resolve_gain",
     "options_set",
+    "Finite",
+    "PositiveFloat",
+    "NonNegFloat",
+    "StrictStr",
+    "listlike",
 ]
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Six = tuple[Finite, Finite, Finite, Finite, Finite, Finite]
+# Scalars are strict: a YAML `true` is not 1, `"7"` is not 7 (an int is still a float). Strictness
+# is per scalar, not model-wide: a strict model would refuse a YAML list for a tuple.
+Finite = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+PositiveFloat = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Strict(), Field(ge=0, allow_inf_nan=False)]
+StrictStr = Annotated[str, Strict()]
+
+
+def _listlike(value: Any) -> Any:
+    """A fixed-length value is a list (a tuple from Python): not a set, whose order is arbitrary."""
+    if not isinstance(value, (list, tuple)):
+        raise PydanticCustomError("tuple_type", "Input should be a list")
+    return value
+
+
+listlike = BeforeValidator(_listlike)
+"""Annotate a tuple with it to accept only a list or a tuple (pydantic's lax mode takes sets)."""
+
+Six = Annotated[tuple[Finite, Finite, Finite, Finite, Finite, Finite], listlike]
 
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class LqrWeights(_Strict):
-    """Diagonals of Q_c (6, state) and R_c (2, input) of eq. (40)."""
+@lru_cache(maxsize=1)
+def _upright_ab() -> tuple[np.ndarray, np.ndarray]:
+    """The nominal A, B of eq. (13) at the upright equilibrium: what every gain is designed on."""
+    return linear_ab(PAPER)
 
-    Q: Six
-    R: tuple[Finite, Finite]
+
+@lru_cache(maxsize=1)
+def _upright_jacobian() -> tuple[np.ndarray, np.ndarray]:
+    """The nominal numeric Jacobians at the upright equilibrium (HinfRelin's K0)."""
+    return numeric_jacobian(PAPER)
+
+
+def _design_failure(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+class LqrWeights(_Strict):
+    """Diagonals of Q_c (6, state, ≥ 0) and R_c (2, input, > 0) of eq. (40)."""
+
+    Q: Annotated[tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat], listlike]
+    R: Annotated[tuple[PositiveFloat, PositiveFloat], listlike]
 
 
 class LqrGainSpec(_Strict):
     lqr: LqrWeights
 
+    @model_validator(mode="after")
+    def _solvable(self) -> "LqrGainSpec":
+        """The design is tried now, on the nominal model: weights that pass the field checks can
+        still leave the Riccati equation without a stabilising solution (e.g. Q = 0)."""
+        try:
+            with np.errstate(all="ignore"):  # a failing design says so below, not in warnings
+                K = control.lqr_gain(*_upright_ab(), np.diag(self.lqr.Q), np.diag(self.lqr.R))
+            ok = bool(np.all(np.isfinite(K)))
+            why = "a non-finite gain"
+        except Exception as exc:  # noqa: BLE001 - any failure of the solver is the weights' fault
+            ok, why = False, _design_failure(exc)
+        if not ok:
+            raise ValueError(f"lqr: expected Q, R for which the LQR design at the upright equilibrium is solvable ({why})")
+        return self
+
 
 class ExplicitGainSpec(_Strict):
-    K: tuple[Six, Six]
+    K: Annotated[tuple[Six, Six], listlike]
 
 
-GainSpec = Union[Literal["paper_eq45"], LqrGainSpec, ExplicitGainSpec]
-"""paper_eq45 (the printed eq. 45), {lqr: {Q, R}} (diagonals) or {K: 2×6}."""
+GAIN_TAGS = ("gain=name", "gain=lqr", "gain=K")
+"""The tags pydantic puts in an error's location inside `gain` (dropped from the key shown)."""
+
+
+def _gain_shape(value: Any) -> str | None:
+    """Which form of gain `value` is written in, by its shape (so an error names that form's needs)."""
+    if isinstance(value, str):
+        return "gain=name"
+    if isinstance(value, dict):
+        return "gain=lqr" if "lqr" in value else "gain=K" if "K" in value else None
+    return {LqrGainSpec: "gain=lqr", ExplicitGainSpec: "gain=K"}.get(type(value))
+
+
+GAIN_FORMS = "paper_eq45, {lqr: {Q: [6 numbers], R: [2 numbers]}} or {K: [[6 numbers], [6 numbers]]}"
+
+GainSpec = Annotated[
+    Union[
+        Annotated[Literal["paper_eq45"], Tag("gain=name")],
+        Annotated[LqrGainSpec, Tag("gain=lqr")],
+        Annotated[ExplicitGainSpec, Tag("gain=K")],
+    ],
+    Discriminator(_gain_shape, custom_error_type="gain_form", custom_error_message=f"expected {GAIN_FORMS}"),
+]
+"""paper_eq45 (the printed eq. 45), {lqr: {Q, R}} (diagonals) or {K: 2×6}, chosen by shape."""
 
 
 def resolve_gain(spec: GainSpec, A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -130,16 +207,27 @@ class HinfRelinSpec(_Strict):
     """
 
     kind: Literal["hinf_relin"]
-    Q: tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat] = baselines.DEFAULT_HINF_Q
-    R: tuple[PositiveFloat, PositiveFloat] = baselines.DEFAULT_HINF_R
-    gamma: PositiveFloat = baselines.DEFAULT_GAMMA
-    relinearize_every: Annotated[int, Field(ge=1)] = 1
+    Q: Annotated[
+        tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat], listlike
+    ] = baselines.DEFAULT_HINF_Q
+    R: Annotated[tuple[PositiveFloat, PositiveFloat], listlike] = baselines.DEFAULT_HINF_R
+    # γ → ∞ is the LQR design: at 10⁶ it is there to 1e-12; hinf_gain squares γ (10¹⁵⁵² raises)
+    gamma: Annotated[PositiveFloat, Field(le=1e6)] = baselines.DEFAULT_GAMMA
+    relinearize_every: Annotated[int, Strict(), Field(ge=1)] = 1
 
     @model_validator(mode="after")
     def _gamma_above_r(self) -> "HinfRelinSpec":
         r_max = max(self.R)
-        if self.gamma**2 <= r_max:
+        if not self.gamma * self.gamma > r_max:
             raise ValueError(f"gamma: expected gamma² > max(R) = {r_max:g} (got {self.gamma!r})")
+        try:  # the gain K0 at x_e = 0, as HinfRelin.__init__ computes it
+            with np.errstate(all="ignore"):  # a failing design says so below, not in warnings
+                K0 = baselines.hinf_gain(*_upright_jacobian(), np.diag(self.Q), np.diag(self.R), self.gamma)
+            ok, why = bool(np.all(np.isfinite(K0))), "a non-finite gain"
+        except Exception as exc:  # noqa: BLE001 - any failure of the solver is the weights' fault
+            ok, why = False, _design_failure(exc)
+        if not ok:
+            raise ValueError(f"expected Q, R, gamma for which the H∞ design at the upright equilibrium is solvable ({why})")
         return self
 
     def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
@@ -177,6 +265,54 @@ class PDCascadeDobSpec(PDCascadeSpec):
     with_observer: ClassVar[bool] = True
 
 
+class LqrDobRobustSpec(_GainLawSpec):
+    """Eq. (31) with the observer made fit for a real floor (`control.WithRobustObserver`, its
+    reasons in docs/realistic.md): u = sat_m(sat_f(−K(x − x_d)) − Q[d̂]).
+
+    q_bandwidth [rad/s]: first-order low-pass on the estimate (null: none); estimate_limit
+    [N·m]: bound of the filtered estimate (null: none); traction_mu: the friction coefficient
+    assumed on board, the law's torque kept inside μ (M + 2m) g r / 2 per wheel on the nominal
+    parameters (null: no traction limit); torque_limit [N·m]: bound of the total command (null:
+    none); position_error_limit [m], heading_error_limit [rad]: the setpoint seen by the law kept
+    that close to x, ψ (a reference governor; null: none). All null: lqr_dob, torque for torque.
+    """
+
+    kind: Literal["lqr_dob_robust"]
+    q_bandwidth: PositiveFloat | None = 100.0
+    estimate_limit: PositiveFloat | None = 1.0
+    traction_mu: PositiveFloat | None = 0.8
+    torque_limit: PositiveFloat | None = None
+    position_error_limit: PositiveFloat | None = 0.3
+    heading_error_limit: PositiveFloat | None = 0.1
+
+    def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
+        A, B = linear_ab(nominal)
+        law = self._law(A, B, resolve_gain(self.gain, A, B))
+        mu = self.traction_mu
+        traction = None if mu is None else control.traction_torque(nominal.M + 2 * nominal.m, nominal.g, nominal.r, mu)
+        return control.WithRobustObserver(
+            law,
+            control.CompoundDisturbanceObserver(A, B, Ts),
+            self.kind,
+            Ts,
+            q_bandwidth=self.q_bandwidth,
+            estimate_limit=self.estimate_limit,
+            traction_limit=traction,
+            torque_limit=self.torque_limit,
+            position_error_limit=self.position_error_limit,
+            heading_error_limit=self.heading_error_limit,
+        )
+
+
+class TrackingDobRobustSpec(LqrDobRobustSpec):
+    """Tracking law (39) with the robust compensation of lqr_dob_robust (same options)."""
+
+    kind: Literal["tracking_dob_robust"]  # type: ignore[assignment]
+
+    def _law(self, A: np.ndarray, B: np.ndarray, K: np.ndarray) -> control.Law:
+        return control.TrackingLaw(K, A, B)
+
+
 SPECS: tuple[type[_Strict], ...] = (
     LqrSpec,
     LqrDobSpec,
@@ -185,6 +321,8 @@ SPECS: tuple[type[_Strict], ...] = (
     HinfRelinSpec,
     PDCascadeSpec,
     PDCascadeDobSpec,
+    LqrDobRobustSpec,
+    TrackingDobRobustSpec,
 )
 """Every controller kind's spec: the registry."""
 

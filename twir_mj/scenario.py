@@ -3,30 +3,87 @@
 A scenario names everything one run needs: the plant's parameters and perturbation, the initial
 state, the reference, the controller and its gain, the input disturbances, the duration, the
 control period and the seed. Unknown keys are errors. See README.md ("Scenario format").
+
+Reading is bounded and strict (docs/reliability.md): any file gives a Scenario or one
+`ScenarioError` naming the file, the key and what was expected, in one short line. The file is
+read by `twir_mj.yaml_input` (size, nesting, alias expansion, duplicate keys); scalars are strict
+(`duration: true` and `seed: "7"` are errors); every number is finite, and the few whose size the
+program cannot hold are bounded here, each with its reason.
 """
 
 from __future__ import annotations
 
 import math
 import re
+import reprlib
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
 import numpy as np
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
 from twir_mj import disturbances, references
-from twir_mj.controller_specs import CONTROLLER_KINDS, KIND_OPTIONS, ControllerSpec, build_controller
+from twir_mj.controller_specs import (
+    CONTROLLER_KINDS,
+    GAIN_TAGS,
+    KIND_OPTIONS,
+    ControllerSpec,
+    Finite,
+    NonNegFloat,
+    PositiveFloat,
+    StrictStr,
+    build_controller,
+    listlike,
+)
 from twir_mj.errors import ScenarioError
 from twir_mj.params import DEFAULT_FRICTION, PERTURBATIONS, Params, perturbed
+from twir_mj.yaml_input import display_source, one_line, read_yaml
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "build_controller", "with_changes", "shortened"]
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "parse_scenario",
+    "build_controller",
+    "with_changes",
+    "shortened",
+    "MAX_PERIODS",
+    "MAX_DURATION",
+]
 
-PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Pair = tuple[Finite, Finite]
+Pair = Annotated[tuple[Finite, Finite], listlike]
+Time = Annotated[float, Strict(), Field(ge=0, allow_inf_nan=False)]  # [s] an event's time; finite
+MAX_PERIODS = 1_000_000
+"""Most control periods in a run. Each period is one logged row of about 40 float64 (x, x_true,
+x_ref, dx_ref, u, u_applied, d_true, d_hat, f_push, pos_xy, compute time, t): 10⁶ rows are about
+0.3 GB preallocated, and 1000 s at the paper's 1 ms (50× the longest shipped scenario)."""
+MAX_DURATION = 3600.0
+"""Longest run [s]: the physics work grows with the duration, not the periods (MuJoCo steps at
+≤ 0.5 ms: an hour is 7.2 million physics steps, several minutes of wall time)."""
+MIN_CONTROL_PERIOD = 1e-6
+"""Shortest control period [s]: the observer inverts T_s² BᵀB (eq. 24); 1 µs is 1000× the paper's rate."""
+MAX_POSITION = 1e6
+"""Largest |x|, |ψ| of the initial state [m, rad]: beyond, float64 resolves positions to worse
+than 1e-10 m and MuJoCo's contact geometry loses digits; a run from there means nothing."""
+MAX_RATE = 1e3
+"""Largest initial rate [m/s, rad/s]: at the 0.5 ms physics step a wheel at 1000 rad/s turns
+0.5 rad a step; anything faster overflows no sooner than it stops being a simulation."""
+MAX_FREQUENCY = 1e6
+"""Largest |frequency| [rad/s] and |phase| [rad] of a sinusoid: sin(ω t + φ) must stay finite
+(math.sin(inf) raises) for t ≤ MAX_DURATION; 10⁶ rad/s is far beyond the physics step's Nyquist."""
+SCALE_MIN, SCALE_MAX = 1e-6, 1e6
+"""Bounds of the reference shapes' scales that are divided by or squared (a figure-eight's
+period, a speed profile's distance, speed and acceleration): inside, ω², t_a² stay finite."""
+MAX_DISTURBANCES = 100
+"""Most entries of `disturbances`: each is evaluated at every physics step."""
+MAX_LATENCY = 100_000
+"""Most periods of actuator latency: the queue of pending commands is allocated at reset."""
+
+Position = Annotated[float, Strict(), Field(ge=-MAX_POSITION, le=MAX_POSITION, allow_inf_nan=False)]
+Rate = Annotated[float, Strict(), Field(ge=-MAX_RATE, le=MAX_RATE, allow_inf_nan=False)]
+Scale = Annotated[float, Strict(), Field(ge=SCALE_MIN, le=SCALE_MAX, allow_inf_nan=False)]
+Frequency = Annotated[float, Strict(), Field(ge=-MAX_FREQUENCY, le=MAX_FREQUENCY, allow_inf_nan=False)]
+FrequencyPair = Annotated[tuple[Frequency, Frequency], listlike]
 
 
 class _Strict(BaseModel):
@@ -37,7 +94,7 @@ class PlantSpec(_Strict):
     """Plant parameters: the paper's nominal set plus a named perturbation (e.g. case3), and the
     wheel–floor friction coefficient of the MuJoCo plant (the analytic model never slips)."""
 
-    perturbation: str = "none"
+    perturbation: StrictStr = "none"
     friction: PositiveFloat = DEFAULT_FRICTION
 
     @field_validator("perturbation")
@@ -52,14 +109,15 @@ class PlantSpec(_Strict):
 
 
 class InitialState(_Strict):
-    """Initial paper state (eq. 4) in SI units; omitted components are zero."""
+    """Initial paper state (eq. 4) in SI units; omitted components are zero. |θ| < π/2 (beyond,
+    the robot has already fallen); |x|, |ψ| ≤ MAX_POSITION, rates ≤ MAX_RATE (see there why)."""
 
-    x: Finite = 0.0
-    theta: Finite = 0.0
-    psi: Finite = 0.0
-    dx: Finite = 0.0
-    dtheta: Finite = 0.0
-    dpsi: Finite = 0.0
+    x: Position = 0.0
+    theta: Annotated[float, Strict(), Field(gt=-math.pi / 2, lt=math.pi / 2, allow_inf_nan=False)] = 0.0
+    psi: Position = 0.0
+    dx: Rate = 0.0
+    dtheta: Rate = 0.0
+    dpsi: Rate = 0.0
 
     def vector(self) -> np.ndarray:
         return np.array([self.x, self.theta, self.psi, self.dx, self.dtheta, self.dpsi])
@@ -89,8 +147,8 @@ class CircleSpec(_Strict):
 class SinusoidSpec(_Strict):
     kind: Literal["sinusoid"]
     amplitude: Pair  # [N·m]
-    frequency: Pair  # [rad/s]
-    phase: Pair = (0.0, 0.0)  # [rad]
+    frequency: FrequencyPair  # [rad/s]
+    phase: FrequencyPair = (0.0, 0.0)  # [rad]
     offset: Pair = (0.0, 0.0)  # [N·m]
 
     def build(self) -> disturbances.Disturbance:
@@ -105,24 +163,37 @@ class ConstantSpec(_Strict):
         return disturbances.Constant(self.value)
 
 
-class StepSpec(_Strict):
+class _SwitchedOff(_Strict):
+    """A condition on over [t_on, t_off): t_off, when given, comes after t_on."""
+
+    @model_validator(mode="after")
+    def _on_before_off(self) -> Any:
+        t_on, t_off = getattr(self, "t_on"), getattr(self, "t_off")
+        if not t_on < t_off:
+            raise ValueError(f"t_off: expected a time after t_on = {t_on:g} s (got {t_off!r})")
+        return self
+
+
+class StepSpec(_SwitchedOff):
+    """A torque switched on at t_on and off at t_off > t_on (never, when t_off is not given)."""
+
     kind: Literal["step"]
     value: Pair  # [N·m]
-    t_on: Annotated[float, Field(ge=0)] = 0.0  # [s]
-    t_off: Annotated[float, Field(gt=0)] = math.inf  # [s]
+    t_on: Time = 0.0  # [s]
+    t_off: Annotated[Time, Field(gt=0)] = math.inf  # [s]; the default (never) is the only infinite time
 
     def build(self) -> disturbances.Disturbance:
         return disturbances.Step(self.value, self.t_on, self.t_off)
 
 
-class RampSpec(_Strict):
+class RampSpec(_SwitchedOff):
     """Input torque rising linearly from 0 at t_on to `value` at t_on + rise_time (per physics step)."""
 
     kind: Literal["ramp"]
     value: Pair  # [N·m]
-    t_on: Annotated[float, Field(ge=0)] = 0.0  # [s]
+    t_on: Time = 0.0  # [s]
     rise_time: PositiveFloat = 1.0  # [s]
-    t_off: Annotated[float, Field(gt=0)] = math.inf  # [s]
+    t_off: Annotated[Time, Field(gt=0)] = math.inf  # [s]; the default (never) is the only infinite time
 
     def build(self) -> disturbances.Disturbance:
         return disturbances.Ramp(self.value, self.t_on, self.rise_time, self.t_off)
@@ -134,7 +205,7 @@ class PushSpec(_Strict):
 
     kind: Literal["push"]
     force: Pair  # [N]
-    t_on: Annotated[float, Field(ge=0)] = 0.0  # [s]
+    t_on: Time = 0.0  # [s]
     duration: PositiveFloat = 0.05  # [s]
 
     def build(self) -> disturbances.Push:
@@ -160,8 +231,18 @@ class StateComponents(_Strict):
         return np.array([self.x, self.theta, self.psi, self.dx, self.dtheta, self.dpsi])
 
 
-class StateOffsets(InitialState):
+class StateOffsets(_Strict):
     """One value per paper state component (eq. 4), SI units, any sign; omitted ones are zero."""
+
+    x: Finite = 0.0
+    theta: Finite = 0.0
+    psi: Finite = 0.0
+    dx: Finite = 0.0
+    dtheta: Finite = 0.0
+    dpsi: Finite = 0.0
+
+    def vector(self) -> np.ndarray:
+        return np.array([self.x, self.theta, self.psi, self.dx, self.dtheta, self.dpsi])
 
 
 class SensorSpec(_Strict):
@@ -173,33 +254,44 @@ class SensorSpec(_Strict):
     bias: StateOffsets = StateOffsets()
 
 
+class MotorSpec(_Strict):
+    """A geared DC motor per wheel (conditions.Motor), at the wheel: stall torque [N·m] and
+    no-load speed [rad/s] at full voltage; the torque available driving falls linearly to zero
+    at the no-load speed (back-EMF), braking it is the stall torque (the driver's current limit)."""
+
+    stall_torque: PositiveFloat
+    no_load_speed: PositiveFloat
+
+
 class ActuatorSpec(_Strict):
-    """The wheel motors: the command reaches them latency_periods whole control periods late and
-    is clipped to ±torque_limit [N·m] (per control period; the input disturbance is added after,
-    it is external). The controller's observer is told the torque actually applied."""
+    """The wheel motors: the command reaches them latency_periods whole control periods late, is
+    bounded by the motor's torque–speed line (`motor`, none by default) at the wheels' speeds of
+    the instant and clipped to ±torque_limit [N·m] (per control period; the input disturbance is
+    added after, it is external). The controller's observer is told the torque actually applied."""
 
     torque_limit: Optional[PositiveFloat] = None
-    latency_periods: Annotated[int, Field(ge=0)] = 0
+    latency_periods: Annotated[int, Strict(), Field(ge=0, le=MAX_LATENCY)] = 0
+    motor: Optional[MotorSpec] = None
 
 
 class SlopeSpec(_Strict):
     """Inclined floor: `angle` [rad], uphill towards world heading `direction` [rad] (whole run)."""
 
-    angle: Annotated[float, Field(gt=-math.pi / 4, lt=math.pi / 4)]
+    angle: Annotated[float, Strict(), Field(gt=-math.pi / 4, lt=math.pi / 4, allow_inf_nan=False)]
     direction: Finite = 0.0
 
 
 class FrictionChangeSpec(_Strict):
     """Wheel–floor friction becomes `friction` at the first control instant t_k ≥ t [s] (MuJoCo only)."""
 
-    t: Annotated[float, Field(ge=0)]
+    t: Time
     friction: PositiveFloat
 
 
 class PayloadSpec(_Strict):
     """A payload of `mass` [kg] fixed at `height` [m] above the axle at the first t_k ≥ t [s]."""
 
-    t: Annotated[float, Field(ge=0)] = 0.0
+    t: Time = 0.0
     mass: PositiveFloat
     height: PositiveFloat
 
@@ -213,7 +305,7 @@ class FigureEightSpec(_Strict):
 
     kind: Literal["figure_eight"]
     speed: Finite = 0.5  # [m/s]
-    period: PositiveFloat = 20.0  # [s]
+    period: Scale = 20.0  # [s]
     amplitude: Finite = references.J0_FIRST_ZERO  # [rad]
     psi0: Finite = 0.0  # [rad]
     x0: Finite = 0.0  # [m]
@@ -240,10 +332,10 @@ class SpeedProfileSpec(_Strict):
     """Straight run with a trapezoidal speed profile (references.SpeedProfile)."""
 
     kind: Literal["speed_profile"]
-    distance: PositiveFloat = 2.0  # [m]
-    max_speed: PositiveFloat = 0.5  # [m/s]
-    max_accel: PositiveFloat = 0.5  # [m/s²]
-    t_start: Annotated[float, Field(ge=0)] = 0.0  # [s]
+    distance: Scale = 2.0  # [m]
+    max_speed: Scale = 0.5  # [m/s]
+    max_accel: Scale = 0.5  # [m/s²]
+    t_start: Time = 0.0  # [s]
     psi0: Finite = 0.0  # [rad]
     x0: Finite = 0.0  # [m]
 
@@ -259,16 +351,17 @@ ReferenceSpec = Annotated[
 class Scenario(_Strict):
     """One closed-loop run, as written in a scenario file."""
 
-    name: str
-    description: str = ""
-    duration: PositiveFloat  # [s]
-    control_period: PositiveFloat = 0.001  # T_s [s]
-    seed: int = 0
+    name: StrictStr
+    description: StrictStr = ""
+    duration: Annotated[PositiveFloat, Field(le=MAX_DURATION)]  # [s]
+    control_period: Annotated[PositiveFloat, Field(ge=MIN_CONTROL_PERIOD)] = 0.001  # T_s [s]
+    # numpy's default_rng takes any non-negative int; 64 bits keep it exact in summary.json readers
+    seed: Annotated[int, Strict(), Field(ge=0, lt=2**64)] = 0
     plant: PlantSpec = PlantSpec()
     initial_state: InitialState = InitialState()
     reference: ReferenceSpec
     controller: ControllerSpec
-    disturbances: tuple[DisturbanceSpec, ...] = ()
+    disturbances: Annotated[tuple[DisturbanceSpec, ...], listlike, Field(max_length=MAX_DISTURBANCES)] = ()
     sensor: SensorSpec = SensorSpec()
     actuator: ActuatorSpec = ActuatorSpec()
     environment: EnvironmentSpec = EnvironmentSpec()
@@ -288,38 +381,72 @@ class Scenario(_Strict):
         return disturbances.PushSum(parts) if parts else None
 
 
+def _key_part(part: Any) -> str:
+    """One step of an error's location as the key shows it: a short printable key as it is."""
+    if isinstance(part, int) and not isinstance(part, bool):
+        return str(part) if abs(part) < 10**12 else _short(part, 20)
+    text = part if isinstance(part, str) else _short(part, 40)
+    return text if len(text) <= 40 and text.isprintable() else _short(text, 40)
+
+
 def _describe(err: dict[str, Any]) -> tuple[str, str]:
     """(key, what was expected) of pydantic's first error, in the file's own terms."""
-    loc = [p for p in err["loc"] if not str(p).startswith(("function-", "tagged-union"))]
+    loc = [
+        p
+        for p in err["loc"]
+        if not (isinstance(p, str) and (p.startswith(("function-", "tagged-union")) or p in GAIN_TAGS))
+    ]
     msg = err["msg"].removeprefix("Value error, ")
     if err["type"] == "missing" and loc and isinstance(loc[-1], int):  # a list too short for a tuple
         msg = f"too few values: expected an item at index {loc.pop()}"
-    if len(loc) >= 2 and loc[0] == "controller" and loc[1] in CONTROLLER_KINDS:
+    if len(loc) >= 2 and loc[0] == "controller" and isinstance(loc[1], str) and loc[1] in CONTROLLER_KINDS:
         kind = str(loc.pop(1))  # the union's tag: the file says it as controller.kind
-        if err["type"] == "extra_forbidden" and len(loc) == 2 and any(loc[1] in o for o in KIND_OPTIONS.values()):
+        if (
+            err["type"] == "extra_forbidden"
+            and len(loc) == 2
+            and isinstance(loc[1], str)
+            and any(loc[1] in o for o in KIND_OPTIONS.values())
+        ):
             own = ", ".join(KIND_OPTIONS[kind]) or "none"
             return f"controller.{loc[1]}", f"not an option of controller kind {kind!r} (its options: {own})"
-    key = ".".join(str(p) for p in loc)
+    key = ".".join(_key_part(p) for p in loc)
     if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
-        ctx = err.get("ctx", {})
+        ctx = err.get("ctx") or {}
         where = f"{key}.kind" if key else "kind"
         if "tag" not in ctx:
             return where, "expected a kind (required)"
-        return where, f"expected one of {ctx.get('expected_tags', '').replace(chr(39), '')} (got {_short(ctx['tag'])})"
+        expected = str(ctx.get("expected_tags", "")).replace(chr(39), "")
+        return where, f"expected one of {expected} (got {_short(ctx['tag'])})"
     field_msg = re.match(r"(\w+): (.*)", msg)
     if err["type"] == "value_error" and field_msg:  # a model validator naming the field it rejects
         return f"{key}.{field_msg[1]}" if key else field_msg[1], field_msg[2]
     if err["type"] == "extra_forbidden":
         msg = "unknown key"
+    elif err["type"] == "string_type" and isinstance(err.get("input"), bool) and msg.startswith("Keys"):
+        msg = f"{msg} (got {err['input']}: YAML reads an unquoted yes/no/on/off/true/false as a boolean)"
     elif "input" in err and err["type"] != "missing":
         msg = f"{msg} (got {_short(err['input'])})"
     return key or "(top level)", msg
 
 
+_REPR = reprlib.Repr()
+_REPR.maxstring, _REPR.maxother, _REPR.maxlong = 60, 60, 40
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxset = _REPR.maxfrozenset = _REPR.maxdeque = 6
+_REPR.maxdict, _REPR.maxlevel = 4, 3
+
+
 def _short(value: Any, limit: int = 60) -> str:
-    """repr(value), cut to `limit` characters: an error line stays one short line."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 1] + "…"
+    """repr(value), cut to `limit` characters: an error line stays one short line.
+
+    Bounded whatever the value: reprlib looks at a few items of a container and the start of a
+    string, so an alias bomb or a 10,000-character string costs nothing here."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"an integer of {value.bit_length()} bits"  # repr of > 4300 digits raises
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # noqa: BLE001 - a repr that fails still gets a name
+        text = f"<{type(value).__name__}>"
+    return one_line(text, limit)
 
 
 def parse_scenario(data: Any, source: str = "<scenario>", default_name: str = "scenario") -> Scenario:
@@ -330,28 +457,27 @@ def parse_scenario(data: Any, source: str = "<scenario>", default_name: str = "s
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        key, msg = _describe(exc.errors()[0])
-        raise ScenarioError(source, key, msg) from None
-    n = round(scenario.duration / scenario.control_period)
+        key, msg = _describe(exc.errors(include_url=False)[0])
+        raise ScenarioError(source, one_line(key, 80), one_line(msg)) from None
+    periods = scenario.duration / scenario.control_period  # ≤ MAX_DURATION / MIN_CONTROL_PERIOD: finite
+    if periods > MAX_PERIODS + 0.5:
+        raise ScenarioError(
+            source, "duration", f"expected at most {MAX_PERIODS} control periods (got {periods:.6g} = duration / control_period)"
+        )
+    n = round(periods)
     if abs(n * scenario.control_period - scenario.duration) > 1e-9 * max(1.0, scenario.duration):
         raise ScenarioError(source, "duration", "expected a whole number of control periods")
     return scenario
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file. Raises ScenarioError (unreadable, bad YAML, bad value)."""
+    """Read and validate a scenario file. Raises ScenarioError (unreadable, bad YAML, bad value).
+
+    The file is read within bounds (twir_mj.yaml_input: a regular file of at most 256 KiB, UTF-8,
+    one YAML document, no duplicate key, at most 20,000 values and 32 levels, aliases expanded)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(str(path), "(file)", f"expected a readable file ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "(file)"
-        raise ScenarioError(str(path), where, "expected valid YAML") from None
-    return parse_scenario(data, str(path), default_name=path.stem)
+    data = read_yaml(path)
+    return parse_scenario(data, display_source(path), default_name=path.stem)
 
 
 def with_changes(scenario: Scenario, source: str = "<edited scenario>", **updates: Any) -> Scenario:
