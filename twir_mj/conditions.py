@@ -4,9 +4,14 @@ The environment (`twir_mj.env.Environment`) composes them around a plant; each a
 control period and is reset at the start of a run:
 - `Sensor`: what the controller reads, x_meas = x_true + bias + noise_std ⊙ N(0, I), the noise
   drawn from a numpy Generator (so the same seed gives the same run).
-- `Actuator`: the command reaches the motors `latency_periods` whole periods late and is clipped
-  to ±torque_limit [N·m]; the input disturbance is added after (it is external).
+- `Actuator`: the command reaches the motors `latency_periods` whole periods late, is bounded by
+  the motors' torque–speed line (`Motor`, when given) and clipped to ±torque_limit [N·m]; the
+  input disturbance is added after (it is external).
+- `Motor`: a geared DC motor's torque–speed line: at wheel speed ω relative to the body (what
+  the motor shaft sees, after the gear), τ ∈ [max(−τ_s, −τ_s(1 + ω/ω_0)), min(τ_s, τ_s(1 − ω/ω_0))].
 - `TimedEvents`: a payload added and a friction change, each at the first control instant t_k ≥ t.
+- `TractionLog`: the wheels' contact forces at every instant, where the plant measures them, and
+  the traction figures of summary.json (see its docstring).
 """
 
 from __future__ import annotations
@@ -14,15 +19,18 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.plant_api import Plant
 from twir_mj.state import NU, NX
 
-__all__ = ["Sensor", "Actuator", "TimedEvents", "EVENT_TIME_TOL"]
+__all__ = ["Sensor", "Actuator", "Motor", "TimedEvents", "EVENT_TIME_TOL", "wheel_speeds", "TractionLog", "TRANSIENT", "LIFT_FORCE", "slip_distance"]
 
 Vector = NDArray[np.float64]
+Array = NDArray[np.float64]
 
 EVENT_TIME_TOL = 1e-12
 """An event at time t acts at the first t_k ≥ t − EVENT_TIME_TOL [s] (t_k = k T_s is rounded)."""
@@ -46,12 +54,48 @@ class Sensor:
         return x_true + self.bias + (self.noise_std * self.rng.standard_normal(NX) if self.noisy else 0.0)
 
 
-class Actuator:
-    """Latency (whole control periods, zeros at first) and a symmetric torque limit [N·m]."""
+def wheel_speeds(x: Vector, r: float, d: float) -> Vector:
+    """Speeds of the left and right wheel relative to the body [rad/s], shape (2,), of paper state
+    x (6,) on wheels of radius r [m] a track d [m] apart, rolling without slip:
+    ω_{L,R} = (ẋ ∓ d ψ̇ / 2) / r − θ̇ (the inverse of sensing.embed_state's wheel velocities)."""
+    v, dth, dpsi = x[3], x[4], x[5]
+    return np.array([(v - 0.5 * d * dpsi) / r - dth, (v + 0.5 * d * dpsi) / r - dth])
 
-    def __init__(self, torque_limit: float | None = None, latency_periods: int = 0) -> None:
+
+@dataclass(frozen=True, slots=True)
+class Motor:
+    """A geared DC motor per wheel, at the wheel: stall torque τ_s [N·m] and no-load speed ω_0
+    [rad/s] at full supply voltage.
+
+    Its torque at voltage V ∈ [−V_max, V_max] and shaft speed ω is τ = τ_s (V/V_max − ω/ω_0)
+    (back-EMF), and the driver limits the current to the stall current (|τ| ≤ τ_s): driving
+    (τ ω > 0) the torque available falls linearly to zero at ω_0; braking it stays τ_s.
+    """
+
+    stall_torque: float
+    no_load_speed: float
+
+    def bounds(self, omega: Vector) -> tuple[Vector, Vector]:
+        """(lowest, highest) torque [N·m] each motor can hold at shaft speeds `omega` [rad/s]."""
+        ts, w0 = self.stall_torque, self.no_load_speed
+        lo = np.maximum(-ts, -ts * (1.0 + omega / w0))
+        hi = np.minimum(ts, ts * (1.0 - omega / w0))
+        return np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+
+    def __call__(self, u: Vector, omega: Vector) -> Vector:
+        """The torque the motors hold when `u` [N·m] is asked at shaft speeds `omega` [rad/s]."""
+        lo, hi = self.bounds(omega)
+        return np.clip(u, lo, hi)
+
+
+class Actuator:
+    """Latency (whole control periods, zeros at first), the motors' torque–speed line (`Motor`,
+    optional; it needs the wheel speeds of the instant) and a symmetric torque limit [N·m]."""
+
+    def __init__(self, torque_limit: float | None = None, latency_periods: int = 0, motor: Motor | None = None) -> None:
         self.torque_limit = torque_limit
         self.latency_periods = latency_periods
+        self.motor = motor
         self._pending: deque[Vector] = deque()
         self.reset()
 
@@ -59,11 +103,16 @@ class Actuator:
         """Nothing commanded yet: the first `latency_periods` periods apply zero torque."""
         self._pending = deque(np.zeros(NU) for _ in range(self.latency_periods))
 
-    def __call__(self, u: Vector) -> Vector:
-        """The torque the motors hold over this period when `u` is commanded now."""
+    def __call__(self, u: Vector, omega: Vector | None = None) -> Vector:
+        """The torque the motors hold over this period when `u` is commanded now; `omega` (2,)
+        [rad/s] are the wheel speeds relative to the body now (needed with a motor)."""
         if self._pending:
             self._pending.append(np.array(u, dtype=float))
             u = self._pending.popleft()
+        if self.motor is not None:
+            if omega is None:
+                raise ValueError("an actuator with a motor model needs the wheel speeds")
+            u = self.motor(u, omega)
         if self.torque_limit is not None:
             u = np.clip(u, -self.torque_limit, self.torque_limit)
         return u
@@ -106,3 +155,62 @@ class TimedEvents:
         if fc is not None and "friction" not in self._done and t >= fc.t - EVENT_TIME_TOL:
             plant.set_friction(fc.friction)
             self._done.add("friction")
+
+
+TRANSIENT = 0.05
+"""The start's transient excluded from `max_traction_ratio_after_50ms` [s]."""
+LIFT_FORCE = 1e-6
+"""A normal force at or below this [N] is a wheel off the floor."""
+
+
+class TractionLog:
+    """Per-instant contact forces of both wheels: `forces[k]` = [[N_L, T_L], [N_R, T_R]] [N].
+
+    The environment records, at every control instant t_k, each wheel's contact force from a plant
+    that measures them (`MujocoPlant.contact_forces`: normal N and |tangential| T of the last physics
+    step of the period before t_k) into a `TractionLog`; a plant without contacts (the analytic one)
+    records nothing and every figure is None. Figures (summary.json):
+
+    - `max_traction_ratio`: max over the wheels and instants of T / N, over the whole run and after
+      `TRANSIENT` (the first 50 ms: the settling of the soft contact and the start's first torques).
+      A ratio at μ is a wheel sliding; an instant whose wheel carries no load (N ≤ `LIFT_FORCE`) is
+      counted as lift, not as a ratio.
+    - `wheel_lift_time`: total time [s] during which at least one wheel carried no load (N ≤
+      `LIFT_FORCE`), each instant standing for one control period.
+    - `slip_distance` (`slip_distance` below, from the logged states): |odometry distance − the
+      axle's path along its heading| at the end of the run [m].
+    """
+
+    def __init__(self, n_rows: int) -> None:
+        self.forces = np.full((n_rows, 2, 2), np.nan)
+
+    def record(self, k: int, forces: Array) -> None:
+        if k < len(self.forces):
+            self.forces[k] = forces
+
+    def figures(self, t: Array, last: int, period: float) -> dict[str, float]:
+        """max_traction_ratio (whole run, and after TRANSIENT), wheel_lift_time [s], over rows 0…last."""
+        f = self.forces[: last + 1]
+        normal, tangential = f[:, :, 0], f[:, :, 1]
+        loaded = normal > LIFT_FORCE
+        ratio = np.where(loaded, tangential / np.where(loaded, normal, 1.0), 0.0)
+        per_row = np.max(ratio, axis=1)
+        late = t[: last + 1] >= TRANSIENT - 1e-12
+        lifted = np.any(~loaded, axis=1)
+        return {
+            "max_traction_ratio": float(np.max(per_row)) if per_row.size else math.nan,
+            "max_traction_ratio_after_50ms": float(np.max(per_row[late])) if late.any() else math.nan,
+            "wheel_lift_time": float(np.count_nonzero(lifted) * period),
+        }
+
+
+def slip_distance(x_true: Array, pos_xy: Array) -> float:
+    """|odometry distance − the axle's path along the heading| at the end [m]: x_true[:, 0] is the
+    distance the wheels rolled (odometry), Σ Δpos_xy · (cos ψ, sin ψ) the distance the axle moved
+    along its heading (ψ at the start of each period)."""
+    if len(x_true) < 2:
+        return 0.0
+    d = np.diff(pos_xy, axis=0)
+    psi = x_true[:-1, 2]
+    path = float(np.sum(d[:, 0] * np.cos(psi) + d[:, 1] * np.sin(psi)))
+    return abs(float(x_true[-1, 0] - x_true[0, 0]) - path)

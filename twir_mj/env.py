@@ -27,7 +27,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.conditions import Actuator, FrictionChange, Payload, Sensor, TimedEvents
+from twir_mj.conditions import Actuator, FrictionChange, Motor, Payload, Sensor, TimedEvents, TractionLog, wheel_speeds
 from twir_mj.control import RefSample
 from twir_mj.errors import ScenarioError
 from twir_mj.plant_api import Plant
@@ -103,7 +103,16 @@ class Environment:
         self.disturbance = scenario.disturbance()
         self.pushes = scenario.pushes()
         self.sensor = Sensor(scenario.sensor.noise_std.vector(), scenario.sensor.bias.vector())
-        self.actuator = Actuator(scenario.actuator.torque_limit, scenario.actuator.latency_periods)
+        motor = scenario.actuator.motor
+        self.actuator = Actuator(
+            scenario.actuator.torque_limit,
+            scenario.actuator.latency_periods,
+            Motor(motor.stall_torque, motor.no_load_speed) if motor is not None else None,
+        )
+        # Contact forces, where the plant measures them (MuJoCo): one row per control instant.
+        self._contact_forces = getattr(self.plant, "contact_forces", None)
+        self.traction: TractionLog | None = None
+        self._x_true = np.zeros(6)
         self.events = TimedEvents(
             Payload(env.payload.t, env.payload.mass, env.payload.height) if env.payload else None,
             FrictionChange(env.friction_change.t, env.friction_change.friction) if env.friction_change else None,
@@ -124,12 +133,27 @@ class Environment:
         self.sensor.reset(np.random.default_rng(self.scenario.seed if seed is None else seed))
         self.actuator.reset()
         self.events.reset()
+        self.traction = TractionLog(self.n_periods + 1) if self._contact_forces is not None else None
         self._k = 0
         return self._observe()
 
     def actuate(self, u: Vector) -> Vector:
-        """The torque the motors hold over the coming period when `u` [N·m] is commanded now."""
-        return self.actuator(u)
+        """The torque the motors hold over the coming period when `u` [N·m] is commanded now.
+
+        A motor model bounds it by the torque–speed line at the wheel speeds of the instant,
+        taken from the plant's true state (`conditions.wheel_speeds` of x_true with the plant's
+        r and d: what the motor shafts turn at, as the motor's own physics sees it)."""
+        if self.actuator.motor is None:
+            return self.actuator(u)
+        p = self.plant.params
+        return self.actuator(u, wheel_speeds(self._x_true, p.r, p.d))
+
+    def figures(self, last: int) -> dict[str, float]:
+        """The traction figures over rows 0…last (`conditions.TractionLog.figures`); {} where the
+        plant measures no contact forces."""
+        if self.traction is None:
+            return {}
+        return self.traction.figures(self.times, last, self.control_period)
 
     def advance(self, u_applied: Vector) -> Observation:
         """Hold `u_applied` (plus d(t) and pushes) over [t_k, t_{k+1}); the observation at t_{k+1}."""
@@ -155,6 +179,9 @@ class Environment:
         t = self.time(self._k)
         self.events.apply_due(self.plant, t)
         x_true = self.plant.sense()
+        self._x_true = x_true
+        if self.traction is not None:
+            self.traction.record(self._k, self._contact_forces())
         return Observation(
             k=self._k,
             t=t,

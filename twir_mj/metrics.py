@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from twir_mj.conditions import slip_distance
 from twir_mj.sim import SimResult
 from twir_mj.state import S
 
@@ -27,6 +28,7 @@ __all__ = [
     "estimate_settling_time",
     "estimate_rms_error",
     "max_rate",
+    "traction_figures",
 ]
 
 ERROR_COMPONENTS = {"x": S.X, "theta": S.THETA, "psi": S.PSI}
@@ -85,6 +87,23 @@ def max_rate(values: np.ndarray, period: float) -> np.ndarray:
     return np.max(np.abs(np.diff(values, axis=0)), axis=1) / period
 
 
+def traction_figures(result: SimResult) -> dict[str, Any]:
+    """max_traction_ratio (whole run, after the first 50 ms), wheel_lift_time [s] and slip_distance
+    [m] (conditions.TractionLog, conditions.slip_distance); None where the plant measures no
+    contact forces (the analytic plant)."""
+    keys = ("max_traction_ratio", "max_traction_ratio_after_50ms", "wheel_lift_time")
+    if "max_traction_ratio" not in result.extras:
+        return {k: None for k in (*keys, "slip_distance")}
+    out: dict[str, Any] = {}
+    for k in keys:
+        v = result.extras[k]
+        out[k] = float(v) if math.isfinite(v) else None
+    x_true = result.logs.get("x_true")
+    ok = x_true is not None and np.all(np.isfinite(x_true)) and np.all(np.isfinite(result.pos_xy))
+    out["slip_distance"] = slip_distance(x_true, result.pos_xy) if ok else None
+    return out
+
+
 def summarize(result: SimResult) -> dict[str, Any]:
     """The figures of summary.json (see README, "Outputs")."""
     sc = result.scenario
@@ -123,4 +142,5 @@ def summarize(result: SimResult) -> dict[str, Any]:
         "wall_time_s": result.wall_time,
         "compute_per_step_mean_s": result.extras.get("compute_per_step_mean_s"),
     }
+    out |= traction_figures(result)
     return out

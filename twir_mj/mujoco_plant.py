@@ -7,6 +7,10 @@ models/twir.xml). Conditions:
   so θ is measured from the floor normal).
 - set_friction(mu): the wheel and floor geoms' sliding friction (MuJoCo takes the larger).
 - add_payload(mass, height): the chassis' mass, CoM and inertias become plant_api.payload_params'.
+
+Traction (`contact_forces`): the wheel–floor contact forces of the last physics step of each
+control period, per wheel (normal, |tangential|) [N], from mujoco.mj_contactForce; measured once
+per period (two contacts: a few µs), they change nothing of the simulation.
 """
 
 from __future__ import annotations
@@ -68,6 +72,12 @@ class MujocoPlant:
         self._ctrl_l = int(self.model.actuator(NAMES.left_wheel).id)
         self._ctrl_r = int(self.model.actuator(NAMES.right_wheel).id)
         self._chassis = int(self.model.body(NAMES.chassis).id)
+        self._wheel_geoms = (
+            int(self.model.geom(NAMES.wheel_collision(NAMES.left_wheel)).id),
+            int(self.model.geom(NAMES.wheel_collision(NAMES.right_wheel)).id),
+        )
+        self._contact = np.zeros((2, 2))  # per wheel (L, R): normal, |tangential| [N]
+        self._force6 = np.zeros(6)
         self.diverged = False
         self.failure_reason = ""
         self._nominal_timestep = float(self.model.opt.timestep)
@@ -126,6 +136,7 @@ class MujocoPlant:
         _last_mujoco_warning[0] = ""
         self.data.qpos[:], self.data.qvel[:] = embed_state(self.model, self.params, x0, self.rest_height)
         mujoco.mj_forward(self.model, self.data)
+        self._measure_contacts()
         self.sensor.reset(float(x0[S.PSI]))
         self.diverged = False
         self.failure_reason = ""
@@ -169,6 +180,8 @@ class MujocoPlant:
             if push is not None:
                 xfrc[:2] = push(ti)
             mujoco.mj_step2(model, data)
+            if i == n - 1:
+                self._measure_contacts()
             self._after_step()
             mujoco.mj_step1(model, data)
         if push is not None:
@@ -182,6 +195,27 @@ class MujocoPlant:
                     self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0] or w.name}"
                     break
         self._after_period()
+
+    def contact_forces(self) -> Vector:
+        """Wheel–floor contact forces of the last physics step, shape (2, 2): rows left, right
+        wheel; columns normal force and |tangential| force [N] (zeros: the wheel has no contact)."""
+        return self._contact.copy()
+
+    def _measure_contacts(self) -> None:
+        """The wheel–floor contact forces of the current data (after mj_step2 or mj_forward)."""
+        c = self._contact
+        c[:] = 0.0
+        f = self._force6
+        gl, gr = self._wheel_geoms
+        for i in range(self.data.ncon):
+            con = self.data.contact[i]
+            g1, g2 = int(con.geom1), int(con.geom2)
+            w = 0 if gl in (g1, g2) else 1 if gr in (g1, g2) else -1
+            if w < 0 or con.efc_address < 0:
+                continue
+            mujoco.mj_contactForce(self.model, self.data, i, f)
+            c[w, 0] += f[0]
+            c[w, 1] += math.hypot(f[1], f[2])
 
     def _after_step(self) -> None:
         """Hook called after every physics step (after mj_step2: the new state, with the contacts

@@ -196,6 +196,7 @@ def simulate(
         extras={
             "compute_per_step_mean_s": float(np.mean(steps_run)),
             "compute_per_step_max_s": float(np.max(steps_run)),
-        },
+        }
+        | env.figures(last),  # traction figures, where the plant measures contact forces
         logs={"x_true": log.x_true[rows], "u_applied": log.u_applied[rows], "f_push": log.f_push[rows]},
     )
