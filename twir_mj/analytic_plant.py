@@ -1,6 +1,7 @@
 """The paper's analytic plant: the nonlinear model of eq. (5) integrated with fixed-step RK4.
 
-Input torques d(t) and pushes are evaluated at every RK4 stage; the heading-frame kinematics give
+Input torques d(t) and pushes are evaluated at every RK4 stage, on the half-open interval of each
+step (the last stage takes the value just before the step's end); the heading-frame kinematics give
 the floor path (x_w, y_w). Conditions, as far as the contact-free model can express them:
 - push(t): its component along the heading F_h enters as the generalized forces
   (Q_x, Q_θ) = (F_h, F_h l cos θ) (virtual work on the CoM at x + l sin θ); the lateral component
@@ -118,13 +119,17 @@ class AnalyticPlant:
         t = t0
         try:
             with np.errstate(all="ignore"):
-                for _ in range(self.substeps):
+                for j in range(self.substeps):
+                    t = t0 + j * h
+                    # Inputs act on the half-open [t, t + h), as MuJoCo samples them at the start of
+                    # each physics step: the last stage takes their value just before t + h, so a
+                    # step switching at a control instant acts from that instant, not a stage early.
+                    t_end = math.nextafter(t + h, -math.inf)
                     k1 = self._rhs(t, y, u_l, u_r, disturbance, push)
                     k2 = self._rhs(t + h / 2, [a + h / 2 * b for a, b in zip(y, k1)], u_l, u_r, disturbance, push)
                     k3 = self._rhs(t + h / 2, [a + h / 2 * b for a, b in zip(y, k2)], u_l, u_r, disturbance, push)
-                    k4 = self._rhs(t + h, [a + h * b for a, b in zip(y, k3)], u_l, u_r, disturbance, push)
+                    k4 = self._rhs(t_end, [a + h * b for a, b in zip(y, k3)], u_l, u_r, disturbance, push)
                     y = [a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
-                    t += h
         except (ValueError, OverflowError, ZeroDivisionError) as exc:  # math.cos(inf): a state it cannot take
             self.failure_reason = f"analytic model: state out of range at t = {t:.4f} s ({exc})"
             y = [math.nan] * len(y)
