@@ -36,7 +36,7 @@ from twir_mj.controller_specs import (
     listlike,
 )
 from twir_mj.errors import ScenarioError
-from twir_mj.params import DEFAULT_FRICTION, PERTURBATIONS, Params, perturbed
+from twir_mj.params import DEFAULT_FRICTION, PAPER, PERTURBATIONS, Params, Perturbation, perturbed
 from twir_mj.yaml_input import display_source, one_line, read_yaml
 
 __all__ = [
@@ -95,6 +95,7 @@ class PlantSpec(_Strict):
     wheel–floor friction coefficient of the MuJoCo plant (the analytic model never slips)."""
 
     perturbation: StrictStr = "none"
+    perturbation_scale: "PerturbationScale" = Field(default_factory=lambda: PerturbationScale())
     friction: PositiveFloat = DEFAULT_FRICTION
 
     @field_validator("perturbation")
@@ -104,8 +105,42 @@ class PlantSpec(_Strict):
             raise ValueError(f"expected one of {', '.join(PERTURBATIONS)}")
         return v
 
+    @model_validator(mode="after")
+    def _physical(self) -> "PlantSpec":
+        try:
+            self.params()
+        except ValueError as exc:  # a scaled Δ that makes a parameter non-physical
+            raise ValueError(f"perturbation_scale: expected parameters that stay physical ({exc})") from None
+        return self
+
     def params(self) -> Params:
-        return perturbed(self.perturbation)
+        """The named perturbation's Δ, each scaled by perturbation_scale, added to the paper's set."""
+        delta = PERTURBATIONS[self.perturbation]
+        k = self.perturbation_scale
+        if k == PerturbationScale():
+            return perturbed(self.perturbation)
+        scaled = Perturbation(
+            dM=k.M * delta.dM, dm=k.m * delta.dm, dl=k.l * delta.dl, dd=k.d * delta.dd, dr=k.r * delta.dr, dC=k.C * delta.dC
+        )
+        return scaled.apply(PAPER)
+
+
+Scale = Annotated[float, Strict(), Field(ge=0, le=10, allow_inf_nan=False)]
+
+
+class PerturbationScale(_Strict):
+    """Factors on each Δ of the named perturbation (1 = as named, 0 = nominal, 1.5 = 150 %), for
+    model-uncertainty sweeps; at most 10."""
+
+    M: Scale = 1.0
+    m: Scale = 1.0
+    l: Scale = 1.0
+    d: Scale = 1.0
+    r: Scale = 1.0
+    C: Scale = 1.0
+
+
+PlantSpec.model_rebuild()
 
 
 class InitialState(_Strict):
@@ -245,13 +280,34 @@ class StateOffsets(_Strict):
         return np.array([self.x, self.theta, self.psi, self.dx, self.dtheta, self.dpsi])
 
 
+class ImuSpec(_Strict):
+    """The robot's IMU, encoders and firmware filters for sensor.model imu (conditions.ImuConfig:
+    gyro noise and bias [rad/s], accelerometer noise [m/s²], encoder counts per wheel turn, the
+    speed's difference window [periods], the pitch and heading filters' time constants and the
+    accelerometer's low-pass [s], the yaw-rate disagreement that means slip [rad/s])."""
+
+    gyro_noise_std: NonNegFloat = 0.0015
+    gyro_bias: Annotated[tuple[Finite, Finite, Finite], listlike] = (0.001, -0.001, 0.001)
+    accel_noise_std: NonNegFloat = 0.06
+    encoder_counts: Annotated[int, Strict(), Field(ge=1, le=10**9)] = 1440
+    speed_window: Annotated[int, Strict(), Field(ge=1, le=10_000)] = 10
+    pitch_time_constant: PositiveFloat = 0.5
+    heading_time_constant: PositiveFloat = 1.0
+    accel_time_constant: PositiveFloat = 0.02
+    slip_rate: PositiveFloat = 0.5
+
+
 class SensorSpec(_Strict):
     """Measurement errors added to the sensed state once per control period (what the controller
     reads): a constant bias plus Gaussian noise of standard deviation noise_std, drawn from
-    numpy.random.default_rng(seed). Fall detection uses the true state."""
+    numpy.random.default_rng(seed). Fall detection uses the true state. `model`: ideal (the
+    model's exact state: the paper's idealisation) or imu (estimated on board from `imu`'s
+    sensors, MuJoCo only; bias and noise_std are then added to that estimate)."""
 
     noise_std: StateComponents = StateComponents()
     bias: StateOffsets = StateOffsets()
+    model: Literal["ideal", "imu"] = "ideal"
+    imu: ImuSpec = ImuSpec()
 
 
 class MotorSpec(_Strict):

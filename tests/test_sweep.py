@@ -1,0 +1,118 @@
+"""Sweeps: expansion (grid × seeded draws × controllers), resumable results, workers, the report,
+and the linear theory's prediction it draws."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from twir_mj.control import PAPER_K
+from twir_mj.model import linear_ab
+from twir_mj.params import PAPER, Perturbation
+from twir_mj.stability import closed_loop_matrix, spectral_radius
+from twir_mj.sweep import RESULTS_FILE, SweepSpec, expand, read_results, run_sweep
+
+ROOT = Path(__file__).resolve().parent.parent
+TS = 1e-3
+
+
+def sweep_file(tmp_path: Path, **over) -> Path:
+    data = {
+        "base": str(ROOT / "scenarios" / "paper_case1.yaml"),
+        "set": {"duration": 0.05},
+        "controllers": ["lqr_dob", "lqr"],
+        "grid": {"initial_state.theta": [0.1, 0.2]},
+    } | over
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_expansion_is_grid_times_draws_times_controllers_and_latin_hypercube_fills_every_stratum() -> None:
+    spec = SweepSpec.model_validate({
+        "base": "paper_case1", "controllers": ["lqr", "lqr_dob"], "grid": {"a.b": [1, 2, 3]},
+        "random": {"n": 8, "seed": 3, "ranges": {"plant.friction": [0.5, 1.0], "x.y": [0.0, 8.0]}},
+    })
+    runs = expand(spec)
+    assert len(runs) == 3 * 8 * 2 and len({r.id for r in runs}) == len(runs)
+    draws = [r.values["x.y"] for r in runs if r.values["a.b"] == 1 and r.controller == "lqr"]
+    assert sorted(int(v) for v in draws) == list(range(8))  # one draw in each [k, k+1) of [0, 8)
+    assert [r.values for r in expand(spec)] == [r.values for r in runs]  # seeded: the same draws
+
+
+def test_a_killed_sweep_resumes_with_every_run_exactly_once_and_workers_agree(tmp_path: Path) -> None:
+    path = sweep_file(tmp_path)
+    one = tmp_path / "one"
+    rows = run_sweep(path, one, plant="analytic", workers=1)
+    assert len(rows) == 4 and all(r["status"] == "completed" for r in rows)
+    # A kill mid-write: the last line torn, one run lost.
+    lines = (one / RESULTS_FILE).read_text().splitlines()
+    (one / RESULTS_FILE).write_text("\n".join(lines[:2]) + "\n" + lines[2][:25])
+    again = run_sweep(path, one, plant="analytic", workers=1)
+    whole = []
+    for line in (one / RESULTS_FILE).read_text().splitlines():
+        try:
+            whole.append(json.loads(line)["id"])
+        except ValueError:  # the torn line stays, skipped by readers
+            pass
+    assert sorted(whole) == sorted(r["id"] for r in again) and len(read_results(one)) == 4  # each once
+    two = tmp_path / "two"
+    parallel = run_sweep(path, two, plant="analytic", workers=2)
+    strip = lambda rs: {r["id"]: {k: v for k, v in r.items() if k != "wall_time_s"} for r in rs}  # noqa: E731
+    assert strip(parallel) == strip(rows)
+
+
+def test_an_invalid_run_is_recorded_as_failed_and_the_sweep_goes_on(tmp_path: Path) -> None:
+    path = sweep_file(tmp_path, controllers=["lqr"], grid={"initial_state.theta": [0.1, 2.0]})  # 2 rad: fallen
+    rows = run_sweep(path, tmp_path / "o", plant="analytic")
+    assert [r["status"] for r in rows] == ["completed", "failed"]
+    assert "initial_state.theta" in rows[1]["reason"]
+
+
+def test_twir_sweep_writes_results_summary_and_maps_and_rejects_bad_input(tmp_path: Path, capsys) -> None:
+    path = sweep_file(tmp_path, grid={"plant.perturbation_scale.M": [0.0, 1.0], "plant.perturbation_scale.l": [0.0, 3.0]},
+                      controllers=["lqr_dob"])
+    data = yaml.safe_load(path.read_text())
+    data["set"] |= {"plant.perturbation": "case3"}
+    path.write_text(yaml.safe_dump(data))
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--plant", "analytic", "--workers", "1"]) == EXIT_OK
+    summary = (tmp_path / "o" / "summary.md").read_text()
+    assert "predicted unstable" in summary and (tmp_path / "o" / "map_lqr_dob.png").stat().st_size > 0
+    bad = sweep_file(tmp_path, controllers=["pid"])
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "b")]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "controllers" in err and "sweep.yaml" in err
+    assert not (tmp_path / "b").exists()
+
+
+def test_sampled_loop_without_observer_matches_the_continuous_poles() -> None:
+    """For the slow poles (|λ| T_s ≪ 1), |λ(Φ − ΓK)| = e^{Re λ(A − BK) T_s} to O((|λ| T_s)²): an
+    independent check of the sampled loop (the fast ones, |λ| T_s ~ 0.6, differ at first order)."""
+    A, B = linear_ab(PAPER)
+    cont = np.linalg.eigvals(A - B @ PAPER_K)
+    slow = cont[np.abs(cont) * TS < 0.01]
+    disc = np.sort(np.abs(np.linalg.eigvals(closed_loop_matrix(PAPER, PAPER, PAPER_K, TS, observer=False))))[-len(slow):]
+    assert len(slow) == 4
+    np.testing.assert_allclose(disc, np.sort(np.exp(slow.real * TS)), atol=(0.01**2))
+
+
+def test_linear_theory_puts_the_observer_loop_boundary_between_150_and_300_percent_of_delta_l() -> None:
+    dl = 0.1  # the case-3 Δl [m]
+    assert spectral_radius(PAPER, PAPER, PAPER_K, TS) < 1
+    assert spectral_radius(Perturbation(dl=1.5 * dl).apply(PAPER), PAPER, PAPER_K, TS) < 1.001
+    assert spectral_radius(Perturbation(dl=3.0 * dl).apply(PAPER), PAPER, PAPER_K, TS) > 1.1
+    # a heavier body alone (ΔM × 5) keeps it stable: the estimate's recursion I − PΓ barely moves
+    assert spectral_radius(Perturbation(dM=5 * 1.235).apply(PAPER), PAPER, PAPER_K, TS) < 1
+
+
+@pytest.mark.parametrize("name", ["case3_uncertainty", "monte_carlo"])
+def test_shipped_sweeps_load_and_expand(name: str) -> None:
+    from twir_mj.sweep import load_sweep
+
+    spec, base, _ = load_sweep(ROOT / "scenarios" / "sweeps" / f"{name}.yaml")
+    assert len(expand(spec)) >= 40 and base["name"] == "paper_case3"

@@ -1,0 +1,56 @@
+"""`twir sweep SWEEP.yaml --out DIR [--workers N] [--plant P]`: many runs, resumable, with maps."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from twir_mj.commands.options import add_plant
+from twir_mj.errors import EXIT_OK, UsageError
+
+__all__ = ["add_parser"]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep", help="run a sweep of scenarios (grid, random draws, controllers); results.jsonl, summary.md, maps")
+    p.add_argument("sweep", help="sweep YAML file (e.g. scenarios/sweeps/case3_uncertainty.yaml)")
+    p.add_argument("--out", required=True, help="output directory; rerunning into it skips the finished runs")
+    p.add_argument("--workers", type=int, default=max(1, min(4, os.cpu_count() or 1)),
+                   help="runs at a time, in worker processes (default: CPU count, at most 4)")
+    add_plant(p)
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from twir_mj.sweep import RESULTS_FILE, expand, load_sweep, run_sweep
+    from twir_mj.sweep_report import write_report
+
+    if args.workers < 1:
+        raise UsageError(f"--workers: expected a positive number of processes (got {args.workers})")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out: {out} exists and is not a directory")
+    spec, base, _ = load_sweep(args.sweep)
+    bar = tqdm(total=len(expand(spec)), desc="sweep", unit="run", disable=not sys.stderr.isatty(), leave=False)
+
+    def progress(counts: dict[str, int], total: int) -> None:
+        bar.n = counts["done"]
+        bar.set_postfix_str(f"fell {counts.get('fell', 0)}, diverged {counts.get('diverged', 0)}, failed {counts.get('failed', 0)}")
+        bar.refresh()
+
+    try:
+        rows = run_sweep(args.sweep, out, plant=args.plant, workers=args.workers, progress=progress)
+    finally:
+        bar.close()
+    paths = write_report(rows, list(spec.grid), out, title=spec.description or Path(args.sweep).stem,
+                         base_plant=base.get("plant", {}) if isinstance(base.get("plant"), dict) else {},
+                         control_period=float(base.get("control_period", 1e-3)))
+    counts = {s: sum(r["status"] == s for r in rows) for s in ("completed", "fell", "diverged", "failed")}
+    print(f"{len(rows)} runs: " + ", ".join(f"{v} {k}" for k, v in counts.items()) + f" → {out / RESULTS_FILE}")
+    for p in paths:
+        print(f"  {p}")
+    return EXIT_OK
