@@ -10,8 +10,6 @@ import pytest
 import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, main
-from twir_mj.model import linear_ab
-from twir_mj.params import PAPER
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -31,22 +29,55 @@ def write(tmp_path: Path, data, name: str = "s.yaml") -> Path:
     return path
 
 
+# Eq. (45) as printed, typed here: u = −K x.
+K45 = np.array(
+    [
+        [-0.866, -3.676, -0.707, -1.696, -0.597, -0.489],
+        [-0.866, -3.676, 0.707, -1.696, -0.597, 0.489],
+    ]
+)
+
+
 @pytest.mark.parametrize("plant", ["mujoco", "analytic"])
 def test_run_writes_log_and_summary_by_the_contract(tmp_path: Path, plant: str, capsys) -> None:
+    """log.npz holds, row k = t_k = k T_s (README "Outputs"): the sensed state starting at the
+    initial state, the setpoint, the injected d(t_k) = (0.3 sin t_k, 0.4 sin 2t_k), the command of
+    eq. (31) u_k = −K (x_k − x_d) − d̂_k with K of eq. (45), the applied torque (= u: no actuator
+    limits), no push; and summary.json's figures are those of the log."""
     out = tmp_path / "out"
     assert main(["run", str(write(tmp_path, SHORT)), "--out", str(out), "--plant", plant]) == 0
-    with np.load(out / "log.npz") as log:
-        n = 501  # t_0 … t_N for 0.5 s at 1 ms
-        shapes = {"t": (n,), "x": (n, 6), "x_ref": (n, 6), "u": (n, 2), "d_true": (n, 2), "d_hat": (n, 2)}
-        for key, shape in shapes.items():
-            assert log[key].shape == shape, key
-        np.testing.assert_allclose(log["t"][:3], [0, 0.001, 0.002])
-        assert log["x"][0, 1] == pytest.approx(0.3)
-        np.testing.assert_array_equal(log["d_true"][0], [0.0, 0.0])  # sin(0) = 0
-        assert np.abs(log["d_hat"][1:]).max() > 0  # the observer ran
+    with np.load(out / "log.npz") as npz:
+        log = {k: npz[k] for k in npz.files}
+    n = 501  # t_0 … t_N for 0.5 s at 1 ms
+    assert set(log) == {"t", "x", "x_ref", "dx_ref", "u", "d_true", "d_hat", "pos_xy", "x_true", "u_applied", "f_push"}
+    assert all(len(v) == n for v in log.values())
+    t = log["t"]
+    np.testing.assert_array_equal(t, [k * 0.001 for k in range(n)])
+    np.testing.assert_allclose(log["x"][0], [0.0, 0.3, 0.0, 0.0, 0.0, 0.0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(log["pos_xy"][0], [0.0, 0.0], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(log["x_ref"], np.tile([1.5, 0.0, 0.4, 0.0, 0.0, 0.0], (n, 1)))
+    np.testing.assert_array_equal(log["dx_ref"], 0.0)
+    d = np.stack([0.3 * np.sin(t), 0.4 * np.sin(2 * t)], axis=1)
+    np.testing.assert_allclose(log["d_true"], d, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(log["d_hat"][0], [0.0, 0.0])  # d̂_0 = 0 (step 1 of the algorithm)
+    np.testing.assert_allclose(log["d_hat"][300:], d[300:], rtol=0, atol=5e-3)  # converged by 0.3 s
+    np.testing.assert_allclose(log["u"], -(log["x"] - log["x_ref"]) @ K45.T - log["d_hat"], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(log["u_applied"], log["u"])
+    np.testing.assert_array_equal(log["x_true"], log["x"])  # no sensor errors
+    np.testing.assert_array_equal(log["f_push"], 0.0)
+    assert np.isfinite(log["x"]).all() and log["x"][-1, 0] > 0.01  # it drove towards x = 1.5 m
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["plant"] == plant
-    assert set(summary["rms_error"]) == {"x", "theta", "psi"}
+    assert summary["steps"] == n and summary["t_end"] == 0.5 and summary["duration"] == 0.5
+    e = log["x"] - log["x_ref"]
+    for name, i in (("x", 0), ("theta", 1), ("psi", 2)):
+        assert summary["rms_error"][name] == pytest.approx(float(np.sqrt(np.mean(e[:, i] ** 2))), rel=1e-12)
+        assert summary["max_abs_error"][name] == pytest.approx(float(np.abs(e[:, i]).max()), rel=1e-12)
+        # mean |e| over the last second (t ≥ t_end − 1 s): all of a 0.5 s run
+        assert summary["final_error"][name] == pytest.approx(float(np.abs(e[:, i]).mean()), rel=1e-12)
+    assert summary["rms_error"]["theta"] > 0.05  # from θ = 0.3 rad
+    assert summary["max_abs_torque"] == pytest.approx(float(np.abs(log["u"]).max()), rel=1e-12)
+    assert summary["d_hat_rms_error_after_2s"] is None  # a 0.5 s run
     assert "completed" in capsys.readouterr().out
 
 
@@ -98,14 +129,27 @@ def test_missing_file_and_bad_option_exit_2(tmp_path: Path, capsys) -> None:
     assert not (tmp_path / "o").exists()
 
 
+# Eq. (43)–(44) as printed: rows ẍ, θ̈, ψ̈ of A and B (the paper truncates or rounds to the last digit).
+PRINTED_A2 = [[0, -14.50, 0, -32.47, 1.07, 0], [0, 162.07, 0, 242.88, -8.01, 0], [0, 0, 0, 0, 0, -5.66]]
+PRINTED_B2 = [[107.159, 107.159], [-801.536, -801.536], [-191.648, 191.648]]
+
+
 @pytest.mark.parametrize("source", ["analytic", "mujoco"])
 def test_linearize_json(source: str, capsys) -> None:
+    """`twir linearize --json`: the analytic A, B are eq. (43)–(44) to the printed digit (and the
+    kinematic rows of eq. 7); MuJoCo's B within 2 % of eq. (44) (contact softness, docs/validation.md)."""
     assert main(["linearize", "--source", source, "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     A, B = np.array(data["A"]), np.array(data["B"])
     assert A.shape == (6, 6) and B.shape == (6, 2)
-    A0, B0 = linear_ab(PAPER)
-    np.testing.assert_allclose(B, B0, rtol=0.02 if source == "mujoco" else 1e-12)
+    if source == "analytic":
+        np.testing.assert_array_equal(A[:3], np.hstack([np.zeros((3, 3)), np.eye(3)]))
+        np.testing.assert_allclose(A[3:], PRINTED_A2, rtol=0, atol=0.01)
+        np.testing.assert_allclose(B[3:], PRINTED_B2, rtol=0, atol=0.001)
+        np.testing.assert_array_equal(B[:3], 0.0)
+    else:
+        np.testing.assert_allclose(B[3:], PRINTED_B2, rtol=0.02)
+        np.testing.assert_allclose(B[:3], 0.0, atol=0.02 * 801.536)
 
 
 def test_every_shipped_scenario_validates() -> None:

@@ -79,16 +79,82 @@ def test_observer_recovers_input_disturbance_with_error_of_order_Ts(disturbance)
     assert errors[1e-3] / errors[5e-4] == pytest.approx(2.0, rel=0.15)
 
 
+# Eq. (43)–(44) as printed (rows ẍ, θ̈, ψ̈ of A and B), typed here: an expectation independent of
+# the observer's own A_d, B_d. Printed entries are within one unit of their last digit of the
+# closed forms (tests/test_model.py), so a d̂ computed on them differs from one on the closed forms
+# by |pinv(B)| (|ΔA| |x| + |ΔB| |u|) < 1e-5 N·m at the states used here.
+PRINTED_A = np.zeros((6, 6))
+PRINTED_A[0, 3] = PRINTED_A[1, 4] = PRINTED_A[2, 5] = 1.0
+PRINTED_A[3] = [0, -14.50, 0, -32.47, 1.07, 0]
+PRINTED_A[4] = [0, 162.07, 0, 242.88, -8.01, 0]
+PRINTED_A[5] = [0, 0, 0, 0, 0, -5.66]
+PRINTED_B = np.zeros((6, 2))
+PRINTED_B[3:] = [[107.159, 107.159], [-801.536, -801.536], [-191.648, 191.648]]
+
+
+def euler_step(x: np.ndarray, torque: np.ndarray, Ts: float) -> np.ndarray:
+    """x_{k+1} = (I + T_s A) x_k + T_s B (u_k + d_k) (eq. 15) on the printed A, B."""
+    return x + Ts * (PRINTED_A @ x + PRINTED_B @ torque)
+
+
 def test_observer_initialisation_follows_the_algorithm() -> None:
-    obs = CompoundDisturbanceObserver(A, B, 1e-3)
+    """Step (1): d̂_0 = 0, z_0 = x_0; one step of the Euler model of eq. (15) with input u + d
+    gives back d from eq. (16), (24)."""
+    Ts = 1e-3
+    obs = CompoundDisturbanceObserver(A, B, Ts)
     x0 = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])
     obs.reset(x0)
     np.testing.assert_array_equal(obs.d_hat, 0.0)  # d̂_0 = 0
-    # With z_0 = x_0 and the exact Euler step, the estimate is exactly the injected input.
     d = np.array([0.2, -0.1])
     u = np.array([0.05, 0.05])
-    x1 = obs.Ad @ x0 + obs.Bd @ (u + d)
-    np.testing.assert_allclose(obs.update(x1, u), d, atol=1e-12)
+    x1 = euler_step(x0, u + d, Ts)
+    np.testing.assert_allclose(obs.update(x1, u), d, rtol=0, atol=1e-4)
+    # the estimate is d, not u + d, nor the state difference: a second step without d gives 0
+    x2 = euler_step(x1, u, Ts)
+    np.testing.assert_allclose(obs.update(x2, u), 0.0, rtol=0, atol=1e-4)
+
+
+def test_observer_sees_a_disturbance_in_the_instant_after_the_period_it_acts_in() -> None:
+    """Closed loop on the printed Euler model: d = (0.2, −0.1) N·m held over [t_3, t_4) only.
+    At t_k the controller reads x_k and updates the observer with the torque of [t_{k−1}, t_k):
+    d̂_0 … d̂_3 = 0, d̂_4 = d, d̂_5 = 0; and u_k = −K x_k − d̂_k with d̂ of the same instant."""
+    Ts = 1e-3
+    ctrl = WithObserver(StateFeedbackLaw(PAPER_K), CompoundDisturbanceObserver(A, B, Ts), name="lqr_dob")
+    x = np.array([0.0, 0.1, 0.0, 0.2, 0.0, 0.0])
+    ctrl.reset(x)
+    ref = RefSample(np.zeros(6), np.zeros(6))
+    d = np.array([0.2, -0.1])
+    d_hat = []
+    for k in range(7):
+        u = ctrl.step(k * Ts, x, ref)
+        d_hat.append(ctrl.d_hat.copy())
+        np.testing.assert_allclose(u, -PAPER_K @ x - ctrl.d_hat, rtol=0, atol=1e-15)
+        x = euler_step(x, u + (d if k == 3 else 0.0), Ts)
+    expected = np.zeros((7, 2))
+    expected[4] = d
+    np.testing.assert_allclose(np.array(d_hat), expected, rtol=0, atol=1e-4)
+
+
+def test_observer_integrates_the_torque_it_is_told_was_applied() -> None:
+    """The motors hold a clipped torque (±0.1 N·m) while the law asks for more (0.37 N·m at t_0):
+    told the applied torque (note_applied), d̂ is the disturbance d = (0.05, 0.05); had it
+    integrated the command, it would be off by the clipped share (0.27 N·m at t_1)."""
+    Ts = 1e-3
+    ctrl = WithObserver(StateFeedbackLaw(PAPER_K), CompoundDisturbanceObserver(A, B, Ts), name="lqr_dob")
+    x = np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
+    ctrl.reset(x)
+    ref = RefSample(np.zeros(6), np.zeros(6))
+    d = np.array([0.05, 0.05])
+    clipped = []
+    for k in range(4):
+        u = ctrl.step(k * Ts, x, ref)
+        if k:
+            np.testing.assert_allclose(ctrl.d_hat, d, rtol=0, atol=1e-4)
+        applied = np.clip(u, -0.1, 0.1)
+        clipped.append(np.abs(u - applied).max())
+        ctrl.note_applied(applied)
+        x = euler_step(x, applied + d, Ts)
+    assert min(clipped[:3]) > 0.05  # the periods before d̂_1, d̂_2, d̂_3 were all clipped
 
 
 def test_scalar_lqr_matches_closed_form() -> None:
@@ -120,3 +186,16 @@ def test_tracking_feedforward_makes_the_circle_an_exact_solution_of_the_linear_m
     ctrl.reset(ref.x)
     u = ctrl.step(3.0, ref.x, ref)
     np.testing.assert_allclose(A @ ref.x + B @ u, ref.dx, atol=1e-9)
+
+
+def test_tracking_feedforward_on_the_case4_circle_is_the_wheel_friction() -> None:
+    """On a circle at constant speed on level ground, upright, the only torque needed is the one
+    that balances each wheel's viscous friction C × (wheel speed relative to the body): τ_L,R =
+    C (v ∓ ω d/2) / r (§4: C = 0.005, d = 0.195, r = 0.033), here 0.16676 and 0.17415 N·m for the
+    paper's v = 1.125 m/s, ω = 0.25 rad/s. The feedforward of eq. (33) must be that torque."""
+    law = TrackingLaw(PAPER_K, A, B)
+    ref = Circle(speed=1.125, yaw_rate=0.25, psi0=math.pi / 2)(2.0)
+    C, d, r = 0.005, 0.195, 0.033
+    expected = [C * (1.125 - 0.25 * d / 2) / r, C * (1.125 + 0.25 * d / 2) / r]
+    np.testing.assert_allclose(law.command(2.0, ref.x, ref), expected, rtol=1e-9)
+    np.testing.assert_allclose(expected, [0.16676, 0.17415], atol=1e-5)

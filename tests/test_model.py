@@ -112,3 +112,22 @@ def test_perturbation_changes_derived_inertias() -> None:
     with pytest.raises(ValueError, match="positive"):
         Params(M=-1.0)
     assert math.isclose(PAPER.I1, PAPER.I3)
+
+
+@pytest.mark.parametrize("p", [PAPER, perturbed("case3")], ids=["nominal", "case3"])
+def test_power_balance_wheel_torques_minus_viscous_friction(p: Params) -> None:
+    """Along any motion of eq. (5), dE/dt = Σ τ_i ω_i − C Σ ω_i², where ω_L,R = (ẋ ∓ d ψ̇/2)/r − θ̇
+    is each wheel's speed relative to the body: the torques act and C dissipates on the wheel
+    hinges only (gravity is in E; the Coriolis and centripetal terms do no work). Checked at
+    states far from upright, where the nonlinear terms of eq. (1)–(3) are large; the printed
+    eq. (3) (typo 4) or a friction term on the wrong equation (typos 1, 3) break it."""
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        x = rng.uniform([-1, -1.2, -3, -2, -4, -3], [1, 1.2, 3, 2, 4, 3])
+        u = rng.uniform(-0.5, 0.5, 2)
+        f = dynamics(x, u, p)
+        h = 1e-6
+        dEdt = (energy(x + h * f, p) - energy(x - h * f, p)) / (2 * h)
+        w = np.array([(x[S.DX] - p.d * x[S.DPSI] / 2) / p.r, (x[S.DX] + p.d * x[S.DPSI] / 2) / p.r]) - x[S.DTHETA]
+        power = float(u @ w - p.C * w @ w)
+        assert dEdt == pytest.approx(power, rel=1e-6, abs=1e-6), (x, u)

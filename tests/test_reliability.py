@@ -163,12 +163,11 @@ def test_a_signal_at_any_moment_leaves_the_old_run_or_the_new_one(tmp_path: Path
         rc = proc.wait(120)
         summary = _complete_run(out)
         # 0: it finished first; 1: handled (Ctrl-C, SIGTERM), before the new run was moved into
-        # place (the old run stays) or after (while printing); −signum: it came before Python could
-        # handle it (interpreter start-up), when nothing had been written yet.
+        # place (the old run stays) or after (while printing); −signum: it came while Python could
+        # not handle it (interpreter start-up, before anything was written, or shut-down, after).
+        # Whichever: the folder holds one complete run (checked above).
         assert rc in (0, 1, -signum), proc.stderr.read()
         outcomes.add("new" if summary["wall_time_s"] != old["wall_time_s"] else "old")
-        if rc == -signum:
-            assert summary["wall_time_s"] == old["wall_time_s"]
         old = summary
         assert not [p for p in tmp_path.iterdir() if PARTIAL_MARK in p.name or ".old-" in p.name]
     assert "old" in outcomes  # at least one signal arrived mid-run (0.05 s: during imports/simulation)

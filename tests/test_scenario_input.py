@@ -419,3 +419,15 @@ def test_each_parser_gives_the_same_outcome(case: str, parser: str) -> None:
     assert time.perf_counter() - start < 5.0
     assert got == _outcome(PARSER_CASES[case], "python")  # the reference: always available
     assert got.startswith("Scenario(") == (case in ("valid", "merge"))
+
+
+def test_exponent_floats_without_a_dot_are_numbers(tmp_path: Path) -> None:
+    """YAML 1.2 floats: `1e-3` is a number, as a user means it (PyYAML's YAML 1.1 rule: a string)."""
+    path = tmp_path / "e.yaml"
+    path.write_text("duration: 2e-2\ncontrol_period: 1e-3\nreference: {kind: setpoint}\ncontroller: {kind: lqr}\n"
+                    "sensor: {noise_std: {theta: 1E-4}}\n")
+    sc = load_scenario(path)
+    assert (sc.duration, sc.control_period, sc.sensor.noise_std.theta) == (0.02, 0.001, 1e-4)
+    path.write_text("duration: '2e-2'\nreference: {kind: setpoint}\ncontroller: {kind: lqr}\n")
+    with pytest.raises(ScenarioError, match="duration"):  # quoted, it stays a string: strict types refuse it
+        load_scenario(path)

@@ -35,10 +35,15 @@ LIBRARY = (
 
 
 def short(name: str, duration: float | None = None, **changes) -> object:
+    """scenarios/<name>.yaml with top-level keys replaced as a dict (validated: a misspelt key is a
+    ScenarioError, and the edit cannot silently miss as a text replacement can)."""
     data = yaml.safe_load((SCENARIOS / f"{name}.yaml").read_text()) | changes
     if duration is not None:
+        assert duration <= data["duration"], "short() shortens"
         data["duration"] = duration
-    return parse_scenario(data, name, default_name=name)
+    scenario = parse_scenario(data, name, default_name=name)
+    assert duration is None or scenario.duration == duration
+    return scenario
 
 
 @pytest.mark.parametrize("name", LIBRARY)
@@ -163,11 +168,23 @@ def test_saturation_below_the_needed_torque_makes_case3_fall_and_says_so() -> No
 
 
 def test_observer_integrates_the_applied_not_the_commanded_torque() -> None:
-    # Step torque with a limit the command hits: d̂ must still converge to the true torque.
-    r = simulate(short("step_torque", actuator={"torque_limit": 0.12}), "analytic")
+    """A 0.1 N·m step at 1 s with a ±0.12 N·m limit: the command exceeds the limit in the three
+    periods after the step is seen (rows 1001–1003, clipped by 36, 25 and 12 mN·m). In the rows
+    right after them, d̂ must already be the true torque to the observer's O(T_s) error (< 5 mN·m,
+    measured 0.5 mN·m): integrating the command instead of the applied torque, it would be off
+    by the clipped share. (After the saturation ends both would converge: checking only the end
+    cannot tell them apart.)"""
+    r = simulate(short("step_torque", duration=1.5, actuator={"torque_limit": 0.12}), "analytic")
     assert r.status == "completed"
-    assert np.any(np.abs(r.u) > 0.12)
-    assert np.allclose(r.d_hat[-1], r.d_true[-1], atol=5e-3)
+    u, ua = r.u, r.logs["u_applied"]
+    np.testing.assert_array_equal(ua, np.clip(u, -0.12, 0.12))
+    saturated = np.nonzero(np.any(np.abs(u) > 0.12, axis=1))[0]
+    np.testing.assert_array_equal(saturated, [1001, 1002, 1003])
+    share = np.abs(u - ua).max(axis=1)
+    assert share[1001] > 0.03 and share[1002] > 0.02 and share[1003] > 0.01
+    err = np.abs(r.d_hat - r.d_true).max(axis=1)
+    assert err[saturated + 1].max() < 5e-3
+    assert err[-1] < 5e-3
 
 
 def test_latency_beyond_the_fast_pole_destabilises_the_loop() -> None:
@@ -184,16 +201,21 @@ def test_latency_beyond_the_fast_pole_destabilises_the_loop() -> None:
 
 # Environment -------------------------------------------------------------------------------------
 def test_payload_changes_the_body_on_both_plants() -> None:
+    """0.3 kg at 0.15 m on the paper's body (0.765 kg, CoM 0.1 m above the axle): M = 1.065 kg,
+    l = (0.765·0.1 + 0.3·0.15)/1.065 = 0.11408 m, I2 = M l²/2 (§4's I2 = M l²/2)."""
+    M, l = 1.065, (0.765 * 0.1 + 0.3 * 0.15) / 1.065
     p = payload_params(PAPER, 0.3, 0.15)
-    assert p.M == pytest.approx(1.065) and p.l == pytest.approx((0.765 * 0.1 + 0.3 * 0.15) / 1.065)
+    assert p.M == pytest.approx(M, abs=1e-12) and p.l == pytest.approx(l, abs=1e-12)
+    assert p.I2 == pytest.approx(M * l * l / 2, abs=1e-12) and p.m == PAPER.m and p.r == PAPER.r
     mj = MujocoPlant(PAPER)
     mj.add_payload(0.3, 0.15)
     chassis = mj.model.body("chassis").id
-    assert mj.model.body_mass[chassis] == pytest.approx(p.M)
-    assert mj.model.body_ipos[chassis][2] == pytest.approx(p.l)
+    assert mj.model.body_mass[chassis] == pytest.approx(M, abs=1e-12)
+    assert mj.model.body_ipos[chassis][2] == pytest.approx(l, abs=1e-12)
+    assert mj.model.body_inertia[chassis][1] == pytest.approx(M * l * l / 2, abs=1e-12)
     an = AnalyticPlant(PAPER)
     an.add_payload(0.3, 0.15)
-    assert an.params == p
+    assert (an.params.M, an.params.l) == pytest.approx((M, l), abs=1e-12)
     runs = {plant: simulate(short("payload", duration=3.0), plant) for plant in ("mujoco", "analytic")}
     assert all(r.status == "completed" for r in runs.values())
     assert abs(runs["mujoco"].x[-1, S.X] - 1.0) < 0.2  # on its way to x = 1 m
@@ -249,9 +271,8 @@ def _path(ref, T: float, dt: float = 1e-3) -> np.ndarray:
 
 def test_figure_eight_and_rounded_square_close_and_speed_profile_respects_its_limits() -> None:
     assert np.linalg.norm(_path(FigureEight(), 20.0)[-1]) < 2e-3  # J0(c) = 0: closes
-    sq = RoundedSquare()
-    lap = (4 * (sq.side + 0.5 * math.pi * sq.radius)) / sq.speed
-    assert np.linalg.norm(_path(sq, lap)[-1]) < 2e-3
+    lap = (4 * 1.0 + 2 * math.pi * 0.3) / 0.5  # default square: sides 1 m, corners 0.3 m, 0.5 m/s
+    assert np.linalg.norm(_path(RoundedSquare(), lap)[-1]) < 2e-3  # (geometry: tests/test_references.py)
     sp = SpeedProfile(distance=2.0, max_speed=0.5, max_accel=0.5)
     t = np.arange(0.0, 8.0, 1e-3)
     samples = [sp(ti) for ti in t]

@@ -122,9 +122,10 @@ class AnalyticPlant:
                 for j in range(self.substeps):
                     t = t0 + j * h
                     # Inputs act on the half-open [t, t + h), as MuJoCo samples them at the start of
-                    # each physics step: the last stage takes their value just before t + h, so a
-                    # step switching at a control instant acts from that instant, not a stage early.
-                    t_end = math.nextafter(t + h, -math.inf)
+                    # each physics step: the last stage takes their value just before the step's end
+                    # (by 1e-9 h, far above the rounding of t0 + (j + 1) h, far below any input's
+                    # time scale), so a step switching at a control instant acts from that instant.
+                    t_end = t0 + (j + 1) * h - 1e-9 * h
                     k1 = self._rhs(t, y, u_l, u_r, disturbance, push)
                     k2 = self._rhs(t + h / 2, [a + h / 2 * b for a, b in zip(y, k1)], u_l, u_r, disturbance, push)
                     k3 = self._rhs(t + h / 2, [a + h / 2 * b for a, b in zip(y, k2)], u_l, u_r, disturbance, push)

@@ -125,19 +125,19 @@ class PlantSpec(_Strict):
         return scaled.apply(PAPER)
 
 
-Scale = Annotated[float, Strict(), Field(ge=0, le=10, allow_inf_nan=False)]
+PerturbationFactor = Annotated[float, Strict(), Field(ge=0, le=10, allow_inf_nan=False)]
 
 
 class PerturbationScale(_Strict):
     """Factors on each Δ of the named perturbation (1 = as named, 0 = nominal, 1.5 = 150 %), for
     model-uncertainty sweeps; at most 10."""
 
-    M: Scale = 1.0
-    m: Scale = 1.0
-    l: Scale = 1.0
-    d: Scale = 1.0
-    r: Scale = 1.0
-    C: Scale = 1.0
+    M: PerturbationFactor = 1.0
+    m: PerturbationFactor = 1.0
+    l: PerturbationFactor = 1.0
+    d: PerturbationFactor = 1.0
+    r: PerturbationFactor = 1.0
+    C: PerturbationFactor = 1.0
 
 
 PlantSpec.model_rebuild()

@@ -23,6 +23,7 @@ PyYAML's constructor shares aliased objects, so the data is cheap; it is what wa
 from __future__ import annotations
 
 import os
+import re
 import stat
 from pathlib import Path
 from typing import Any
@@ -157,6 +158,19 @@ if getattr(yaml, "__with_libyaml__", False):
 
     LOADERS["libyaml"] = _CLoader
 DEFAULT_PARSER = "libyaml" if "libyaml" in LOADERS else "python"
+
+YAML12_FLOAT = re.compile(
+    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""",
+    re.X,
+)
+"""Floats as YAML 1.2 (and a user) writes them: PyYAML's YAML 1.1 rule reads `1e-3` and `1e300`
+(no dot) as strings, which the strict schema would then refuse as "not a number"."""
+for _loader in LOADERS.values():
+    _loader.add_implicit_resolver("tag:yaml.org,2002:float", YAML12_FLOAT, list("-+0123456789."))
 _Loader = Any  # either loader class's instances
 
 
