@@ -10,6 +10,7 @@ import unicodedata
 from pathlib import Path
 
 import numpy as np
+import yaml
 import pytest
 
 from twir_mj.cli import main
@@ -35,9 +36,12 @@ def png_size(path: Path) -> tuple[int, int]:
 
 
 def _short(name: str, tmp_path: Path, duration: float) -> Path:
-    text = (ROOT / "scenarios" / f"{name}.yaml").read_text().replace("duration: 20.0", f"duration: {duration}")
+    """The shipped scenario with its duration set (a dict edit: it cannot silently miss)."""
+    data = yaml.safe_load((ROOT / "scenarios" / f"{name}.yaml").read_text())
+    assert "duration" in data
+    data["duration"] = duration
     path = tmp_path / f"{name}.yaml"
-    path.write_text(text)
+    path.write_text(yaml.safe_dump(data))
     return path
 
 
