@@ -60,7 +60,10 @@ def compare(scenario: Scenario, kinds: Sequence[str], plant: str = "mujoco") -> 
 
 
 def _fmt(v: Any, spec: str = ".4f") -> str:
-    return "—" if v is None else format(v, spec)
+    """A table cell: — for null, and 3 significant digits for values too large for `spec`'s width."""
+    if v is None:
+        return "—"
+    return format(v, ".3g") if abs(v) >= 1e4 else format(v, spec)
 
 
 def table(metrics: dict[str, dict]) -> str:
