@@ -10,6 +10,8 @@ control period and is reset at the start of a run:
 - `Motor`: a geared DC motor's torque–speed line: at wheel speed ω relative to the body (what
   the motor shaft sees, after the gear), τ ∈ [max(−τ_s, −τ_s(1 + ω/ω_0)), min(τ_s, τ_s(1 − ω/ω_0))].
 - `TimedEvents`: a payload added and a friction change, each at the first control instant t_k ≥ t.
+- `ImuSensor`: sensor.model imu: the state estimated on board from a noisy, biased IMU and
+  quantised wheel encoders (complementary filters), instead of the model's exact state.
 - `TractionLog`: the wheels' contact forces at every instant, where the plant measures them, and
   the traction figures of summary.json (see its docstring).
 """
@@ -27,7 +29,7 @@ from numpy.typing import NDArray
 from twir_mj.plant_api import Plant
 from twir_mj.state import NU, NX
 
-__all__ = ["Sensor", "Actuator", "Motor", "TimedEvents", "EVENT_TIME_TOL", "wheel_speeds", "TractionLog", "TRANSIENT", "LIFT_FORCE", "slip_distance"]
+__all__ = ["Sensor", "Actuator", "Motor", "TimedEvents", "EVENT_TIME_TOL", "wheel_speeds", "TractionLog", "TRANSIENT", "LIFT_FORCE", "slip_distance", "ImuConfig", "ImuSensor"]
 
 Vector = NDArray[np.float64]
 Array = NDArray[np.float64]
@@ -214,3 +216,147 @@ def slip_distance(x_true: Array, pos_xy: Array) -> float:
     psi = x_true[:-1, 2]
     path = float(np.sum(d[:, 0] * np.cos(psi) + d[:, 1] * np.sin(psi)))
     return abs(float(x_true[-1, 0] - x_true[0, 0]) - path)
+
+
+@dataclass(frozen=True, slots=True)
+class ImuConfig:
+    """The robot's own sensors and firmware (`ImuSensor`); SI units.
+
+    gyro_noise_std [rad/s] and gyro_bias (3,) [rad/s, site frame x, y, z]: the rate gyro;
+    accel_noise_std [m/s²]: the accelerometer; encoder_counts: counts per wheel turn (after the
+    gear); speed_window [periods]: the encoder speed is the count difference over that many periods;
+    pitch_time_constant, heading_time_constant [s]: the complementary filters' crossover (gyro
+    below it, accelerometer / odometry above); accel_time_constant [s]: a first-order low-pass on
+    the accelerometer before its tilt is taken (the axle vibrates with every torque step);
+    slip_rate [rad/s]: odometry and gyro yaw rates further apart than this mean a wheel slips.
+    """
+
+    gyro_noise_std: float = 0.0015
+    gyro_bias: tuple[float, float, float] = (0.001, -0.001, 0.001)
+    accel_noise_std: float = 0.06
+    encoder_counts: int = 1440
+    speed_window: int = 10
+    pitch_time_constant: float = 0.5
+    heading_time_constant: float = 1.0
+    accel_time_constant: float = 0.02
+    slip_rate: float = 0.5
+
+
+class ImuSensor:
+    """The paper state as firmware estimates it from an IMU and wheel encoders (sensor.model: imu).
+
+    Inputs each control period (`MujocoPlant.imu_reading`): the accelerometer's specific force f
+    and the gyro's rate ω on the IMU site (site frame), and the wheels' hinge angles φ_L, φ_R.
+    With the errors of `ImuConfig` added (Gaussian noise from the run's generator, a constant
+    gyro bias the firmware does not know):
+    - θ̇ = ω_y (roll ≈ 0), ψ̇ = cos θ̂ ω_z − sin θ̂ ω_x (sensing.StateSensor's formula at zero roll);
+    - pitch: complementary filter θ̂_k = a (θ̂_{k−1} + T θ̇) + (1 − a) θ_acc, a = τ_θ / (τ_θ + T):
+      the gyro over short times, the accelerometer's gravity direction over long ones. The IMU
+      sits on the axle, which accelerates with the wheels: (f_x, f_z) is (â, g) turned by −θ, so
+      θ_acc = atan2(â, g) − atan2(f_x, f_z), with â the odometry's forward acceleration (the
+      difference of ẋ̂ over the speed window); without it the pitch is off by ~â/g (24 mrad RMS
+      in realistic case 1);
+    - encoders: φ quantised to `encoder_counts` per turn (floor); x̂ = r (φ̄_q + θ̂) (odometry,
+      as sensing.StateSensor), ẋ̂ = r (Δφ̄_q / (W T) + θ̇) with Δ over the last W = speed_window
+      periods (fewer at the start);
+    - heading: complementary filter of the gyro's ψ̇ and the odometry heading, integrated from
+      the increments r Δ(φ_R − φ_L) / d, crossover τ_ψ; while the odometry's yaw rate (over the
+      speed window) and the gyro's differ by more than slip_rate (at least two encoder counts
+      over the window: less is quantisation) a wheel slips, and the odometry heading takes the
+      gyro's increment instead (it holds through a slip).
+    Initialisation: θ̂_0, ψ̂_0 are the true θ_0, ψ_0 (the filters settled while the robot was held
+    still before release). r, d are the robot's own (the plant's) wheel radius and track.
+    """
+
+    def __init__(self, config: ImuConfig, r: float, d: float, period: float, g: float = 9.81) -> None:
+        self.c = config
+        self.g = g
+        self.r, self.d, self.T = r, d, period
+        self.a_theta = config.pitch_time_constant / (config.pitch_time_constant + period)
+        self.a_psi = config.heading_time_constant / (config.heading_time_constant + period)
+        self.b_acc = period / (config.accel_time_constant + period)
+        # a yaw-rate disagreement under two encoder counts over the window is quantisation, not slip
+        rate_quantum = r * 2 * math.pi / (config.encoder_counts * d * config.speed_window * period)
+        self.slip_rate = max(config.slip_rate, 2 * rate_quantum)
+        self._f = np.zeros(3)
+        self.bias = np.asarray(config.gyro_bias, dtype=float)
+        self.rng = np.random.default_rng(0)
+        self._x0 = np.zeros(NX)
+        self._phi_hist: deque[float] = deque()
+        self._v_hist: deque[float] = deque()
+        self._diff_hist: deque[float] = deque()
+        self._psi_odo = self._diff_prev = 0.0
+        self._accel_fwd = 0.0
+        self.theta = self.psi = self.psi0 = 0.0
+        self._started = False
+
+    def reset(self, rng: np.random.Generator, x0: Vector) -> None:
+        """Start at paper state x0 (6,): the filters at θ_0, ψ_0, the speed windows as if the
+        wheels had turned at x0's speeds before t_0."""
+        self.rng = rng
+        self.theta, self.psi, self.psi0 = float(x0[1]), float(x0[2]), float(x0[2])
+        self._x0 = np.array(x0, dtype=float)
+        self._phi_hist = deque(maxlen=self.c.speed_window + 1)
+        self._v_hist = deque(maxlen=self.c.speed_window + 1)
+        self._diff_hist = deque(maxlen=self.c.speed_window + 1)
+        self._psi_odo = float(x0[2])
+        self._diff_prev = 0.0
+        self._accel_fwd = 0.0
+        self._started = False
+
+    def _quantised(self, phi: Vector) -> Vector:
+        q = 2 * math.pi / self.c.encoder_counts
+        return np.floor(phi / q) * q
+
+    def measure(self, accel: Vector, gyro: Vector, phi: Vector) -> Vector:
+        """The estimated paper state (6,) from one period's readings (see the class docstring)."""
+        c, T = self.c, self.T
+        w = gyro + self.bias + (c.gyro_noise_std * self.rng.standard_normal(3) if c.gyro_noise_std > 0 else 0.0)
+        f = accel + (c.accel_noise_std * self.rng.standard_normal(3) if c.accel_noise_std > 0 else 0.0)
+        dtheta = float(w[1])
+        phi_q = self._quantised(phi)
+        mean_q = 0.5 * float(phi_q[0] + phi_q[1])
+        diff_q = float(phi_q[1] - phi_q[0])
+        first = not self._started
+        if first:
+            self._f = np.array(f, dtype=float)
+            w0 = wheel_speeds(self._x0, self.r, self.d)
+            for j in range(self.c.speed_window, 0, -1):  # the windows filled with x0's speeds
+                self._phi_hist.append(mean_q - j * T * 0.5 * float(w0[0] + w0[1]))
+                self._diff_hist.append(diff_q - j * T * float(w0[1] - w0[0]))
+                self._v_hist.append(float(self._x0[3]))
+            self._diff_prev = diff_q
+            self._started = True
+        else:
+            # the axle accelerates with the wheels: (f_x, f_z) is (a, g) turned by −θ
+            self._f += self.b_acc * (f - self._f)  # the accelerometer low-passed (vibration)
+            theta_acc = math.atan2(self._accel_fwd, self.g) - math.atan2(float(self._f[0]), float(self._f[2]))
+            self.theta = self.a_theta * (self.theta + T * dtheta) + (1 - self.a_theta) * theta_acc
+        ct, st = math.cos(self.theta), math.sin(self.theta)
+        dpsi = ct * float(w[2]) - st * float(w[0])
+        # odometry heading, integrated increment by increment; while its rate (over the speed
+        # window) and the gyro's disagree by more than slip_rate a wheel slips, and the gyro's
+        # increment is taken instead, so a slip leaves no lasting heading error
+        self._diff_hist.append(diff_q)
+        if not first:
+            n_d = len(self._diff_hist) - 1
+            rate_odo = self.r * (self._diff_hist[-1] - self._diff_hist[0]) / (self.d * n_d * T)
+            slipping = abs(rate_odo - dpsi) > self.slip_rate
+            self._psi_odo += T * dpsi if slipping else self.r * (diff_q - self._diff_prev) / self.d
+            self.psi = self.a_psi * (self.psi + T * dpsi) + (1 - self.a_psi) * self._psi_odo
+        self._diff_prev = diff_q
+        self._phi_hist.append(mean_q)
+        n = len(self._phi_hist) - 1
+        dphi = (self._phi_hist[-1] - self._phi_hist[0]) / (n * T) if n > 0 else 0.0
+        v = self.r * (dphi + dtheta)
+        self._v_hist.append(v)
+        m = len(self._v_hist) - 1
+        self._accel_fwd = (self._v_hist[-1] - self._v_hist[0]) / (m * T) if m > 0 else 0.0
+        x = np.empty(NX)
+        x[0] = self.r * (mean_q + self.theta)
+        x[1] = self.theta
+        x[2] = self.psi
+        x[3] = v
+        x[4] = dtheta
+        x[5] = dpsi
+        return x

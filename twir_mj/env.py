@@ -14,8 +14,12 @@ a batched engine or a Gymnasium environment drive it the same way:
 `step(u)` is `actuate(u)` (latency, torque limit) then `advance(u_applied)`; both are public so
 that a caller can log the applied torque of the last instant without stepping past the run.
 At every control instant t_k = k T_s the timed events due are applied, then the plant is sensed
-(x_true) and measured (x, what a controller reads). A robot has fallen when |θ_true| > π/2; a
-run has diverged when the true state is not finite.
+(x_true) and measured (x, what a controller reads: x_true, or with `sensor.model: imu` the
+on-board estimate of `conditions.ImuSensor` from the plant's IMU and encoders, plus the sensor's
+bias and noise). A robot has fallen when |θ_true| > π/2; a run has diverged when the true state is
+not finite. A motor model (`actuator.motor`) bounds the torque by the torque–speed line at the
+wheel speeds of x_true (`actuate`). Where the plant measures contact forces (MuJoCo) they are
+recorded at every instant into `traction` (`conditions.TractionLog`; `figures` for summary.json).
 """
 
 from __future__ import annotations
@@ -27,7 +31,18 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.conditions import Actuator, FrictionChange, Motor, Payload, Sensor, TimedEvents, TractionLog, wheel_speeds
+from twir_mj.conditions import (
+    Actuator,
+    FrictionChange,
+    ImuConfig,
+    ImuSensor,
+    Motor,
+    Payload,
+    Sensor,
+    TimedEvents,
+    TractionLog,
+    wheel_speeds,
+)
 from twir_mj.control import RefSample
 from twir_mj.errors import ScenarioError
 from twir_mj.plant_api import Plant
@@ -103,6 +118,17 @@ class Environment:
         self.disturbance = scenario.disturbance()
         self.pushes = scenario.pushes()
         self.sensor = Sensor(scenario.sensor.noise_std.vector(), scenario.sensor.bias.vector())
+        self.imu: ImuSensor | None = None
+        if scenario.sensor.model == "imu":
+            if not hasattr(self.plant, "enable_imu"):
+                raise ScenarioError(
+                    scenario.name, "sensor.model", f"expected --plant mujoco for imu (the {self.plant_name} plant has no IMU)"
+                )
+            self.plant.enable_imu()  # type: ignore[attr-defined]
+            i = scenario.sensor.imu
+            cfg = ImuConfig(**(i.model_dump() | {"gyro_bias": tuple(i.gyro_bias)}))
+            p = self.plant.params
+            self.imu = ImuSensor(cfg, p.r, p.d, self.control_period, p.g)
         motor = scenario.actuator.motor
         self.actuator = Actuator(
             scenario.actuator.torque_limit,
@@ -130,7 +156,10 @@ class Environment:
         slope = self.scenario.environment.slope
         if slope is not None:
             self.plant.set_slope(slope.angle, slope.direction)
-        self.sensor.reset(np.random.default_rng(self.scenario.seed if seed is None else seed))
+        rng = np.random.default_rng(self.scenario.seed if seed is None else seed)
+        self.sensor.reset(rng)
+        if self.imu is not None:
+            self.imu.reset(rng, self.scenario.initial_state.vector())
         self.actuator.reset()
         self.events.reset()
         self.traction = TractionLog(self.n_periods + 1) if self._contact_forces is not None else None
@@ -185,7 +214,7 @@ class Environment:
         return Observation(
             k=self._k,
             t=t,
-            x=self.sensor.measure(x_true),
+            x=self.sensor.measure(x_true if self.imu is None else self.imu.measure(*self.plant.imu_reading())),  # type: ignore[attr-defined]
             x_true=x_true,
             ref=self.reference(t),
             d_true=self.disturbance(t),

@@ -78,6 +78,10 @@ class MujocoPlant:
         )
         self._contact = np.zeros((2, 2))  # per wheel (L, R): normal, |tangential| [N]
         self._force6 = np.zeros(6)
+        self.imu_enabled = False  # enable_imu(): measure the accelerometer once per period
+        self._imu_site = int(self.model.site(NAMES.imu_site).id)
+        self._accel = np.zeros(3)
+        self._acc6 = np.zeros(6)
         self.diverged = False
         self.failure_reason = ""
         self._nominal_timestep = float(self.model.opt.timestep)
@@ -137,6 +141,8 @@ class MujocoPlant:
         self.data.qpos[:], self.data.qvel[:] = embed_state(self.model, self.params, x0, self.rest_height)
         mujoco.mj_forward(self.model, self.data)
         self._measure_contacts()
+        if self.imu_enabled:
+            self._measure_accel()
         self.sensor.reset(float(x0[S.PSI]))
         self.diverged = False
         self.failure_reason = ""
@@ -182,6 +188,8 @@ class MujocoPlant:
             mujoco.mj_step2(model, data)
             if i == n - 1:
                 self._measure_contacts()
+                if self.imu_enabled:
+                    self._measure_accel()
             self._after_step()
             mujoco.mj_step1(model, data)
         if push is not None:
@@ -200,6 +208,25 @@ class MujocoPlant:
         """Wheel–floor contact forces of the last physics step, shape (2, 2): rows left, right
         wheel; columns normal force and |tangential| force [N] (zeros: the wheel has no contact)."""
         return self._contact.copy()
+
+    def enable_imu(self) -> None:
+        """Measure the accelerometer from now on (`imu_reading`); off by default (it costs an
+        mj_rnePostConstraint per period and the paper's runs read the exact state)."""
+        self.imu_enabled = True
+
+    def imu_reading(self) -> tuple[Vector, Vector, Vector]:
+        """What the robot's own sensors read, without their errors: the IMU site's specific force
+        [m/s²] (accelerometer: linear acceleration minus gravity, site frame; from the last physics
+        step of the period), its angular velocity [rad/s] (gyro, site frame) and the two wheels'
+        hinge angles relative to the chassis [rad] (the encoders' shafts), each shape (3,), (3,), (2,)."""
+        sd = self.data.sensordata
+        s = self.sensor
+        return self._accel.copy(), np.array(sd[s._gyro]), np.array([sd[s._phi_l], sd[s._phi_r]])
+
+    def _measure_accel(self) -> None:
+        mujoco.mj_rnePostConstraint(self.model, self.data)  # cacc, with the world's at −gravity
+        mujoco.mj_objectAcceleration(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._imu_site, self._acc6, 1)
+        self._accel[:] = self._acc6[3:]
 
     def _measure_contacts(self) -> None:
         """The wheel–floor contact forces of the current data (after mj_step2 or mj_forward)."""

@@ -1,0 +1,328 @@
+"""Realistic conditions (docs/realistic.md): DC motors, traction figures, the robust observer kinds
+and scenarios/realistic/.
+
+The four realistic cases run over their full 20 s (the targets of docs/realistic.md); the 3 × 3
+grid of nearby starts (9 runs of 20 s) runs with TWIR_REALISTIC_FULL=1 (skipped otherwise, and
+reported as skipped); the same numbers come from `python benchmarks/realistic.py table|grid`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, SCENARIOS
+from twir_mj import control
+from twir_mj.conditions import Actuator, Motor, TractionLog, slip_distance, wheel_speeds
+from twir_mj.controller_specs import build_controller, controller_spec
+from twir_mj.env import Environment
+from twir_mj.metrics import summarize
+from twir_mj.params import PAPER, perturbed
+from twir_mj.scenario import load_scenario, shortened, with_changes
+from twir_mj.sim import run_loop, simulate
+from twir_mj.state import S
+
+REALISTIC = SCENARIOS / "realistic"
+CASES = ("case1", "case2", "case3", "case4_tracking")
+FULL = pytest.mark.skipif(os.environ.get("TWIR_REALISTIC_FULL") != "1", reason="set TWIR_REALISTIC_FULL=1 (minutes)")
+ALL_OFF = {"q_bandwidth": None, "estimate_limit": None, "traction_mu": None, "position_error_limit": None, "heading_error_limit": None}
+
+
+def realistic(name: str, duration: float | None = None, **changes):
+    sc = load_scenario(REALISTIC / f"{name}.yaml")
+    if changes:
+        sc = with_changes(sc, **changes)
+    return shortened(sc, duration) if duration is not None else sc
+
+
+# --- motors ---------------------------------------------------------------------------------
+
+
+def test_motor_torque_speed_line() -> None:
+    m = Motor(stall_torque=1.0, no_load_speed=50.0)
+    lo, hi = m.bounds(np.array([0.0, 25.0]))
+    np.testing.assert_allclose(lo, [-1.0, -1.0])  # braking at speed: the current limit
+    np.testing.assert_allclose(hi, [1.0, 0.5])  # driving at half the no-load speed: half the stall torque
+    lo, hi = m.bounds(np.array([-25.0, 80.0]))
+    np.testing.assert_allclose(lo, [-0.5, -1.0])
+    np.testing.assert_allclose(hi, [1.0, 0.0])  # beyond the no-load speed nothing is left to drive
+    np.testing.assert_allclose(m(np.array([2.0, -2.0]), np.array([25.0, 25.0])), [0.5, -1.0])
+
+
+def test_actuator_latency_then_motor_then_limit() -> None:
+    a = Actuator(torque_limit=0.4, latency_periods=1, motor=Motor(1.0, 50.0))
+    w = np.array([40.0, -40.0])
+    np.testing.assert_array_equal(a(np.array([0.9, 0.9]), w), [0.0, 0.0])  # the first period: nothing yet
+    np.testing.assert_allclose(a(np.zeros(2), w), [0.2, 0.4])  # last period's 0.9: 1 − 40/50 = 0.2, then ±0.4
+    with pytest.raises(ValueError, match="wheel speeds"):
+        a(np.zeros(2))
+    np.testing.assert_array_equal(Actuator()(np.array([5.0, -5.0])), [5.0, -5.0])  # no motor: as before
+
+
+def test_wheel_speeds_invert_the_embedding() -> None:
+    from twir_mj.mjcf import NAMES
+    from twir_mj.mujoco_plant import MujocoPlant
+    from twir_mj.sensing import embed_state
+
+    p = perturbed("case3")
+    plant = MujocoPlant(p, friction=1.0)
+    x = np.array([0.2, 0.1, 0.3, 0.8, -0.5, 0.7])
+    _, qvel = embed_state(plant.model, p, x, plant.rest_height)
+    hinge = [qvel[int(plant.model.joint(w).dofadr[0])] for w in (NAMES.left_wheel, NAMES.right_wheel)]
+    np.testing.assert_allclose(wheel_speeds(x, p.r, p.d), hinge, rtol=0, atol=1e-12)
+
+
+def test_paper_scenarios_have_no_motor_and_ideal_defaults() -> None:
+    for path in sorted(SCENARIOS.glob("paper_case*.yaml")):
+        sc = load_scenario(path)
+        assert sc.actuator.motor is None, path.name
+        assert Environment(sc, "analytic").actuator.motor is None
+
+
+def test_motor_key_is_validated() -> None:
+    from twir_mj.errors import ScenarioError
+
+    sc = realistic("case1")
+    with pytest.raises(ScenarioError, match="actuator.motor.stall_torque"):
+        with_changes(sc, actuator={"motor": {"stall_torque": -1.0, "no_load_speed": 50.0}})
+    with pytest.raises(ScenarioError, match="actuator.motor"):
+        with_changes(sc, actuator={"motor": {"stall_torque": 1.0}})
+
+
+# --- traction figures -------------------------------------------------------------------------
+
+
+def test_contact_forces_carry_the_weight_at_rest() -> None:
+    from twir_mj.mujoco_plant import MujocoPlant
+
+    for p in (PAPER, perturbed("case3")):
+        plant = MujocoPlant(p, friction=0.8)
+        plant.reset(np.zeros(6))
+        f = plant.contact_forces()
+        weight = (p.M + 2 * p.m) * p.g
+        assert f[:, 0].sum() == pytest.approx(weight, rel=0.02)
+        assert np.all(f[:, 1] < 1e-3 * weight)
+
+
+def test_traction_log_figures() -> None:
+    log = TractionLog(4)
+    log.record(0, np.array([[10.0, 9.0], [10.0, 1.0]]))  # ratio 0.9 at t = 0 (the transient)
+    log.record(1, np.array([[10.0, 2.0], [0.0, 0.0]]))  # a wheel in the air
+    log.record(2, np.array([[10.0, 3.0], [5.0, 2.0]]))  # ratio 0.4
+    log.record(3, np.array([[10.0, 1.0], [10.0, 1.0]]))
+    fig = log.figures(np.array([0.0, 0.05, 0.1, 0.15]), 3, 0.05)
+    assert fig["max_traction_ratio"] == pytest.approx(0.9)
+    assert fig["max_traction_ratio_after_50ms"] == pytest.approx(0.4)
+    assert fig["wheel_lift_time"] == pytest.approx(0.05)
+    x = np.zeros((3, 6))
+    x[:, S.X] = [0.0, 1.0, 2.0]
+    assert slip_distance(x, np.array([[0.0, 0.0], [0.9, 0.0], [1.8, 0.0]])) == pytest.approx(0.2)
+
+
+def test_summary_has_traction_keys_on_mujoco_only() -> None:
+    sc = shortened(load_scenario(SCENARIOS / "paper_case1.yaml"), 0.2)
+    s = summarize(simulate(sc, "mujoco"))
+    assert 0 < s["max_traction_ratio_after_50ms"] <= s["max_traction_ratio"] <= 20.0 + 1e-9  # the floor's μ
+    assert s["wheel_lift_time"] == 0.0 and s["slip_distance"] < 0.01
+    a = summarize(simulate(sc, "analytic"))
+    assert all(a[k] is None for k in ("max_traction_ratio", "max_traction_ratio_after_50ms", "wheel_lift_time", "slip_distance"))
+
+
+# --- the robust kinds -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("scenario", "paper_kind", "robust_kind", "plant"),
+    [
+        ("paper_case3", "lqr_dob", "lqr_dob_robust", "analytic"),
+        ("paper_case4_tracking", "tracking_dob", "tracking_dob_robust", "analytic"),
+        ("paper_case2", "lqr_dob", "lqr_dob_robust", "mujoco"),
+    ],
+)
+def test_robust_kind_wide_open_is_the_paper(scenario: str, paper_kind: str, robust_kind: str, plant: str) -> None:
+    """Filter wide open, every limit off: the same torques as the paper's kind (to 1e-12)."""
+    sc = shortened(load_scenario(SCENARIOS / f"{scenario}.yaml"), 1.0)
+    paper = simulate(with_changes(sc, controller=controller_spec(kind=paper_kind)), plant)
+    robust = simulate(with_changes(sc, controller=controller_spec(kind=robust_kind, **ALL_OFF)), plant)
+    assert robust.status == paper.status == "completed"
+    np.testing.assert_allclose(robust.u, paper.u, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(robust.d_hat, paper.d_hat, rtol=0, atol=1e-12)
+
+
+def test_q_filter_is_a_first_order_low_pass() -> None:
+    """The filtered estimate follows the paper's estimate with α = 1 − exp(−ω_q T_s) per period."""
+    sc = shortened(load_scenario(SCENARIOS / "paper_case3.yaml"), 0.3)
+    spec = controller_spec(kind="lqr_dob_robust", **(ALL_OFF | {"q_bandwidth": 50.0}))
+    env = Environment(sc, "analytic")
+    c = build_controller(spec, sc.control_period)
+    obs = env.reset()
+    c.reset(obs.x)
+    alpha = 1 - math.exp(-50.0 * sc.control_period)
+    prev = np.zeros(2)
+    for _ in range(200):
+        u = c.step(obs.t, obs.x, obs.ref)
+        np.testing.assert_allclose(c.d_hat, prev + alpha * (c.d_raw - prev) if obs.k else 0.0, rtol=0, atol=1e-15)
+        prev = c.d_hat.copy()
+        ua = env.actuate(u)
+        c.note_applied(ua)
+        obs = env.advance(ua)
+
+
+def test_robust_limits_hold_and_the_observer_integrates_the_applied_torque() -> None:
+    sc = realistic("case3", 1.0)
+    env = Environment(sc, "mujoco")
+    c = build_controller(sc.controller, sc.control_period)
+    assert isinstance(c, control.WithRobustObserver)
+    trac = control.traction_torque(PAPER.M + 2 * PAPER.m, PAPER.g, PAPER.r, 0.8)
+    assert c.traction_limit == pytest.approx(trac) and trac == pytest.approx(0.1068, abs=1e-4)
+    log, last, status, _ = run_loop(env, c)
+    assert status == "completed"
+    assert np.max(np.abs(log.d_hat[: last + 1])) <= 1.0  # estimate_limit
+    assert np.max(np.abs(log.u[: last + 1] + log.d_hat[: last + 1])) <= trac + 1e-12  # the law inside traction
+    np.testing.assert_array_equal(c._u, log.u_applied[last])  # anti-windup: what the motors held
+
+
+def test_reference_governor_keeps_the_setpoint_near() -> None:
+    from twir_mj.model import linear_ab
+
+    law = control.StateFeedbackLaw(control.PAPER_K)
+    obs = control.CompoundDisturbanceObserver(*linear_ab(PAPER), 0.001)
+    c = control.WithRobustObserver(law, obs, "t", 0.001, position_error_limit=0.3, heading_error_limit=0.1)
+    x = np.zeros(6)
+    ref = control.RefSample(np.array([1.5, 0.0, 0.4, 0, 0, 0]), np.zeros(6))
+    c.reset(x)
+    np.testing.assert_allclose(c.step(0.0, x, ref), law.command(0.0, x, control.RefSample(np.array([0.3, 0, 0.1, 0, 0, 0]), np.zeros(6))))
+
+
+# --- the realistic scenarios ------------------------------------------------------------------
+
+
+def test_realistic_scenarios_parse() -> None:
+    for name in CASES:
+        sc = realistic(name)
+        assert sc.plant.friction <= 1.0 and sc.actuator.latency_periods == 1 and sc.actuator.motor is not None
+        assert sc.controller.kind.endswith("_dob_robust")
+        paper = load_scenario(SCENARIOS / f"paper_{name}.yaml")
+        np.testing.assert_array_equal(sc.initial_state.vector(), paper.initial_state.vector())
+        assert sc.reference == paper.reference and sc.disturbances == paper.disturbances
+        assert sc.plant.perturbation == paper.plant.perturbation
+
+
+def test_realistic_case3_start_holds_traction() -> None:
+    """The first 2 s of realistic case 3: the robust kind keeps every wheel on the floor, inside μ."""
+    s = summarize(simulate(realistic("case3", 2.0), "mujoco"))
+    assert s["status"] == "completed"
+    assert s["max_traction_ratio_after_50ms"] < 0.8 and s["wheel_lift_time"] == 0.0
+
+
+def test_compare_runs_on_realistic_case3() -> None:
+    from twir_mj.compare import compare
+
+    metrics, _ = compare(realistic("case3", 0.5), ["lqr", "lqr_dob", "lqr_dob_robust"])
+    assert list(metrics) == ["lqr", "lqr_dob", "lqr_dob_robust"]
+    assert all(m["max_traction_ratio"] is not None for m in metrics.values())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CASES)
+def test_realistic_case_done_when(name: str) -> None:
+    """Issue 12's targets, on the true state: completes, final |x| ≤ 0.01 m (cases 1–3), final
+    heading ≤ 0.01 rad (cases 2, 3), max traction ratio below μ after the first 50 ms."""
+    sc = realistic(name)
+    r = simulate(sc, "mujoco")
+    s = summarize(r)
+    tail = r.t >= r.t_end - 1.0
+    fin = np.mean(np.abs(r.logs["x_true"][tail] - r.x_ref[tail]), axis=0)
+    assert r.status == "completed"
+    assert s["max_traction_ratio_after_50ms"] < sc.plant.friction
+    if name != "case4_tracking":
+        assert fin[S.X] <= 0.01
+    if name in ("case2", "case3"):
+        assert fin[S.PSI] <= 0.01
+
+
+@pytest.mark.slow
+@FULL
+@pytest.mark.parametrize("theta0", [0.25, 0.30, 0.35])
+@pytest.mark.parametrize("mu", [0.6, 0.8, 1.0])
+def test_realistic_case3_nearby_starts(theta0: float, mu: float) -> None:
+    sc = realistic("case3")
+    sc = with_changes(sc, initial_state=sc.initial_state.model_dump() | {"theta": theta0}, plant=sc.plant.model_dump() | {"friction": mu})
+    assert simulate(sc, "mujoco").status == "completed"
+
+
+def test_benchmark_script_exists() -> None:
+    assert (ROOT / "benchmarks" / "realistic.py").is_file()
+
+
+# --- sensor.model: imu -------------------------------------------------------------------------
+
+EXACT_IMU = {"gyro_noise_std": 0.0, "gyro_bias": [0.0, 0.0, 0.0], "accel_noise_std": 0.0, "encoder_counts": 10**9}
+
+
+def _estimate_errors(sc) -> tuple[str, np.ndarray]:
+    env = Environment(sc, "mujoco")
+    c = build_controller(sc.controller, sc.control_period)
+    log, last, status, _ = run_loop(env, c)
+    return status, np.abs(log.x[: last + 1] - log.x_true[: last + 1])
+
+
+def test_imu_is_opt_in_and_mujoco_only() -> None:
+    from twir_mj.errors import ScenarioError
+
+    assert load_scenario(SCENARIOS / "paper_case1.yaml").sensor.model == "ideal"
+    assert realistic("case1").sensor.model == "ideal"
+    with pytest.raises(ScenarioError, match="sensor.model"):
+        Environment(realistic("case1", 0.1, sensor={"model": "imu"}), "analytic")
+    with pytest.raises(ScenarioError, match="sensor.imu.encoder_counts"):
+        realistic("case1", sensor={"model": "imu", "imu": {"encoder_counts": 0}})
+
+
+def test_imu_at_rest_reads_the_state() -> None:
+    sc = realistic("case1", 0.3, initial_state={"theta": 0.0}, reference={"kind": "setpoint"}, disturbances=[])
+    status, err = _estimate_errors(with_changes(sc, sensor={"model": "imu", "imu": EXACT_IMU}))
+    assert status == "completed"
+    assert np.max(err[:, S.THETA]) < 2e-3 and np.max(err[:, S.X]) < 1e-4 and np.max(err[:, S.PSI]) < 1e-4
+
+
+def test_imu_estimate_follows_the_start_of_case3() -> None:
+    """The first second of realistic case 3 (0.3 rad start, the hardest second for the filter: the
+    axle accelerates at up to 14 m/s²): pitch within 12 mrad RMS (measured 9.0 mrad, with and
+    without the sensors' errors: the filter's own lag dominates); it still completes."""
+    for imu, tol in ((EXACT_IMU, 0.012), ({}, 0.012)):
+        status, err = _estimate_errors(realistic("case3", 1.0, sensor={"model": "imu", "imu": imu}))
+        assert status == "completed"
+        assert float(np.sqrt(np.mean(err[:, S.THETA] ** 2))) < tol, imu
+
+
+def test_encoders_are_quantised() -> None:
+    from twir_mj.conditions import ImuConfig, ImuSensor
+
+    imu = ImuSensor(ImuConfig(0.0, (0.0, 0.0, 0.0), 0.0, encoder_counts=100, speed_window=2), r=0.05, d=0.3, period=0.001)
+    imu.reset(np.random.default_rng(0), np.zeros(6))
+    g = np.array([0.0, 0.0, 9.81])
+    q = 2 * math.pi / 100
+    x0 = imu.measure(g, np.zeros(3), np.array([0.5 * q, 0.5 * q]))
+    x1 = imu.measure(g, np.zeros(3), np.array([1.5 * q, 1.5 * q]))
+    assert x0[S.X] == 0.0 and x1[S.X] == pytest.approx(0.05 * q)
+    assert x1[S.DX] == pytest.approx(0.05 * q / 0.002)  # one count over the two-period window
+
+
+def test_imu_measurement_leaves_the_physics_alone() -> None:
+    from twir_mj.mujoco_plant import MujocoPlant
+    from twir_mj.plant_api import no_disturbance
+
+    x0 = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])
+    states = []
+    for imu in (False, True):
+        plant = MujocoPlant(PAPER, friction=0.8)
+        if imu:
+            plant.enable_imu()
+        plant.reset(x0)
+        for k in range(50):
+            plant.advance(np.array([0.05, -0.02]) * math.sin(0.1 * k), no_disturbance, k * 1e-3, 1e-3)
+        states.append(np.concatenate([plant.data.qpos, plant.data.qvel]))
+    np.testing.assert_array_equal(states[0], states[1])
