@@ -201,7 +201,7 @@ class Environment:
         if not np.all(np.isfinite(obs.x_true)):
             return Termination("diverged", self.plant.failure_reason or "the plant's state is not finite")
         if abs(obs.x_true[S.THETA]) > FALL_PITCH:
-            return Termination("fell", f"|θ| = {abs(obs.x_true[S.THETA]):.3f} rad > π/2")
+            return Termination("fell", f"|θ| = {abs(obs.x_true[S.THETA]):.4g} rad > π/2")
         return None
 
     def _observe(self) -> Observation:

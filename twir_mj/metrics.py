@@ -105,7 +105,13 @@ def traction_figures(result: SimResult) -> dict[str, Any]:
 
 
 def summarize(result: SimResult) -> dict[str, Any]:
-    """The figures of summary.json (see README, "Outputs")."""
+    """The figures of summary.json (see README, "Outputs"); a figure that overflows (a diverged
+    run's 1e300 torques squared) is null, without a warning on stderr."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _summarize(result)
+
+
+def _summarize(result: SimResult) -> dict[str, Any]:
     sc = result.scenario
     e = result.x - result.x_ref
     d_rms = estimate_rms_error(result, 2.0)
