@@ -13,12 +13,12 @@ import sys
 import threading
 from typing import Sequence
 
-from twir_mj.commands import compare, linearize, plot, render, reproduce, run, sweep, validate
+from twir_mj.commands import compare, linearize, plot, render, reproduce, run, sweep, validate, view
 from twir_mj.errors import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, BadInput, UsageError
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "UsageError"]
 
-COMMAND_MODULES = (run, linearize, render, plot, reproduce, validate, compare, sweep)
+COMMAND_MODULES = (run, linearize, render, view, plot, reproduce, validate, compare, sweep)
 """The subcommands, in the order `twir --help` lists them."""
 
 
