@@ -49,8 +49,13 @@ def test_run_writes_log_and_summary_by_the_contract(tmp_path: Path, plant: str, 
     with np.load(out / "log.npz") as npz:
         log = {k: npz[k] for k in npz.files}
     n = 501  # t_0 … t_N for 0.5 s at 1 ms
-    assert set(log) == {"t", "x", "x_ref", "dx_ref", "u", "d_true", "d_hat", "pos_xy", "x_true", "u_applied", "f_push"}
+    contact = {"wheel_contact"} if plant == "mujoco" else set()  # (N, 2 wheels, [normal, |tangential|]) [N]
+    assert set(log) == {"t", "x", "x_ref", "dx_ref", "u", "d_true", "d_hat", "pos_xy", "x_true", "u_applied", "f_push"} | contact
     assert all(len(v) == n for v in log.values())
+    if contact:  # upright at rest-ish: the two wheels carry the robot's weight (M + 2m) g, within the start's transient
+        weight = (0.765 + 2 * 0.03) * 9.81
+        assert log["wheel_contact"].shape == (n, 2, 2)
+        assert float(np.mean(log["wheel_contact"][100:, :, 0].sum(axis=1))) == pytest.approx(weight, rel=0.05)
     t = log["t"]
     np.testing.assert_array_equal(t, [k * 0.001 for k in range(n)])
     np.testing.assert_allclose(log["x"][0], [0.0, 0.3, 0.0, 0.0, 0.0, 0.0], rtol=0, atol=1e-9)

@@ -72,7 +72,8 @@ def save_figure(fig, path: Path) -> Path:
 
 
 def plot_run(log: Mapping[str, Array], summary: Mapping, out: Path) -> list[Path]:
-    """Write the run's PNGs (PLOT_FILES, and path.png for trajectories) into `out`; returns paths."""
+    """Write the run's PNGs (PLOT_FILES, path.png for trajectories, traction.png where the log has
+    the wheels' contact forces) into `out`; returns paths."""
     out = Path(out)
     t, x, x_ref, u = log["t"], log["x"], log["x_ref"], log["u"]
     title = f"{summary.get('scenario', '?')} on {summary.get('plant', '?')} ({summary.get('controller', '?')})"
@@ -130,6 +131,9 @@ def plot_run(log: Mapping[str, Array], summary: Mapping, out: Path) -> list[Path
     fig.suptitle(title)
     written.append(save_figure(fig, out / "disturbance.png"))
 
+    if "wheel_contact" in log:
+        written.append(_traction(t, log["wheel_contact"], title, out / "traction.png"))
+
     if is_trajectory(log):
         pos = log["pos_xy"]
         ref = reference_path_xy(t, x_ref, log["dx_ref"], pos[0])
@@ -144,6 +148,26 @@ def plot_run(log: Mapping[str, Array], summary: Mapping, out: Path) -> list[Path
         ax[0, 0].set_title(title, fontsize=9)
         written.append(save_figure(fig, out / "path.png"))
     return written
+
+
+def _traction(t: Array, contact: Array, title: str, path: Path) -> Path:
+    """traction.png: each wheel's normal force and its ratio |tangential| / normal (the friction the
+    floor must supply; at the floor's μ the wheel slides); `contact` is (N, 2 wheels, [N, |T|]) [N]."""
+    fig, ax = new_figure(2, size=(8.0, 5.5))
+    for wheel, name in ((0, "left"), (1, "right")):
+        normal, tangential = contact[:, wheel, 0], contact[:, wheel, 1]
+        ax[0, 0].plot(t, normal, label=f"{name} wheel")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(normal > 1e-9, tangential / normal, np.nan)
+        ax[1, 0].plot(t, ratio, label=f"{name} wheel")
+    ax[0, 0].set_ylabel("normal force [N]")
+    ax[1, 0].set_ylabel("|tangential| / normal")
+    ax[1, 0].set_xlabel("t [s]")
+    for a in ax[:, 0]:
+        a.grid(alpha=0.3)
+        a.legend(loc="best")
+    ax[0, 0].set_title("wheel contact (MuJoCo) — " + title, fontsize=9)
+    return save_figure(fig, path)
 
 
 def load_run(directory: Path) -> tuple[dict[str, Array], dict]:

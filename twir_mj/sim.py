@@ -198,5 +198,6 @@ def simulate(
             "compute_per_step_max_s": float(np.max(steps_run)),
         }
         | env.figures(last),  # traction figures, where the plant measures contact forces
-        logs={"x_true": log.x_true[rows], "u_applied": log.u_applied[rows], "f_push": log.f_push[rows]},
+        logs={"x_true": log.x_true[rows], "u_applied": log.u_applied[rows], "f_push": log.f_push[rows]}
+        | ({"wheel_contact": env.traction.forces[rows]} if env.traction is not None else {}),
     )
