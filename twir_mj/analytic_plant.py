@@ -48,6 +48,19 @@ class AnalyticPlant:
 
     can_slip = False
     """The model rolls without slip."""
+    measures_contact = False
+    """A contact-free model: no contact forces to measure."""
+    has_imu = False
+    """No sensor model: the state itself is what it reports."""
+
+    def contact_forces(self) -> Vector:
+        raise ConditionError("the analytic plant has no contacts: contact forces need --plant mujoco")
+
+    def enable_imu(self) -> None:
+        raise ConditionError("the analytic plant has no IMU: sensor.model imu needs --plant mujoco")
+
+    def imu_reading(self) -> tuple[Vector, Vector, Vector]:
+        raise ConditionError("the analytic plant has no IMU: sensor.model imu needs --plant mujoco")
 
     def set_slope(self, angle: float, direction: float = 0.0) -> None:
         """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""

@@ -120,11 +120,11 @@ class Environment:
         self.sensor = Sensor(scenario.sensor.noise_std.vector(), scenario.sensor.bias.vector())
         self.imu: ImuSensor | None = None
         if scenario.sensor.model == "imu":
-            if not hasattr(self.plant, "enable_imu"):
+            if not self.plant.has_imu:
                 raise ScenarioError(
                     scenario.name, "sensor.model", f"expected --plant mujoco for imu (the {self.plant_name} plant has no IMU)"
                 )
-            self.plant.enable_imu()  # type: ignore[attr-defined]
+            self.plant.enable_imu()
             i = scenario.sensor.imu
             cfg = ImuConfig(**(i.model_dump() | {"gyro_bias": tuple(i.gyro_bias)}))
             p = self.plant.params
@@ -136,7 +136,6 @@ class Environment:
             Motor(motor.stall_torque, motor.no_load_speed) if motor is not None else None,
         )
         # Contact forces, where the plant measures them (MuJoCo): one row per control instant.
-        self._contact_forces = getattr(self.plant, "contact_forces", None)
         self.traction: TractionLog | None = None
         self._x_true = np.zeros(6)
         self.events = TimedEvents(
@@ -162,7 +161,7 @@ class Environment:
             self.imu.reset(rng, self.scenario.initial_state.vector())
         self.actuator.reset()
         self.events.reset()
-        self.traction = TractionLog(self.n_periods + 1) if self._contact_forces is not None else None
+        self.traction = TractionLog(self.n_periods + 1) if self.plant.measures_contact else None
         self._k = 0
         return self._observe()
 
@@ -210,11 +209,11 @@ class Environment:
         x_true = self.plant.sense()
         self._x_true = x_true
         if self.traction is not None:
-            self.traction.record(self._k, self._contact_forces())
+            self.traction.record(self._k, self.plant.contact_forces())
         return Observation(
             k=self._k,
             t=t,
-            x=self.sensor.measure(x_true if self.imu is None else self.imu.measure(*self.plant.imu_reading())),  # type: ignore[attr-defined]
+            x=self.sensor.measure(x_true if self.imu is None else self.imu.measure(*self.plant.imu_reading())),
             x_true=x_true,
             ref=self.reference(t),
             d_true=self.disturbance(t),

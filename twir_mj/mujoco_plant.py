@@ -97,6 +97,10 @@ class MujocoPlant:
 
     can_slip = True
     """Wheel–floor contact with friction: the wheels can slip."""
+    measures_contact = True
+    """contact_forces() reads MuJoCo's contact forces."""
+    has_imu = True
+    """The MJCF carries an IMU site (accelerometer, gyro) and wheel encoders."""
 
     def set_slope(self, angle: float, direction: float = 0.0) -> None:
         """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""

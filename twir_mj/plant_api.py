@@ -55,6 +55,10 @@ class Plant(Protocol):
     """Why the state stopped being finite (e.g. MuJoCo's warning), "" while it is."""
     can_slip: bool
     """Whether wheel–floor friction is modelled (so a friction change means something)."""
+    measures_contact: bool
+    """Whether `contact_forces` measures the wheels' contact forces (MuJoCo) or has none (analytic)."""
+    has_imu: bool
+    """Whether the plant can read an IMU and wheel encoders (`enable_imu`, `imu_reading`)."""
 
     def reset(self, x0: Vector) -> None:
         """Place the robot at paper state x0 (rolling without slip) at t = 0, on a level floor."""
@@ -78,3 +82,15 @@ class Plant(Protocol):
 
     def add_payload(self, mass: float, height: float) -> None:
         """Fix a payload of `mass` [kg] at `height` [m] above the axle from now on (payload_params)."""
+
+    def contact_forces(self) -> Vector:
+        """Each wheel's (normal, |tangential|) contact force [N], shape (2, 2); ConditionError where
+        `measures_contact` is False."""
+        ...
+
+    def enable_imu(self) -> None:
+        """Read the IMU from now on; ConditionError where `has_imu` is False."""
+
+    def imu_reading(self) -> tuple[Vector, Vector, Vector]:
+        """Accelerometer [m/s²] (3,), gyro [rad/s] (3,), wheel hinge angles [rad] (2,)."""
+        ...

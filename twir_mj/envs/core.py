@@ -93,7 +93,7 @@ class RobotBatch:
         self.scenario, self.plant_name, self.n = scenario, plant, n
         self.residual, self.scale, self.weights, self.action_repeat = residual, float(scale), weights, action_repeat
         self.envs = [Environment(scenario, plant) for _ in range(n)]
-        self._contact_forces = [getattr(env.plant, "contact_forces", None) for env in self.envs]
+        self._contact_forces = [env.plant.contact_forces if env.plant.measures_contact else None for env in self.envs]
         self.Ts = scenario.control_period
         self.n_periods = scenario.steps
         self.controller = batch_controller(scenario.controller, self.Ts, n)
@@ -311,7 +311,7 @@ class Robot:
         self.Ts = scenario.control_period
         self.n_periods = scenario.steps
         self.controller = build_controller(scenario.controller, self.Ts)
-        self._contact_forces = getattr(self.env.plant, "contact_forces", None)
+        self._contact_forces = self.env.plant.contact_forces if self.env.plant.measures_contact else None
         self.has_traction = self._contact_forces is not None
         self.slip_tracker = SlipTracker(1)
         self.traction = np.full(NU, np.nan)
