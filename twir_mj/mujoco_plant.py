@@ -238,11 +238,10 @@ class MujocoPlant:
         c[:] = 0.0
         f = self._force6
         gl, gr = self._wheel_geoms
-        for i in range(self.data.ncon):
-            con = self.data.contact[i]
-            g1, g2 = int(con.geom1), int(con.geom2)
+        con = self.data.contact  # read as arrays: one wrapper per contact costs ~5 µs
+        for i, (g1, g2, adr) in enumerate(zip(con.geom1.tolist(), con.geom2.tolist(), con.efc_address.tolist())):
             w = 0 if gl in (g1, g2) else 1 if gr in (g1, g2) else -1
-            if w < 0 or con.efc_address < 0:
+            if w < 0 or adr < 0:
                 continue
             mujoco.mj_contactForce(self.model, self.data, i, f)
             c[w, 0] += f[0]
