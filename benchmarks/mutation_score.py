@@ -46,7 +46,7 @@ MODULE_TESTS: dict[str, list[str]] = {
     "mujoco_plant": ["tests/test_plants.py", "tests/test_timing.py"],
     "sensing": ["tests/test_mujoco_model.py", "tests/test_timing.py"],
     "references": ["tests/test_references.py"],
-    "disturbances": ["tests/test_timing.py"],
+    "disturbances": ["tests/test_disturbances.py", "tests/test_timing.py"],
     "sim": ["tests/test_timing.py", "tests/test_plants.py"],
     "env": ["tests/test_timing.py"],
     "conditions": ["tests/test_timing.py"],
