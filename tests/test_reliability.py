@@ -115,11 +115,31 @@ def test_out_that_is_a_file_is_bad_input_before_the_run(tmp_path: Path, capsys) 
 def test_rerun_replaces_the_whole_folder(tmp_path: Path) -> None:
     sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
     out = tmp_path / "o"
-    out.mkdir()
-    (out / "state.png").write_text("an old plot")
+    assert main(["run", str(sc), "--out", str(out), "--plant", "analytic", "--plots"]) == EXIT_OK
+    assert (out / "state.png").is_file()
     assert main(["run", str(sc), "--out", str(out), "--plant", "analytic"]) == EXIT_OK
-    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "summary.json"]  # no old plot left
     assert not [p for p in tmp_path.iterdir() if PARTIAL_MARK in p.name]
+
+
+def test_a_folder_that_is_not_a_run_is_never_replaced(tmp_path: Path, capsys) -> None:
+    """--out naming the user's own folder (not empty, not a twir run) is bad input: nothing deleted."""
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
+    mine = tmp_path / "thesis"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("months of work")
+    assert main(["run", str(sc), "--out", str(mine), "--plant", "analytic"]) == EXIT_BAD_INPUT
+    assert "not a twir run" in capsys.readouterr().err
+    assert sorted(p.name for p in mine.iterdir()) == ["thesis.tex"]
+    assert main(["run", str(sc), "--out", str(tmp_path / "empty"), "--plant", "analytic"]) == EXIT_OK
+
+
+def test_bad_input_found_in_the_run_leaves_no_folder_behind(tmp_path: Path) -> None:
+    """A friction change on the analytic plant (found when the run is set up) creates nothing,
+    not even --out's parent folders."""
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05, "environment": {"friction_change": {"t": 0.01, "friction": 0.5}}})
+    assert main(["run", str(sc), "--out", str(tmp_path / "a" / "b" / "c"), "--plant", "analytic"]) == EXIT_BAD_INPUT
+    assert not (tmp_path / "a").exists()
 
 
 def _twir(args: list[str], cwd: Path) -> subprocess.Popen[str]:

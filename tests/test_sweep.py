@@ -116,3 +116,23 @@ def test_shipped_sweeps_load_and_expand(name: str) -> None:
 
     spec, base, _ = load_sweep(ROOT / "scenarios" / "sweeps" / f"{name}.yaml")
     assert len(expand(spec)) >= 40 and base["name"] == "paper_case3"
+
+
+def test_a_resume_with_another_plant_or_set_runs_again_instead_of_reusing(tmp_path: Path) -> None:
+    path = sweep_file(tmp_path, controllers=["lqr"], grid={"initial_state.theta": [0.1]})
+    out = tmp_path / "o"
+    first = run_sweep(path, out, plant="analytic")
+    again = run_sweep(path, out, plant="mujoco")
+    assert first[0]["id"] != again[0]["id"] and again[0]["plant"] == "mujoco"
+    data = yaml.safe_load(path.read_text())
+    data["set"]["duration"] = 0.06
+    path.write_text(yaml.safe_dump(data))
+    third = run_sweep(path, out, plant="analytic")
+    assert third[0]["id"] not in (first[0]["id"], again[0]["id"]) and len(read_results(out)) == 3
+
+
+def test_a_huge_sweep_is_refused_before_it_is_built(tmp_path: Path, capsys) -> None:
+    grid = {f"k{i}.v": list(range(40)) for i in range(6)}  # 40⁶ = 4.1e9 runs
+    path = sweep_file(tmp_path, grid=grid)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == EXIT_BAD_INPUT
+    assert "at most" in capsys.readouterr().err and not (tmp_path / "o").exists()

@@ -96,6 +96,7 @@ class RunDirectory:
     def __init__(self, out: Path) -> None:
         self.out = Path(out)
         self.path: Path | None = None
+        self._made: list[Path] = []  # parent folders prepare() created (removed again by discard)
 
     def prepare(self) -> Path:
         from twir_mj.errors import UsageError
@@ -103,35 +104,58 @@ class RunDirectory:
         out = self.out
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out: {out} exists and is not a directory")
+        if not is_replaceable(out):
+            raise UsageError(f"--out: {out} holds files that are not a twir run (no log.npz and summary.json); "
+                             "choose a new or empty folder")
         try:
+            missing = [d for d in (out.parent, *out.parent.parents) if not d.exists()]
             out.parent.mkdir(parents=True, exist_ok=True)
+            self._made = missing
             _remove_stale_partials(out)
             self.path = Path(tempfile.mkdtemp(prefix=f".{out.name}{PARTIAL_MARK}{os.getpid()}-", dir=out.parent))
         except OSError as exc:
+            self._remove_made()
             raise UsageError(f"--out: cannot write {out} ({exc.strerror or exc})") from None
         os.chmod(self.path, default_dir_mode())  # mkdtemp's 0700 is not what a plain mkdir gives
         return self.path
 
     def commit(self) -> None:
-        """Move the finished outputs into place (replacing an earlier folder at `out` whole)."""
+        """Move the finished outputs into place (replacing an earlier run's folder at `out` whole)."""
         assert self.path is not None, "prepare() first"
-        while True:
-            try:
-                os.rename(self.path, self.out)
-                break
-            except OSError:  # `out` exists (and is not empty): set it aside, then try again
-                old = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.old-", dir=self.out.parent))
+        try:
+            while True:
                 try:
-                    os.rename(self.out, old / self.out.name)
-                except FileNotFoundError:  # another run moved it first
-                    pass
-                shutil.rmtree(old, ignore_errors=True)
+                    os.rename(self.path, self.out)
+                    break
+                except OSError:  # `out` exists (and is not empty): set it aside, then try again
+                    if not is_replaceable(self.out):  # another program filled it meanwhile
+                        raise
+                    old = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.old-", dir=self.out.parent))
+                    try:
+                        os.rename(self.out, old / self.out.name)
+                    except FileNotFoundError:  # another run moved it first
+                        pass
+                    shutil.rmtree(old, ignore_errors=True)
+        except BaseException:
+            self.discard()
+            raise
         self.path = None
+        self._made = []
 
     def discard(self) -> None:
+        """Remove the temporary folder (and the parent folders prepare() created, if still empty)."""
         if self.path is not None:
             shutil.rmtree(self.path, ignore_errors=True)
             self.path = None
+        self._remove_made()
+
+    def _remove_made(self) -> None:
+        for d in self._made:  # deepest first
+            try:
+                d.rmdir()
+            except OSError:
+                break
+        self._made = []
 
     def __enter__(self) -> Path:
         return self.prepare()
@@ -141,3 +165,16 @@ class RunDirectory:
             self.commit()
         else:
             self.discard()
+
+
+RUN_FILES = ("log.npz", "summary.json")
+"""What makes a folder a twir run's, which a new run into it may replace whole."""
+
+
+def is_replaceable(out: Path) -> bool:
+    """Whether a run may be written to `out`: it does not exist, is empty, or holds a twir run
+    (log.npz and summary.json). Any other folder is the user's: a run never deletes it."""
+    if not out.is_dir():
+        return True
+    names = {p.name for p in out.iterdir()}
+    return not names or all(f in names for f in RUN_FILES)

@@ -14,6 +14,7 @@ from typing import Callable, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from twir_mj.errors import BadInput
 from twir_mj.params import Params
 
 __all__ = ["Plant", "DisturbanceFn", "PushFn", "ConditionError", "payload_params", "no_disturbance", "PLANTS"]
@@ -30,8 +31,8 @@ PLANTS = ("mujoco", "analytic")
 """Plant names, the same in code (`twir_mj.plants.make_plant`) and on the command line."""
 
 
-class ConditionError(ValueError):
-    """A condition (friction change, …) this plant cannot represent; says which plant can."""
+class ConditionError(BadInput):
+    """A condition (friction change, …) this plant cannot represent; says which plant can (exit 2)."""
 
 
 def no_disturbance(t: float) -> Vector:

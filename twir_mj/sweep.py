@@ -36,7 +36,7 @@ from typing import Annotated, Any, Callable, Literal, Mapping, Sequence
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator
 
-from twir_mj.controller_specs import CONTROLLER_KINDS
+from twir_mj.controller_specs import CONTROLLER_KINDS, KIND_OPTIONS
 from twir_mj.errors import ScenarioError
 from twir_mj.resources import resolve_scenario
 from twir_mj.yaml_input import read_yaml
@@ -100,16 +100,26 @@ class SweepSpec(_Strict):
 
 @dataclass(frozen=True)
 class Run:
-    """One run of a sweep: the values it sets (dotted key → value) and its controller kind."""
+    """One run of a sweep: the values it sets (dotted key → value), its controller kind, and the
+    context every run shares (a digest of the base scenario, the sweep's `set` and the plant)."""
 
     values: Mapping[str, Value]
     controller: str | None
+    context: str = ""
 
     @property
     def id(self) -> str:
-        """A stable id: the same values and controller give the same id in every sweep run."""
-        text = json.dumps({"values": dict(self.values), "controller": self.controller}, sort_keys=True)
+        """A stable id: the same values, controller and context give the same id in every sweep
+        run; another plant, base or `set` gives other ids (so a resume never reuses them)."""
+        text = json.dumps({"values": dict(self.values), "controller": self.controller, "context": self.context},
+                          sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def context_digest(base: Mapping[str, Any], spec: "SweepSpec", plant: str) -> str:
+    """What every run of a sweep shares, as a short digest (part of each run's id)."""
+    text = json.dumps({"base": base, "set": spec.set, "plant": plant}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def load_sweep(path: str | Path) -> tuple[SweepSpec, dict[str, Any], str]:
@@ -130,12 +140,19 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, dict[str, Any], str]:
     if not isinstance(base_data, dict):
         raise ScenarioError(str(base_path), "(top level)", "expected a mapping of keys to values")
     base_data.setdefault("name", base_path.stem)
-    if len(expand(spec)) > MAX_RUNS:
-        raise ScenarioError(str(path), "grid", f"expected at most {MAX_RUNS} runs in all (got {len(expand(spec))})")
+    n_runs = count_runs(spec)
+    if n_runs > MAX_RUNS:
+        raise ScenarioError(str(path), "grid", f"expected at most {MAX_RUNS} runs in all (got {n_runs})")
     return spec, base_data, str(base_path)
 
 
-def expand(spec: SweepSpec) -> list[Run]:
+def count_runs(spec: SweepSpec) -> int:
+    """Runs of the sweep, counted without building them."""
+    n = math.prod(len(v) for v in spec.grid.values())
+    return n * (spec.random.n if spec.random is not None else 1) * max(1, len(spec.controllers))
+
+
+def expand(spec: SweepSpec, context: str = "") -> list[Run]:
     """Every run of the sweep: grid × random draws × controllers, in a fixed order."""
     keys = list(spec.grid)
     grid = [dict(zip(keys, combo)) for combo in itertools.product(*(spec.grid[k] for k in keys))] or [{}]
@@ -152,7 +169,7 @@ def expand(spec: SweepSpec) -> list[Run]:
             {k: float(lo + (hi - lo) * u[i, j]) for j, (k, (lo, hi)) in enumerate(r.ranges.items())} for i in range(r.n)
         ]
     controllers: Sequence[str | None] = spec.controllers or (None,)
-    return [Run(g | d, c) for g in grid for d in draws for c in controllers]
+    return [Run(g | d, c, context) for g in grid for d in draws for c in controllers]
 
 
 def _set_key(data: dict[str, Any], dotted: str, value: Any, source: str) -> None:
@@ -177,7 +194,7 @@ def scenario_data(base: Mapping[str, Any], spec: SweepSpec, run: Run, source: st
     if run.controller is not None:
         own = data.get("controller", {})
         kind = own.get("kind") if isinstance(own, dict) else None
-        gain_family = {"lqr", "lqr_dob", "tracking", "tracking_dob", "lqr_dob_robust", "tracking_dob_robust"}
+        gain_family = {k for k, options in KIND_OPTIONS.items() if "gain" in options}
         if kind != run.controller:
             keep = {"gain": own["gain"]} if kind in gain_family and run.controller in gain_family and "gain" in own else {}
             data["controller"] = {"kind": run.controller, **keep}
@@ -227,10 +244,15 @@ def run_sweep(
     progress: Callable[[dict[str, int], int], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run every unfinished run of the sweep file `path` into `out`; returns all result lines."""
+    from twir_mj.errors import UsageError
+
     spec, base, source = load_sweep(path)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    runs = expand(spec)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out: cannot write {out} ({exc.strerror or exc})") from None
+    runs = expand(spec, context_digest(base, spec, plant))
     done = read_results(out)
     todo = [r for r in runs if r.id not in done]
     counts = {"done": len(runs) - len(todo), "fell": 0, "failed": 0}
@@ -264,12 +286,17 @@ def run_sweep(
         else:
             import multiprocessing as mp
 
-            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+            try:
                 pending: set[Future[dict[str, Any]]] = {pool.submit(execute, t) for t in tasks.values()}
                 while pending:
                     finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                     for fut in finished:
                         record(fut.result())
+            except BaseException:  # Ctrl-C, SIGTERM: drop the queued runs (those in flight end by
+                pool.shutdown(wait=False, cancel_futures=True)  # themselves, unrecorded), re-raise
+                raise
+            pool.shutdown(wait=True)
     return [done[r.id] for r in runs]
 
 

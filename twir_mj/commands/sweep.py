@@ -26,7 +26,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from twir_mj.sweep import RESULTS_FILE, expand, load_sweep, run_sweep
+    from twir_mj.errors import ScenarioError
+    from twir_mj.scenario import parse_scenario
+    from twir_mj.sweep import RESULTS_FILE, count_runs, expand, load_sweep, run_sweep, scenario_data
     from twir_mj.sweep_report import write_report
 
     if args.workers < 1:
@@ -35,7 +37,7 @@ def _run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out: {out} exists and is not a directory")
     spec, base, _ = load_sweep(args.sweep)
-    bar = tqdm(total=len(expand(spec)), desc="sweep", unit="run", disable=not sys.stderr.isatty(), leave=False)
+    bar = tqdm(total=count_runs(spec), desc="sweep", unit="run", disable=not sys.stderr.isatty(), leave=False)
 
     def progress(counts: dict[str, int], total: int) -> None:
         bar.n = counts["done"]
@@ -46,9 +48,13 @@ def _run(args: argparse.Namespace) -> int:
         rows = run_sweep(args.sweep, out, plant=args.plant, workers=args.workers, progress=progress)
     finally:
         bar.close()
+    try:  # the plant and period the theory is drawn for: the first run's
+        first = parse_scenario(scenario_data(base, spec, expand(spec)[0], args.sweep), args.sweep)
+        plant, period = first.plant.model_dump(exclude_unset=True), first.control_period
+    except ScenarioError:  # an invalid first run (recorded as failed): no theory on the map
+        plant, period = None, 1e-3
     paths = write_report(rows, list(spec.grid), out, title=spec.description or Path(args.sweep).stem,
-                         base_plant=base.get("plant", {}) if isinstance(base.get("plant"), dict) else {},
-                         control_period=float(base.get("control_period", 1e-3)))
+                         base_plant=plant, control_period=period)
     counts = {s: sum(r["status"] == s for r in rows) for s in ("completed", "fell", "diverged", "failed")}
     print(f"{len(rows)} runs: " + ", ".join(f"{v} {k}" for k, v in counts.items()) + f" → {out / RESULTS_FILE}")
     for p in paths:
