@@ -39,7 +39,7 @@ PYTHON = sys.executable
 # surviving mutant reruns the tests that reach its function).
 MODULE_TESTS: dict[str, list[str]] = {
     "model": ["tests/test_model.py", "tests/test_control.py"],
-    "control": ["tests/test_control.py", "tests/test_timing.py", "tests/test_realistic.py"],
+    "control": ["tests/test_control.py", "tests/test_timing.py"],
     "baselines": ["tests/test_baselines.py"],
     "plants": ["tests/test_plants.py"],
     "analytic_plant": ["tests/test_plants.py", "tests/test_timing.py"],
