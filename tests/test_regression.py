@@ -21,15 +21,9 @@ STRIDE = 500
 PAPER_LOG_TOL = 1e-10
 """Absolute tolerance [SI units of each array] between a run and the recorded log."""
 ARRAYS = ("x", "x_true", "u", "u_applied", "d_hat", "d_true", "pos_xy")
-CASES = [
-    "paper_case1",
-    "paper_case2",
-    "paper_case2_lqr_only",
-    "paper_case3",
-    "paper_case3_lqr_only",
-    "paper_case4_state_feedback",
-    "paper_case4_tracking",
-]
+with np.load(GOLDEN) as _golden:
+    CASES = sorted({key.split("__")[0] for key in _golden.files})
+    """The recorded scenarios (the seven paper cases): whatever the golden file holds is checked."""
 
 
 @pytest.mark.parametrize("plant", ["mujoco", "analytic"])

@@ -4,7 +4,6 @@ divergence, outputs complete or absent (never partial, never mixed), SIGINT and 
 from __future__ import annotations
 
 import json
-import os
 import random
 import signal
 import subprocess

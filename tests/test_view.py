@@ -5,7 +5,6 @@ not tested here (docs/gymnasium.md says so)."""
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 from pathlib import Path
 
