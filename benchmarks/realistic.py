@@ -11,8 +11,9 @@
 are the mean |error| of the TRUE state over the last second. `grid`: realistic case 3 with its
 robust kind from θ0 ∈ {0.25, 0.30, 0.35} rad on μ ∈ {0.6, 0.8, 1.0}. `limits`: realistic case 3
 with its robust kind where it stops working: lower μ, longer latency, sensor noise on the rates.
-`imu`: the four realistic cases with sensor.model imu (and case 3 with coarser/finer encoders, an
-uncalibrated gyro bias, speeds from one-period differences). `ablation`: realistic cases 1, 3 and 4 with one part of the robust kind switched off at a time
+`imu`: the four realistic cases with the exact state instead of their sensor.model imu, and imu
+variants: coarser encoders, a heading filter leaning on odometry, an uncalibrated gyro bias, speeds
+from one-period differences. `ablation`: realistic cases 1, 3 and 4 with one part of the robust kind switched off at a time
 (and the paper's scenarios at μ = 0.8 without the motor model or latency). Prints Markdown tables.
 """
 
@@ -92,11 +93,14 @@ def main(argv: list[str] | None = None) -> int:
             for kind in (plain, paper, None):
                 jobs.append((case, {} if kind is None else {"controller": {"kind": kind}}, a.duration))
     elif a.what == "imu":
-        for case in CASES:
-            jobs.append((case, {"sensor": {"model": "imu"}}, a.duration))
-        for counts in (360, 4096):
-            jobs.append(("case3", {"sensor": {"model": "imu", "imu": {"encoder_counts": counts}}}, a.duration))
-        jobs.append(("case3", {"sensor": {"model": "imu", "imu": {"gyro_bias": [0.005, -0.005, 0.005]}}}, a.duration))
+        for case in CASES:  # the shipped set senses with sensor.model imu; here the exact state instead
+            jobs.append((case, {"sensor": {"model": "ideal"}}, a.duration))
+        for case in ("case1", "case2"):  # coarser encoders (12 CPR × 30:1 × 4), a heading filter leaning on odometry
+            jobs.append((case, {"sensor": {"model": "imu", "imu": {"encoder_counts": 1440}}}, a.duration))
+            jobs.append((case, {"sensor": {"model": "imu", "imu": {"heading_time_constant": 1.0}}}, a.duration))
+        jobs.append(("case3", {"sensor": {"model": "imu", "imu": {"encoder_counts": 360}}}, a.duration))
+        jobs.append(("case3", {"sensor": {"model": "imu", "imu": {"gyro_calibration_time": 0.0}}}, a.duration))
+        jobs.append(("case3", {"sensor": {"model": "imu", "imu": {"gyro_bias": [0.005, -0.005, 0.005], "gyro_calibration_time": 0.0}}}, a.duration))
         jobs.append(("case3", {"sensor": {"model": "imu", "imu": {"speed_window": 1}}}, a.duration))
     elif a.what == "ablation":
         for case in ("case1", "case3", "case4_tracking"):

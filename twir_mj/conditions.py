@@ -228,18 +228,21 @@ class ImuConfig:
     pitch_time_constant, heading_time_constant [s]: the complementary filters' crossover (gyro
     below it, accelerometer / odometry above); accel_time_constant [s]: a first-order low-pass on
     the accelerometer before its tilt is taken (the axle vibrates with every torque step);
-    slip_rate [rad/s]: odometry and gyro yaw rates further apart than this mean a wheel slips.
+    slip_rate [rad/s]: odometry and gyro yaw rates further apart than this mean a wheel slips;
+    gyro_calibration_time [s]: how long the firmware averages the gyro at rest before release to
+    estimate its bias (0: never). Defaults: docs/realistic.md, "Sensors".
     """
 
     gyro_noise_std: float = 0.0015
     gyro_bias: tuple[float, float, float] = (0.001, -0.001, 0.001)
     accel_noise_std: float = 0.06
-    encoder_counts: int = 1440
+    encoder_counts: int = 4096
     speed_window: int = 10
     pitch_time_constant: float = 0.5
-    heading_time_constant: float = 1.0
+    heading_time_constant: float = 30.0
     accel_time_constant: float = 0.02
     slip_rate: float = 0.5
+    gyro_calibration_time: float = 1.0
 
 
 class ImuSensor:
@@ -248,7 +251,8 @@ class ImuSensor:
     Inputs each control period (`MujocoPlant.imu_reading`): the accelerometer's specific force f
     and the gyro's rate ω on the IMU site (site frame), and the wheels' hinge angles φ_L, φ_R.
     With the errors of `ImuConfig` added (Gaussian noise from the run's generator, a constant
-    gyro bias the firmware does not know):
+    gyro bias that the firmware estimates at rest before release, `_calibrated_bias`, and
+    subtracts: what remains is the calibration's error, σ_g/√n):
     - θ̇ = ω_y (roll ≈ 0), ψ̇ = cos θ̂ ω_z − sin θ̂ ω_x (sensing.StateSensor's formula at zero roll);
     - pitch: complementary filter θ̂_k = a (θ̂_{k−1} + T θ̇) + (1 − a) θ_acc, a = τ_θ / (τ_θ + T):
       the gyro over short times, the accelerometer's gravity direction over long ones. The IMU
@@ -257,8 +261,11 @@ class ImuSensor:
       difference of ẋ̂ over the speed window); without it the pitch is off by ~â/g (24 mrad RMS
       in realistic case 1);
     - encoders: φ quantised to `encoder_counts` per turn (floor); x̂ = r (φ̄_q + θ̂) (odometry,
-      as sensing.StateSensor), ẋ̂ = r (Δφ̄_q / (W T) + θ̇) with Δ over the last W = speed_window
-      periods (fewer at the start);
+      as sensing.StateSensor), ẋ̂ = r (Δφ̄_q / (W T) + mean θ̇) with Δ over the last W =
+      speed_window periods (fewer at the start) and the gyro's θ̇ averaged over the same W
+      periods (trapezoid rule: Δθ / (W T)): the encoders turn with the body, so both terms must carry the same delay (with the
+      current θ̇ beside a W/2-period-old Δφ̄ the estimate held a difference of θ̇ that fed a
+      ~170 Hz oscillation of the light robot's torque and its traction up to μ);
     - heading: complementary filter of the gyro's ψ̇ and the odometry heading, integrated from
       the increments r Δ(φ_R − φ_L) / d, crossover τ_ψ; while the odometry's yaw rate (over the
       speed window) and the gyro's differ by more than slip_rate (at least two encoder counts
@@ -280,11 +287,13 @@ class ImuSensor:
         self.slip_rate = max(config.slip_rate, 2 * rate_quantum)
         self._f = np.zeros(3)
         self.bias = np.asarray(config.gyro_bias, dtype=float)
+        self.bias_estimate = np.zeros(3)
         self.rng = np.random.default_rng(0)
         self._x0 = np.zeros(NX)
         self._phi_hist: deque[float] = deque()
         self._v_hist: deque[float] = deque()
         self._diff_hist: deque[float] = deque()
+        self._w_hist: deque[float] = deque()
         self._psi_odo = self._diff_prev = 0.0
         self._accel_fwd = 0.0
         self.theta = self.psi = self.psi0 = 0.0
@@ -292,17 +301,30 @@ class ImuSensor:
 
     def reset(self, rng: np.random.Generator, x0: Vector) -> None:
         """Start at paper state x0 (6,): the filters at θ_0, ψ_0, the speed windows as if the
-        wheels had turned at x0's speeds before t_0."""
+        wheels had turned at x0's speeds before t_0, and the gyro's bias estimated at rest."""
         self.rng = rng
+        self.bias_estimate = self._calibrated_bias(rng)
         self.theta, self.psi, self.psi0 = float(x0[1]), float(x0[2]), float(x0[2])
         self._x0 = np.array(x0, dtype=float)
         self._phi_hist = deque(maxlen=self.c.speed_window + 1)
         self._v_hist = deque(maxlen=self.c.speed_window + 1)
         self._diff_hist = deque(maxlen=self.c.speed_window + 1)
+        self._w_hist = deque(maxlen=self.c.speed_window + 1)  # the gyro's θ̇ over the speed window
         self._psi_odo = float(x0[2])
         self._diff_prev = 0.0
         self._accel_fwd = 0.0
         self._started = False
+
+    def _calibrated_bias(self, rng: np.random.Generator) -> Vector:
+        """The firmware's estimate of the gyro bias [rad/s] (3,): the mean of the n =
+        gyro_calibration_time / T readings taken while the robot is held still before release,
+        i.e. the bias plus the mean of n noise samples (drawn as one sample of σ/√n); zeros
+        (nothing subtracted) without a calibration."""
+        n = int(round(self.c.gyro_calibration_time / self.T))
+        if n < 1:
+            return np.zeros(3)
+        sd = self.c.gyro_noise_std / math.sqrt(n)
+        return self.bias + (sd * rng.standard_normal(3) if sd > 0 else 0.0)
 
     def _quantised(self, phi: Vector) -> Vector:
         q = 2 * math.pi / self.c.encoder_counts
@@ -311,7 +333,7 @@ class ImuSensor:
     def measure(self, accel: Vector, gyro: Vector, phi: Vector) -> Vector:
         """The estimated paper state (6,) from one period's readings (see the class docstring)."""
         c, T = self.c, self.T
-        w = gyro + self.bias + (c.gyro_noise_std * self.rng.standard_normal(3) if c.gyro_noise_std > 0 else 0.0)
+        w = gyro + (self.bias - self.bias_estimate) + (c.gyro_noise_std * self.rng.standard_normal(3) if c.gyro_noise_std > 0 else 0.0)
         f = accel + (c.accel_noise_std * self.rng.standard_normal(3) if c.accel_noise_std > 0 else 0.0)
         dtheta = float(w[1])
         phi_q = self._quantised(phi)
@@ -325,6 +347,7 @@ class ImuSensor:
                 self._phi_hist.append(mean_q - j * T * 0.5 * float(w0[0] + w0[1]))
                 self._diff_hist.append(diff_q - j * T * float(w0[1] - w0[0]))
                 self._v_hist.append(float(self._x0[3]))
+                self._w_hist.append(float(self._x0[4]))
             self._diff_prev = diff_q
             self._started = True
         else:
@@ -348,7 +371,9 @@ class ImuSensor:
         self._phi_hist.append(mean_q)
         n = len(self._phi_hist) - 1
         dphi = (self._phi_hist[-1] - self._phi_hist[0]) / (n * T) if n > 0 else 0.0
-        v = self.r * (dphi + dtheta)
+        self._w_hist.append(dtheta)
+        wh = self._w_hist  # Δθ / (W T) by the trapezoid rule over the same W periods as Δφ̄
+        v = self.r * (dphi + (math.fsum(wh) - 0.5 * (wh[0] + wh[-1])) / (len(wh) - 1))
         self._v_hist.append(v)
         m = len(self._v_hist) - 1
         self._accel_fwd = (self._v_hist[-1] - self._v_hist[0]) / (m * T) if m > 0 else 0.0

@@ -282,17 +282,19 @@ class StateOffsets(_Strict):
 
 class ImuSpec(_Strict):
     """The robot's IMU, encoders and firmware filters for sensor.model imu (conditions.ImuConfig:
-    gyro noise and bias [rad/s], accelerometer noise [m/s²], encoder counts per wheel turn, the
+    gyro noise and bias [rad/s], how long the gyro is averaged at rest before release to estimate
+    that bias [s] (0: never), accelerometer noise [m/s²], encoder counts per wheel turn, the
     speed's difference window [periods], the pitch and heading filters' time constants and the
     accelerometer's low-pass [s], the yaw-rate disagreement that means slip [rad/s])."""
 
     gyro_noise_std: NonNegFloat = 0.0015
     gyro_bias: Annotated[tuple[Finite, Finite, Finite], listlike] = (0.001, -0.001, 0.001)
+    gyro_calibration_time: Annotated[NonNegFloat, Field(le=3600.0)] = 1.0
     accel_noise_std: NonNegFloat = 0.06
-    encoder_counts: Annotated[int, Strict(), Field(ge=1, le=10**9)] = 1440
+    encoder_counts: Annotated[int, Strict(), Field(ge=1, le=10**9)] = 4096
     speed_window: Annotated[int, Strict(), Field(ge=1, le=10_000)] = 10
     pitch_time_constant: PositiveFloat = 0.5
-    heading_time_constant: PositiveFloat = 1.0
+    heading_time_constant: PositiveFloat = 30.0
     accel_time_constant: PositiveFloat = 0.02
     slip_rate: PositiveFloat = 0.5
 

@@ -2,7 +2,7 @@
 # θ = 0.3 rad, setpoint x = 1.5 m, ψ = 0.4 rad) on a floor a robot has: rubber on a hard floor
 # (μ = 0.8), geared DC motors with a torque–speed line, one control period of latency (a
 # microcontroller sends the torque computed at t_k at t_{k+1}), and the robust observer kind.
-description: "Realistic case 1: nominal robot, mu 0.8, DC motors, 1 period latency, LQR (45) + robust observer"
+description: "Realistic case 1: nominal robot, mu 0.8, DC motors, 1 period latency, IMU + encoders, LQR (45) + robust observer"
 duration: 20.0
 control_period: 0.001
 seed: 0
@@ -14,3 +14,6 @@ actuator:
   latency_periods: 1
   # nominal robot's motor (docs/realistic.md, "Motors"): 1.0 N·m stall, 60 rad/s no load
   motor: {stall_torque: 1.0, no_load_speed: 60.0}
+# the robot's own sensors (docs/realistic.md, "Sensors"): MEMS accelerometer and gyro on the axle,
+# 12-bit magnetic wheel encoders, attitude and heading estimated on board
+sensor: {model: imu}

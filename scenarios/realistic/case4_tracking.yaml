@@ -2,7 +2,7 @@
 # the circle ψ_d = 0.25 t + π/2, x_d = 1.125 t, from the shipped case 4's initial state on the
 # circle's velocity, tilted 0.1 rad) on rubber on a hard floor (μ = 0.8), with geared DC motors
 # sized for the case-3 robot, one control period of latency and the robust tracking kind.
-description: "Realistic case 4: circle, perturbed robot + eq. (46), mu 0.8, DC motors, 1 period latency, tracking (39) + robust observer"
+description: "Realistic case 4: circle, perturbed robot + eq. (46), mu 0.8, DC motors, 1 period latency, IMU + encoders, tracking (39) + robust observer"
 duration: 20.0
 control_period: 0.001
 seed: 0
@@ -21,3 +21,6 @@ actuator:
   latency_periods: 1
   # case-3 robot's motor (docs/realistic.md, "Motors"): 1.5 N·m stall, 50 rad/s no load
   motor: {stall_torque: 1.5, no_load_speed: 50.0}
+# the robot's own sensors (docs/realistic.md, "Sensors"): MEMS accelerometer and gyro on the axle,
+# 12-bit magnetic wheel encoders, attitude and heading estimated on board
+sensor: {model: imu}
