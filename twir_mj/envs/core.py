@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from twir_mj.env import FALL_PITCH, Environment, Observation
 from twir_mj.controller_specs import build_controller
-from twir_mj.envs.batch_control import batch_controller
+from twir_mj.batch_control import batch_controller
 from twir_mj.envs.contact import SlipTracker, traction_ratio
 from twir_mj.envs.spaces import RewardWeights, observations, period_cost, torques
 from twir_mj.errors import UsageError

@@ -1,0 +1,94 @@
+"""The batched engine (`twir_mj.batch.simulate_batch`) against `simulate`, robot by robot.
+
+Eight mixed scenarios per plant, shortened: a perturbed plant with eq. (46) (case 3), the
+tracking law on the circle (case 4), a torque step, a push, a robot that falls early (latency),
+sensor noise and bias at another control period, a non-vectorised controller kind (pd_cascade)
+with a torque limit, and a slope (stepped as its own Environment inside the lockstep loop). Every
+log array of every robot equals its single run's bit for bit (`np.array_equal`, NaN = NaN), on
+both plants: the batch does the same floating-point operations in the same order, on arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from twir_mj.batch import fast_path_reason, simulate_batch
+from twir_mj.resources import resolve_scenario
+from twir_mj.scenario import Scenario, load_scenario, shortened, with_changes
+from twir_mj.sim import SimResult, simulate
+
+
+def _shipped(name: str, duration: float, **changes: object) -> Scenario:
+    s = shortened(load_scenario(resolve_scenario(name)), duration)
+    return with_changes(s, **changes) if changes else s
+
+
+def _mixed() -> list[Scenario]:
+    return [
+        _shipped("paper_case3", 0.4),  # perturbed plant, sinusoid d(t), lqr_dob
+        _shipped("paper_case4_tracking", 0.3),  # tracking_dob on the circle
+        _shipped("step_torque", 1.15),  # step of d at 1 s
+        _shipped("push", 1.1),  # 20 N push at 1 s
+        _shipped("latency", 0.4),  # falls early (3 periods of latency)
+        _shipped("sensor_noise", 0.2, control_period=0.0005),  # noise + bias, another T_s
+        _shipped("baselines_case2", 0.3, controller={"kind": "pd_cascade"}, actuator={"torque_limit": 0.5}),
+        _shipped("slope", 0.2),  # not on the fast path: its own Environment
+    ]
+
+
+def _assert_equal(batch: SimResult, single: SimResult) -> None:
+    name = single.scenario.name
+    assert (batch.status, batch.reason, batch.plant, batch.t_end) == (single.status, single.reason, single.plant, single.t_end), name
+    a, b = batch.arrays(), single.arrays()
+    assert a.keys() == b.keys(), name
+    for key in b:
+        assert a[key].shape == b[key].shape, (name, key)
+        assert np.array_equal(a[key], b[key], equal_nan=True), (name, key, float(np.nanmax(np.abs(a[key] - b[key]))))
+    timing = ("compute_per_step_mean_s", "compute_per_step_max_s")
+    assert {k: v for k, v in batch.extras.items() if k not in timing} == {
+        k: v for k, v in single.extras.items() if k not in timing
+    }, name
+
+
+@pytest.fixture(scope="module", params=["analytic", "mujoco"])
+def runs(request: pytest.FixtureRequest) -> tuple[str, list[Scenario], list[SimResult], list[SimResult]]:
+    plant = request.param
+    scenarios = _mixed()
+    return plant, scenarios, simulate_batch(scenarios, plant, threads=2), [simulate(s, plant) for s in scenarios]
+
+
+def test_each_robot_equals_its_single_run(runs: tuple[str, list[Scenario], list[SimResult], list[SimResult]]) -> None:
+    plant, scenarios, batch, singles = runs
+    assert len(batch) == len(scenarios)
+    for b, s in zip(batch, singles):
+        _assert_equal(b, s)
+    statuses = [s.status for s in singles]
+    assert "fell" in statuses and "completed" in statuses  # the mix has both
+    assert singles[4].status == "fell" and len(singles[4].t) < len(singles[0].t)
+    if plant == "mujoco":
+        assert all("wheel_contact" in b.logs for b in batch)
+
+
+def test_a_batch_is_deterministic_and_independent_of_its_threads() -> None:
+    scenarios = [_shipped("paper_case3", 0.15), _shipped("push", 0.1), _shipped("latency", 0.1)]
+    first = simulate_batch(scenarios, "mujoco", threads=2)
+    again = simulate_batch(scenarios[::-1], "mujoco", threads=1)[::-1]
+    for a, b in zip(first, again):
+        _assert_equal(a, b)
+
+
+def test_same_scenario_many_times_and_seeds() -> None:
+    base = _shipped("sensor_noise", 0.1)
+    scenarios = [with_changes(base, seed=s) for s in (0, 1, 0)]
+    batch = simulate_batch(scenarios, "analytic")
+    _assert_equal(batch[0], batch[2])
+    assert not np.array_equal(batch[0].x, batch[1].x)
+    _assert_equal(batch[1], simulate(scenarios[1], "analytic"))
+
+
+def test_what_the_fast_path_leaves_to_an_environment() -> None:
+    assert fast_path_reason(_shipped("paper_case3", 0.1)) == ""
+    assert fast_path_reason(_shipped("slope", 0.1)) == "environment.slope"
+    assert fast_path_reason(_shipped("payload", 0.1)) == "environment.payload"
+    assert simulate_batch([], "analytic") == []
