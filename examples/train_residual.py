@@ -1,22 +1,25 @@
-"""Train a residual policy on paper case 3 with stable-baselines3, and compare its return with the
-paper's law (eq. 31 with the compound observer and the printed gain of eq. 45).
+"""Train a residual policy on paper case 3 with stable-baselines3 (PPO), on top of plain LQR.
 
     pip install -e ".[rl]"                      # stable-baselines3 (and torch)
-    python examples/train_residual.py           # PPO, 100k steps of 10 ms: 5-7 minutes on a CPU
+    python examples/train_residual.py           # PPO, 60k steps of 10 ms: a few minutes on one core
 
-The task is `twir_mj/Balance-v0` with residual=True: the action corrects the scenario's own
-controller, u = u_paper + 0.5 N·m · a, so the learner starts from a robot that balances and an
-all-zero policy *is* the paper's law. The reward is the quadratic cost of eq. (40) with the
-weights the paper states (Q_c, R_c of §4), which eq. (45) does not minimise (docs/paper_notes.md):
-there is room to improve on the paper's law, and a residual that learns shows it as a higher
-(less negative) return. One step holds the action for 10 control periods (100 Hz policy, the
-law still runs at 1 kHz); episodes are the first 3 s of case 3 (where nearly all of its cost is).
+The task: `twir_mj/Balance-v0` with residual=True on `paper_case3_lqr_only` — case 3 (perturbed
+plant, the unknown input disturbance of eq. 46, setpoint x = 1.5 m, ψ = 0.4 rad from θ = 0.3)
+under the paper's LQR gain (45) *without* the compound observer, plus the sensor noise of
+scenarios/sensor_noise.yaml (so that episodes differ with the seed). The action corrects that
+law, u = u_lqr + 0.5 N·m · a. Without the observer, the offset of eq. (46) (+0.2 / −0.2 N·m, a
+yaw torque) holds the heading ~0.25 rad off the setpoint: there is something to learn, and the
+paper's answer to it — the same law with the compound observer (`paper_case3`, lqr_dob) — is
+the reference the learner is compared against.
 
-Printed: the return of the paper's law (zero residual), of the untrained policy and of the trained
-one (both deterministic: the mean action), each over one episode (case 3 has no sensor noise, so
-every episode is the same). Documented in docs/gymnasium.md, with the outcome of the runs made so
-far — in them the trained return did NOT rise above the untrained one (PPO 100k steps: −6.33
-against −6.21); not run in CI.
+The last layer of the policy's mean is zeroed at the start, so the untrained policy (mean action)
+*is* the base law. One step holds the action for 10 control periods (a 100 Hz policy over the
+1 kHz law); episodes are the first 3 s. The reward is −(cost of eq. 40) with the paper's weights
+Q_c, R_c (§4), the same for every row printed.
+
+Printed: the mean return over the same evaluation seeds (deterministic: mean actions) of the base
+law (zero residual), the untrained policy, the trained one, and the paper's law. Not run in CI;
+docs/gymnasium.md has a run's output.
 """
 
 from __future__ import annotations
@@ -24,119 +27,143 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable, Sequence
+from typing import Any
 
-import gymnasium as gym
 import numpy as np
+import yaml
 
 import twir_mj.envs  # noqa: F401 - registers twir_mj/Balance-v0
 from twir_mj.envs import BalanceEnv
+from twir_mj.resources import resolve_scenario
+
+BASE = "paper_case3_lqr_only"
+"""The base law's scenario: case 3 under LQR (45) without the observer."""
+PAPER = "paper_case3"
+"""The reference: case 3 under the paper's law, LQR (45) with the compound observer (eq. 31)."""
+SENSOR = {"noise_std": {"dtheta": 0.01, "dx": 0.001}, "bias": {"theta": 0.002}}
+"""The sensor of scenarios/sensor_noise.yaml."""
+EVAL_SEEDS = (1000, 1001, 1002, 1003, 1004)
+"""Evaluation episodes' seeds (training draws its own)."""
+
+Policy = Callable[[np.ndarray], np.ndarray]
 
 
-CLIP = 10.0
-"""Training rewards are clipped to [-CLIP, 0] (see main)."""
+def task_scenario(name: str, sensor_noise: bool = True) -> dict[str, Any]:
+    """A shipped scenario as a mapping, with the sensor of scenarios/sensor_noise.yaml if asked."""
+    mapping = yaml.safe_load(resolve_scenario(name).read_text(encoding="utf-8"))
+    if sensor_noise:
+        mapping["sensor"] = SENSOR
+    return mapping
 
 
-def episode_return(env: BalanceEnv, policy=None) -> tuple[float, str, float]:
-    """(return, how it ended, t_end [s]) of one episode; policy(obs) -> action, None: zero residual."""
-    obs, info = env.reset(seed=0)
+def task_kwargs(name: str, *, plant: str, duration: float, action_repeat: int, residual_scale: float,
+                sensor_noise: bool = True) -> dict[str, Any]:
+    """BalanceEnv's keywords for the residual task on scenario `name`."""
+    return dict(
+        scenario=task_scenario(name, sensor_noise),
+        plant=plant,
+        residual=True,
+        residual_scale=residual_scale,
+        duration=duration,
+        action_repeat=action_repeat,
+    )
+
+
+def episode_return(env: BalanceEnv, seed: int, policy: Policy | None = None) -> tuple[float, str]:
+    """(return, how it ended) of one episode from reset(seed); policy None: zero residual."""
+    obs, info = env.reset(seed=seed)
     total = 0.0
     while True:
         action = np.zeros(2) if policy is None else policy(obs)
         obs, reward, terminated, truncated, info = env.step(action)
-        total += reward
+        total += float(reward)
         if terminated or truncated:
-            return total, "fell" if info["fell"] else "diverged" if info["diverged"] else "completed", info["t"]
+            return total, "fell" if info["fell"] else "diverged" if info["diverged"] else "completed"
 
 
-def main() -> int:
+def evaluate(env: BalanceEnv, seeds: Sequence[int], policy: Policy | None = None) -> tuple[float, float, int]:
+    """(mean return, its standard deviation, episodes that fell or diverged) over `seeds`."""
+    results = [episode_return(env, s, policy) for s in seeds]
+    returns = np.array([r for r, _ in results])
+    return float(returns.mean()), float(returns.std()), sum(how != "completed" for _, how in results)
+
+
+def zero_last_layer(model: Any) -> None:
+    """Zero the weights and bias of a stable-baselines3 policy's action head: mean action 0."""
+    import torch
+
+    head = model.policy.action_net if hasattr(model.policy, "action_net") else model.policy.actor.mu[-2]
+    with torch.no_grad():
+        head.weight.zero_()
+        head.bias.zero_()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
-    ap.add_argument("--timesteps", type=int, default=100_000, help="training steps (of --action-repeat periods)")
+    ap.add_argument("--timesteps", type=int, default=60_000, help="training steps (of --action-repeat periods)")
     ap.add_argument("--duration", type=float, default=3.0, help="episode length [s] (the first seconds of case 3)")
     ap.add_argument("--action-repeat", type=int, default=10, help="control periods per step")
     ap.add_argument("--plant", choices=("mujoco", "analytic"), default="mujoco")
     ap.add_argument("--residual-scale", type=float, default=0.5, help="[N·m] torque of a full residual action")
+    ap.add_argument("--no-sensor-noise", action="store_true", help="case 3's exact sensor (every episode the same)")
+    ap.add_argument("--n-envs", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     try:
         import torch
-        from stable_baselines3 import PPO, SAC, TD3
+        from stable_baselines3 import PPO
         from stable_baselines3.common.env_util import make_vec_env
-        from stable_baselines3.common.noise import NormalActionNoise
     except ImportError:
         print("examples/train_residual.py needs stable-baselines3: pip install -e '.[rl]'", file=sys.stderr)
         return 2
     torch.set_num_threads(1)  # small networks: threads only cost (and the machine may be shared)
-    kwargs = dict(
-        scenario="paper_case3",
-        plant=args.plant,
-        residual=True,
-        residual_scale=args.residual_scale,
-        duration=args.duration,
-        action_repeat=args.action_repeat,
-    )
-    evaluation = BalanceEnv(**kwargs)
-    paper = episode_return(evaluation)
-    # Learning only: each step's reward clipped at -CLIP. Near the paper's law the closed loop of
-    # case 3 is fragile (some residuals of 0.1 N·m per unit error make the observer loop run away
-    # before the robot falls, a cost of 1e6 and more), and such outliers would swamp the gradient;
-    # at -CLIP a fall still costs far more than any upright episode (about -6). The returns printed
-    # are the environment's own, unclipped.
-    train_env = make_vec_env(
-        "twir_mj/Balance-v0",
-        n_envs=4,
+    common = dict(plant=args.plant, duration=args.duration, action_repeat=args.action_repeat,
+                  residual_scale=args.residual_scale, sensor_noise=not args.no_sensor_noise)
+    base_kwargs = task_kwargs(BASE, **common)
+    evaluation = BalanceEnv(**base_kwargs)
+    seeds = EVAL_SEEDS
+
+    def show(label: str, result: tuple[float, float, int]) -> None:
+        mean, std, bad = result
+        print(f"  {label:<34} return {mean:9.4f} ± {std:.4f}" + (f"  ({bad} fell/diverged)" if bad else ""), flush=True)
+
+    print(f"case 3 (perturbed plant, eq. 46), first {args.duration:g} s on {args.plant}, "
+          f"{'sensor noise' if not args.no_sensor_noise else 'no sensor noise'}, residual ±{args.residual_scale:g} N·m "
+          f"on plain LQR (45), {args.action_repeat} periods a step; mean ± std over seeds {seeds[0]}…{seeds[-1]}")
+    base = evaluate(evaluation, seeds)
+    show("base law: LQR (45), zero residual", base)
+
+    train_env = make_vec_env("twir_mj/Balance-v0", n_envs=args.n_envs, seed=args.seed, env_kwargs=base_kwargs)
+    model = PPO(
+        "MlpPolicy",
+        train_env,
+        n_steps=512,
+        batch_size=256,
+        n_epochs=10,
+        learning_rate=3e-4,
+        gamma=0.99,
+        gae_lambda=0.95,
+        policy_kwargs=dict(net_arch=[64, 64], log_std_init=-1.0),  # exploration ±0.18 N·m
         seed=args.seed,
-        env_kwargs=kwargs,
-        wrapper_class=gym.wrappers.ClipReward,
-        wrapper_kwargs=dict(min_reward=-CLIP, max_reward=0.0),
+        verbose=0,
     )
-    if args.algo == "ppo":
-        model = PPO(
-            "MlpPolicy",
-            train_env,
-            n_steps=256,
-            batch_size=256,
-            n_epochs=10,
-            learning_rate=3e-4,
-            gamma=0.99,
-            policy_kwargs=dict(net_arch=[64, 64], log_std_init=-2.0),  # exploration ±0.07 N·m
-            seed=args.seed,
-            verbose=0,
-        )
-    elif args.algo == "td3":
-        model = TD3(
-            "MlpPolicy",
-            train_env,
-            learning_starts=1000,
-            batch_size=256,
-            action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
-            policy_kwargs=dict(net_arch=[64, 64]),
-            seed=args.seed,
-            verbose=0,
-        )
-    else:
-        model = SAC("MlpPolicy", train_env, learning_starts=1000, seed=args.seed, verbose=0)
+    zero_last_layer(model)
 
     def policy(obs: np.ndarray) -> np.ndarray:
         return model.predict(obs, deterministic=True)[0]
 
-    untrained = episode_return(evaluation, policy)
-    print(
-        f"paper_case3, first {args.duration:g} s on {args.plant}, residual ±{args.residual_scale:g} N·m, "
-        f"{args.action_repeat} periods a step, {args.algo}"
-    )
-    print(f"  paper's law (zero residual) return {paper[0]:9.4f} ({paper[1]} at {paper[2]:.2f} s)")
-    print(f"  untrained {args.algo} policy     return {untrained[0]:9.4f} ({untrained[1]} at {untrained[2]:.2f} s)")
+    untrained = evaluate(evaluation, seeds, policy)
+    show("untrained PPO policy", untrained)
     start = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)
     wall = time.perf_counter() - start
-    trained = episode_return(evaluation, policy)
-    seen = [e["r"] for e in model.ep_info_buffer]  # the last training episodes (exploring, unclipped)
-    if seen:
-        print(f"  last {len(seen)} training episodes: mean return {np.mean(seen):.4f}")
-    print(f"  trained {args.algo} policy       return {trained[0]:9.4f} ({trained[1]} at {trained[2]:.2f} s)")
-    print(f"  trained after {args.timesteps} steps in {wall:.0f} s; vs paper's law: {trained[0] - paper[0]:+.4f}, "
-          f"vs untrained: {trained[0] - untrained[0]:+.4f} (higher is better)")
+    trained = evaluate(evaluation, seeds, policy)
+    show(f"trained PPO policy ({args.timesteps} steps)", trained)
+    paper = evaluate(BalanceEnv(**task_kwargs(PAPER, **common)), seeds)
+    show("paper's law: LQR (45) + observer", paper)
+    print(f"  trained in {wall:.0f} s; trained − untrained: {trained[0] - untrained[0]:+.4f}, "
+          f"trained − paper's law: {trained[0] - paper[0]:+.4f} (higher is better)")
     return 0
 
 

@@ -385,3 +385,42 @@ def test_registered_from_a_fresh_interpreter() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd="/")
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split()[:2] == ["twir_mj/Balance-v0", "paper_case3"]
+
+
+# --------------------------------------------------------------------------------------------
+# examples/train_residual.py's helpers (the training itself is not run in CI: docs/gymnasium.md)
+
+
+def _example():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("train_residual", ROOT / "examples" / "train_residual.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_residual_example_task_and_evaluation() -> None:
+    ex = _example()
+    kwargs = ex.task_kwargs(ex.BASE, plant="analytic", duration=1.0, action_repeat=10, residual_scale=0.5)
+    env = BalanceEnv(**kwargs)
+    assert env.scenario.controller.kind == "lqr" and env.residual and env.scale == 0.5
+    base = ex.evaluate(env, (1, 2, 3))
+    assert base[2] == 0 and base[1] > 0  # all upright; the sensor noise makes the seeds differ
+    assert ex.evaluate(env, (1, 2, 3), lambda obs: np.zeros(2)) == base  # zero residual = the base law
+    # a constant residual against eq. (46)'s offset (+0.2, −0.2 N·m) does better: there is something to learn
+    assert ex.evaluate(env, (1, 2, 3), lambda obs: np.array([-0.4, 0.4]))[0] > base[0] + 0.1
+    paper = BalanceEnv(**ex.task_kwargs(ex.PAPER, plant="analytic", duration=1.0, action_repeat=10, residual_scale=0.5))
+    assert paper.scenario.controller.kind == "lqr_dob" and paper.weights == env.weights  # the same reward
+
+
+def test_residual_example_untrained_policy_is_the_base_law() -> None:
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+
+    ex = _example()
+    env = BalanceEnv(**ex.task_kwargs(ex.BASE, plant="analytic", duration=0.2, action_repeat=10, residual_scale=0.5))
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=64, seed=0, device="cpu")
+    ex.zero_last_layer(model)
+    obs, _ = env.reset(seed=0)
+    assert np.array_equal(model.predict(obs, deterministic=True)[0], np.zeros(2))

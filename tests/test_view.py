@@ -155,3 +155,126 @@ def test_session_decorates_the_scene_and_writes_the_overlay() -> None:
     left, right = s.texts()
     assert left.count("\n") == right.count("\n") and "d_hat" in left and "Space" in left
     s.close()
+
+
+# --------------------------------------------------------------------------------------------
+# run_viewer's loop, against a stand-in for mujoco.viewer's window (no display needed)
+
+
+class _FakeHandle:
+    """The part of mujoco.viewer.Handle that run_viewer uses: a real camera and user scene, the
+    calls recorded, each checked against the real Handle's signature; `script` presses keys
+    through the key callback after frame i ({i: [keycodes]}); the window "closes" after `frames`."""
+
+    def __init__(self, model, key_callback, frames: int, script: dict[int, list[int]]) -> None:
+        import mujoco
+        import mujoco.viewer
+
+        self._real = mujoco.viewer.Handle
+        self.model = model
+        self.cam = mujoco.MjvCamera()
+        self.user_scn = mujoco.MjvScene(model, maxgeom=mujoco.viewer._Simulate.MAX_GEOM)
+        self.key_callback, self.frames, self.script = key_callback, frames, script
+        self.frame = 0
+        self.texts: list = []
+        self.ngeom: list[int] = []
+
+    def _check(self, name: str, *args) -> None:
+        import inspect
+
+        inspect.signature(getattr(self._real, name)).bind(self, *args)
+
+    def __enter__(self) -> _FakeHandle:
+        assert hasattr(self._real, "__enter__")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+    def lock(self):
+        import contextlib
+
+        self._check("lock")
+        return contextlib.nullcontext()
+
+    def is_running(self) -> bool:
+        self._check("is_running")
+        return self.frame < self.frames
+
+    def set_texts(self, texts) -> None:
+        self._check("set_texts", texts)
+        _, _, left, right = texts  # one (font, gridpos, text1, text2) tuple
+        assert isinstance(left, str) and isinstance(right, str)
+        self.texts.append(texts)
+
+    def sync(self) -> None:
+        self._check("sync")
+        self.ngeom.append(self.user_scn.ngeom)
+        for key in self.script.get(self.frame, []):
+            self.key_callback(key)
+        self.frame += 1
+
+
+def _fake_viewer(monkeypatch: pytest.MonkeyPatch, frames: int, script: dict[int, list[int]] | None = None) -> list:
+    """Replace the display check and mujoco.viewer.launch_passive; returns the handles made."""
+    import inspect
+
+    import mujoco.viewer
+
+    from twir_mj import viewer
+
+    real = inspect.signature(mujoco.viewer.launch_passive)
+    made: list[_FakeHandle] = []
+
+    def launch_passive(model, data, **kwargs):
+        real.bind(model, data, **kwargs)
+        made.append(_FakeHandle(model, kwargs["key_callback"], frames, script or {}))
+        return made[-1]
+
+    monkeypatch.setattr(viewer, "require_display", lambda *a, **k: None)
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", launch_passive)
+    return made
+
+
+def _shown(handle: _FakeHandle, label: str) -> str:
+    """The overlay's value of row `label` in the last frame."""
+    _, _, left, right = handle.texts[-1]
+    return dict(zip(left.split("\n"), right.split("\n")))[label]
+
+
+def test_run_viewer_plays_the_run_into_the_window(monkeypatch: pytest.MonkeyPatch) -> None:
+    import mujoco
+
+    from twir_mj.viewer import run_viewer
+
+    made = _fake_viewer(monkeypatch, frames=24)  # 24 frames at 60 fps: 0.4 s at 1×, the run is 0.05 s
+    ended = run_viewer(_case3(0.05), speed=1.0)
+    (h,) = made
+    assert ended == "completed" and h.frame == 24
+    assert h.cam.type == mujoco.mjtCamera.mjCAMERA_TRACKING and h.cam.trackbodyid == h.model.body("chassis").id
+    assert min(h.ngeom) > 0  # the reference and the d̂ / d bars drawn into the scene, every frame
+    assert h.texts[-1][1] == mujoco.mjtGridPos.mjGRID_TOPLEFT
+    assert _shown(h, "t").startswith("0.050 s (completed")
+
+
+def test_run_viewer_keys_reach_the_session(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Keys pressed in the window (the key callback): → steps while paused, = doubles the speed."""
+    from twir_mj.viewer import run_viewer
+
+    made = _fake_viewer(monkeypatch, frames=6, script={1: [KEY_RIGHT, KEY_RIGHT, KEY_RIGHT], 3: [KEY_EQUAL]})
+    assert run_viewer(_case3(0.2), speed=0.5, paused=True) == ""  # the window closed first
+    (h,) = made
+    assert _shown(h, "t") == "0.003 s (paused, 1x)"
+
+
+def test_run_viewer_on_macos_without_mjpython_is_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    import mujoco.viewer
+
+    from twir_mj.viewer import run_viewer
+
+    made = _fake_viewer(monkeypatch, frames=1)
+    monkeypatch.setattr(sys, "platform", "darwin")
+    monkeypatch.setattr(mujoco.viewer, "_MJPYTHON", None, raising=False)
+    with pytest.raises(UsageError, match="mjpython") as err:
+        run_viewer(_case3(0.05))
+    assert "\n" not in str(err.value) and not made

@@ -16,9 +16,10 @@ it is part of the run (f_push), unlike the viewer's own mouse perturbation (Ctrl
 acts on the MuJoCo data between periods only.
 
 Without a display (no DISPLAY or WAYLAND_DISPLAY on Linux, or no GLFW window can be opened
-there) `run_viewer` raises UsageError (exit 2, one line) and suggests `twir render`. The
-interactive path needs a desktop and is not exercised by the tests; `ViewSession`, which holds
-everything but the window (the clock, the keys, the decorations), is.
+there) `run_viewer` raises UsageError (exit 2, one line) and suggests `twir render`. The window
+needs a desktop and has not been run by the tests; `ViewSession`, which holds everything but the
+window (the clock, the keys, the decorations), is tested, and so is `run_viewer`'s loop against a
+stand-in for MuJoCo's viewer handle (tests/test_view.py).
 """
 
 from __future__ import annotations
@@ -280,12 +281,12 @@ def run_viewer(scenario: Scenario, *, speed: float = 1.0, paused: bool = False, 
         UsageError: no display (see `display_problem`), or macOS without mjpython.
     """
     require_display(scenario_arg)
-    session = ViewSession(scenario, speed=speed, paused=paused)
     import mujoco
     import mujoco.viewer
 
     if sys.platform == "darwin" and getattr(mujoco.viewer, "_MJPYTHON", None) is None:
         raise UsageError("twir view: on macOS MuJoCo's viewer needs mjpython: run mjpython -m twir_mj view …")
+    session = ViewSession(scenario, speed=speed, paused=paused)
     frame = 1.0 / 60.0
     try:
         with mujoco.viewer.launch_passive(session.model, session.data, key_callback=session.on_key) as handle:
