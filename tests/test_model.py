@@ -65,6 +65,25 @@ def test_jacobian_of_f_equals_closed_forms(p: Params) -> None:
     np.testing.assert_allclose(Bn, B, rtol=1e-7, atol=1e-6)
 
 
+def test_jacobian_at_a_tilted_operating_point_with_torque() -> None:
+    """At x0 = (0, θ0, 0, 0, 0, 0), u0 = (−τ, τ): ψ̈ = τ_Δ (d / 2r) / I_ψ(θ) with the yaw inertia
+    I_ψ(θ) = I3 + 2K + m d²/2 + J d²/(2r²) + (I1 − I3 + M l²) sin²θ (eq. 3; I1 = I3 here), so
+    ∂ψ̈/∂τ_R = −∂ψ̈/∂τ_L = (d / 2r) / I_ψ(θ0) and ∂ψ̈/∂θ = −2τ (d / 2r) · 2 M l² sθ cθ / I_ψ(θ0)²
+    (no Coriolis or friction term at rest). Written from the §4 parameters, not from the model."""
+    M, m, l, d, r = 0.765, 0.03, 0.1, 0.195, 0.033
+    J, K, I3 = m * r**2 / 2, m * r**2 / 4, M * d**2 / 2
+    th, tau = 0.6, 0.2
+    i_psi = I3 + 2 * K + m * d**2 / 2 + J * d**2 / (2 * r**2) + M * l**2 * math.sin(th) ** 2
+    A, B = numeric_jacobian(PAPER, [0, th, 0, 0, 0, 0], [-tau, tau])
+    assert B[S.DPSI, 1] == pytest.approx(d / (2 * r) / i_psi, rel=1e-7)
+    assert B[S.DPSI, 0] == pytest.approx(-d / (2 * r) / i_psi, rel=1e-7)
+    want = -2 * tau * d / (2 * r) * 2 * M * l**2 * math.sin(th) * math.cos(th) / i_psi**2
+    assert A[S.DPSI, S.THETA] == pytest.approx(want, rel=1e-6)
+    # The operating point matters: at x_e = 0 with u = 0 both are the upright values.
+    A0, B0 = numeric_jacobian(PAPER)
+    assert A0[S.DPSI, S.THETA] == 0.0 and B0[S.DPSI, 1] == pytest.approx(d / (2 * r) / (i_psi - M * l**2 * math.sin(th) ** 2))
+
+
 def test_upright_is_an_equilibrium_for_any_position_and_heading() -> None:
     x = np.zeros(6)
     x[S.X], x[S.PSI] = 3.0, -2.0
