@@ -34,7 +34,7 @@ sc = load_scenario(sys.argv[1])
 m = build_model(sc.plant.params(), friction=sc.plant.friction)
 d = mujoco.MjData(m)
 mujoco.mj_forward(m, d)
-for _ in range(2 * sc.steps):
+for _ in range(round(sc.control_period / m.opt.timestep) * sc.steps):
     mujoco.mj_step2(m, d)
     mujoco.mj_step1(m, d)
 """
@@ -59,6 +59,26 @@ def raw_physics(scenario) -> None:
         mujoco.mj_step1(model, data)
 
 
+def loop_costs(sc, repeats: int) -> dict[str, float]:
+    """Median µs per control period of `sc`: raw MuJoCo physics, the MuJoCo and the analytic closed loop."""
+    per = 1e6 / sc.steps
+    return {
+        "raw": median_time(repeats, lambda: raw_physics(sc)) * per,
+        "loop": median_time(repeats, lambda: simulate(sc, "mujoco")) * per,
+        "analytic": median_time(repeats, lambda: simulate(sc, "analytic")) * per,
+    }
+
+
+def process_costs(path, repeats: int) -> tuple[float, float]:
+    """Median seconds of the whole `twir run PATH` process and of a process that imports the same
+    stack and raw-steps the same robot for the same simulated time."""
+    twir = [sys.executable, "-m", "twir_mj", "run", str(path)]
+    with tempfile.TemporaryDirectory() as tmp:
+        whole = median_time(repeats, lambda: subprocess.run([*twir, "--out", f"{tmp}/o"], check=True, capture_output=True))
+        base = median_time(repeats, lambda: subprocess.run([sys.executable, "-c", RAW_PROCESS, str(path)], check=True))
+    return whole, base
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
@@ -68,19 +88,14 @@ def main() -> None:
     path = resolve_scenario(args.scenario)
     full = load_scenario(path)
     sc = shortened(full, args.duration)
-    per = 1e6 / sc.steps
-    raw = median_time(args.repeats, lambda: raw_physics(sc)) * per
-    loop = median_time(args.repeats, lambda: simulate(sc, "mujoco")) * per
-    analytic = median_time(args.repeats, lambda: simulate(sc, "analytic")) * per
+    c = loop_costs(sc, args.repeats)
+    raw, loop, analytic = c["raw"], c["loop"], c["analytic"]
     print(f"{sc.name}: {sc.steps} periods of {sc.control_period * 1e3:g} ms, median of {args.repeats}")
     print(f"  raw MuJoCo physics        {raw:8.1f} µs/period")
     print(f"  MuJoCo closed loop        {loop:8.1f} µs/period   {loop / raw:5.2f}× raw   (target ≤ 1.3×)")
     print(f"  analytic closed loop      {analytic:8.1f} µs/period   {analytic / raw:5.2f}× raw"
           f"   ({analytic * full.steps / 1e6:.2f} s for the {full.duration:g} s case; target < 1 s)")
-    twir = [sys.executable, "-m", "twir_mj", "run", str(path)]
-    with tempfile.TemporaryDirectory() as tmp:
-        whole = median_time(args.repeats, lambda: subprocess.run([*twir, "--out", f"{tmp}/o"], check=True, capture_output=True))
-        base = median_time(args.repeats, lambda: subprocess.run([sys.executable, "-c", RAW_PROCESS, str(path)], check=True))
+    whole, base = process_costs(path, args.repeats)
     print(f"  `twir run` process        {whole:8.2f} s    vs import + raw stepping {base:.2f} s: {whole / base:5.2f}×   (target ≤ 1.5×)")
 
 

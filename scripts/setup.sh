@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 extra=""
-[ "${1:-}" = "--dev" ] && extra="[dev]"
+[ "${1:-}" = "--dev" ] && extra="[dev,cluster]"
 
 if command -v apt-get >/dev/null 2>&1; then
   sudo=""
@@ -26,4 +26,16 @@ fi
 python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
 .venv/bin/python -m pip install -q -e ".${extra}" 2>&1 | grep -v "^WARNING: Location" || true
+# An editable install leaves out the wheel's Gymnasium start-up hook (twir_mj/envs/registration.py):
+# put it in the venv too, so gymnasium.make("twir_mj/Balance-v0") works here as after `pip install .`
+.venv/bin/python - <<'PY'
+import importlib.util, pathlib, sysconfig
+envs = pathlib.Path("twir_mj/envs")
+spec = importlib.util.spec_from_file_location("_twir_mj_registration", envs / "registration.py")
+reg = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(reg)
+site = pathlib.Path(sysconfig.get_paths()["purelib"])
+(site / reg.PTH_NAME).write_text(reg.pth_line() + "\n", encoding="utf-8")
+(site / f"{reg.HOOK_MODULE}.py").write_text((envs / "gymnasium_hook.py").read_text(encoding="utf-8"), encoding="utf-8")
+PY
 .venv/bin/python -c "import twir_mj, mujoco; print('setup: twir_mj ready (mujoco', mujoco.__version__ + ')')"

@@ -4,6 +4,10 @@ and the linear theory's prediction it draws."""
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -136,3 +140,55 @@ def test_a_huge_sweep_is_refused_before_it_is_built(tmp_path: Path, capsys) -> N
     path = sweep_file(tmp_path, grid=grid)
     assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == EXIT_BAD_INPUT
     assert "at most" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_a_sweep_killed_mid_way_with_workers_reruns_to_every_run_exactly_once(tmp_path: Path, sig: int) -> None:
+    path = sweep_file(tmp_path, set={"duration": 0.4}, grid={"initial_state.theta": [0.05 * i for i in range(1, 9)]})
+    out = tmp_path / "o"
+    cmd = [sys.executable, "-m", "twir_mj", "sweep", str(path), "--out", str(out), "--plant", "analytic", "--workers", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / RESULTS_FILE).is_file() and len((out / RESULTS_FILE).read_bytes().splitlines()) >= 3:
+            break
+        time.sleep(0.02)
+    children = _children(proc.pid)
+    proc.send_signal(sig)
+    proc.wait(timeout=60)
+    killed = len(read_results(out))
+    assert 3 <= killed < 16, "the sweep finished before the kill: make its runs longer"
+    for pid in children:  # the pool's workers go with it (SIGKILL: they die with their parent)
+        for _ in range(200):
+            if not Path(f"/proc/{pid}").exists() or "zombie" in _state(pid):
+                break
+            time.sleep(0.05)
+        else:
+            pytest.fail(f"worker {pid} outlived its sweep")
+    assert main(["sweep", str(path), "--out", str(out), "--plant", "analytic", "--workers", "2"]) == EXIT_OK
+    ids = []
+    for line in (out / RESULTS_FILE).read_text().splitlines():
+        try:
+            ids.append(json.loads(line)["id"])
+        except ValueError:  # a line torn by the kill stays, skipped by readers
+            pass
+    assert len(ids) == len(set(ids)) == 16
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            fields = dict(line.split(":\t", 1) for line in status.read_text().splitlines() if ":\t" in line)
+        except OSError:
+            continue
+        if fields.get("PPid", "").strip() == str(pid):
+            found.append(int(status.parent.name))
+    return found
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return "zombie"

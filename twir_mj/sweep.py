@@ -18,17 +18,18 @@ Every run is the base scenario with its keys set, validated like a file (an inva
 is reported as failed, the sweep goes on). Each finished run appends one JSON line to
 DIR/results.jsonl at once (a stable id from its values, the values, the controller, status,
 reason and summary figures); rerunning the same sweep into DIR skips the ids already there, so a
-killed sweep loses only the runs in flight. Runs execute in worker processes (`workers`).
+killed sweep loses only the runs in flight. Runs execute in this process, in a local pool of worker
+processes (`workers`) or on a Ray cluster (`executor="ray"`): see `twir_mj.sweep_exec`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
 import math
 import os
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Callable, Literal, Mapping, Sequence
@@ -39,9 +40,10 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, fiel
 from twir_mj.controller_specs import CONTROLLER_KINDS, KIND_OPTIONS
 from twir_mj.errors import ScenarioError
 from twir_mj.resources import resolve_scenario
+from twir_mj.sweep_exec import EXECUTORS, RayExecutor, Task, execute, run_local
 from twir_mj.yaml_input import read_yaml
 
-__all__ = ["SweepSpec", "Run", "load_sweep", "expand", "run_sweep", "read_results", "RESULTS_FILE"]
+__all__ = ["SweepSpec", "Run", "load_sweep", "expand", "run_sweep", "read_results", "execute", "RESULTS_FILE"]
 
 RESULTS_FILE = "results.jsonl"
 MAX_RUNS = 100_000
@@ -201,25 +203,6 @@ def scenario_data(base: Mapping[str, Any], spec: SweepSpec, run: Run, source: st
     return data
 
 
-def execute(task: tuple[dict[str, Any], str, str, str]) -> dict[str, Any]:
-    """Run one sweep task in a worker: (scenario data, source, plant, run id) → its result line."""
-    data, source, plant, run_id = task
-    from twir_mj.metrics import summarize
-    from twir_mj.scenario import parse_scenario
-    from twir_mj.sim import simulate
-
-    try:
-        scenario = parse_scenario(data, source, default_name=str(data.get("name", "run")))
-        s = summarize(simulate(scenario, plant))
-    except ScenarioError as exc:
-        return {"id": run_id, "status": "failed", "reason": f"invalid: {exc}"}
-    except Exception as exc:  # noqa: BLE001 - a run that raises is a result of the sweep
-        return {"id": run_id, "status": "failed", "reason": f"{type(exc).__name__}: {exc}"[:300]}
-    keep = ("status", "reason", "t_end", "rms_error", "final_error", "max_abs_error", "max_abs_torque",
-            "settling_time_5pct", "d_hat_rms_error_after_2s", "wall_time_s")
-    return {"id": run_id} | {k: s[k] for k in keep if k in s}
-
-
 def read_results(out: Path) -> dict[str, dict[str, Any]]:
     """The finished runs of DIR/results.jsonl by id (a torn last line from a kill is ignored)."""
     path = Path(out) / RESULTS_FILE
@@ -240,27 +223,56 @@ def run_sweep(
     out: str | Path,
     *,
     plant: str = "mujoco",
-    workers: int = 1,
+    workers: int | None = 1,
+    executor: str = "local",
+    address: str | None = None,
     progress: Callable[[dict[str, int], int], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run every unfinished run of the sweep file `path` into `out`; returns all result lines."""
+    """Run every unfinished run of the sweep file `path` into `out`; returns all result lines.
+
+    executor "local": `workers` processes (≤ 1: in this process); "ray": Ray tasks on the cluster
+    at `address` (None: a local Ray), at most `workers` in flight (None: two per cluster CPU).
+    """
     from twir_mj.errors import UsageError
 
+    if executor not in EXECUTORS:
+        raise UsageError(f"--executor: expected one of {', '.join(EXECUTORS)} (got {executor!r})")
+    if address is not None and executor != "ray":
+        raise UsageError("--address: only with --executor ray")
     spec, base, source = load_sweep(path)
-    out = Path(out)
+    runs = expand(spec, context_digest(base, spec, plant))
+    for r in runs[:1]:
+        scenario_data(base, spec, r, str(path))  # a key that cannot be set is bad input, before any run
+    with contextlib.ExitStack() as stack:  # Ray is reached (or refused) before anything is written
+        ray = stack.enter_context(RayExecutor(address)) if executor == "ray" else None
+        return _run(spec, base, runs, source, str(path), Path(out), plant, workers, ray, progress)
+
+
+def _run(
+    spec: SweepSpec,
+    base: dict[str, Any],
+    runs: list[Run],
+    source: str,
+    path: str,
+    out: Path,
+    plant: str,
+    workers: int | None,
+    ray: RayExecutor | None,
+    progress: Callable[[dict[str, int], int], None] | None,
+) -> list[dict[str, Any]]:
+    """run_sweep's work once the sweep is loaded and the executor open."""
+    from twir_mj.errors import UsageError
+
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"--out: cannot write {out} ({exc.strerror or exc})") from None
-    runs = expand(spec, context_digest(base, spec, plant))
     done = read_results(out)
     todo = [r for r in runs if r.id not in done]
     counts = {"done": len(runs) - len(todo), "fell": 0, "failed": 0}
     for row in done.values():
         counts[row.get("status", "")] = counts.get(row.get("status", ""), 0) + 1
-    for r in runs[:1]:
-        scenario_data(base, spec, r, str(path))  # a key that cannot be set is bad input, before any run
-    tasks = {r.id: (scenario_data(base, spec, r, str(path)), f"{source} [{r.id}]", plant, r.id) for r in todo}
+    tasks: list[Task] = [(scenario_data(base, spec, r, path), f"{source} [{r.id}]", plant, r.id) for r in todo]
     by_id = {r.id: r for r in runs}
     results = out / RESULTS_FILE
     if results.is_file() and results.stat().st_size and not results.read_bytes().endswith(b"\n"):
@@ -280,23 +292,10 @@ def run_sweep(
             if progress is not None:
                 progress(counts, len(runs))
 
-        if workers <= 1:
-            for task in tasks.values():
-                record(execute(task))
+        if ray is not None:
+            ray.run(tasks, record, max_in_flight=workers)
         else:
-            import multiprocessing as mp
-
-            pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
-            try:
-                pending: set[Future[dict[str, Any]]] = {pool.submit(execute, t) for t in tasks.values()}
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        record(fut.result())
-            except BaseException:  # Ctrl-C, SIGTERM: drop the queued runs (those in flight end by
-                pool.shutdown(wait=False, cancel_futures=True)  # themselves, unrecorded), re-raise
-                raise
-            pool.shutdown(wait=True)
+            run_local(tasks, record, workers or 1)
     return [done[r.id] for r in runs]
 
 

@@ -1,4 +1,5 @@
-"""`twir sweep SWEEP.yaml --out DIR [--workers N] [--plant P]`: many runs, resumable, with maps."""
+"""`twir sweep SWEEP.yaml --out DIR [--workers N] [--plant P] [--executor local|ray [--address ADDR]]`:
+many runs, resumable, with maps."""
 
 from __future__ import annotations
 
@@ -17,8 +18,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="run a sweep of scenarios (grid, random draws, controllers); results.jsonl, summary.md, maps")
     p.add_argument("sweep", help="sweep YAML file (e.g. scenarios/sweeps/case3_uncertainty.yaml)")
     p.add_argument("--out", required=True, help="output directory; rerunning into it skips the finished runs")
-    p.add_argument("--workers", type=int, default=max(1, min(4, os.cpu_count() or 1)),
-                   help="runs at a time, in worker processes (default: CPU count, at most 4)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="runs at a time: local worker processes (default: CPU count, at most 4), or with "
+                        "--executor ray the most runs in flight (default: two per cluster CPU)")
+    p.add_argument("--executor", choices=("local", "ray"), default="local",
+                   help="local: a process pool on this machine (default); ray: tasks on a Ray cluster "
+                        "(pip install 'twir_mj[cluster]')")
+    p.add_argument("--address", default=None,
+                   help="with --executor ray: the cluster's address (e.g. 10.0.0.5:6379 or auto; default: a "
+                        "local Ray started for the sweep)")
     add_plant(p)
     p.set_defaults(func=_run)
 
@@ -31,12 +39,18 @@ def _run(args: argparse.Namespace) -> int:
     from twir_mj.sweep import RESULTS_FILE, count_runs, expand, load_sweep, run_sweep, scenario_data
     from twir_mj.sweep_report import write_report
 
-    if args.workers < 1:
+    if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers: expected a positive number of processes (got {args.workers})")
+    if args.address is not None and args.executor != "ray":
+        raise UsageError("--address: only with --executor ray")
+    workers = args.workers
+    if workers is None and args.executor == "local":
+        workers = max(1, min(4, os.cpu_count() or 1))
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out: {out} exists and is not a directory")
     spec, base, _ = load_sweep(args.sweep)
+    tqdm.monitor_interval = 0  # no monitor thread: the local pool forks its workers from this process
     bar = tqdm(total=count_runs(spec), desc="sweep", unit="run", disable=not sys.stderr.isatty(), leave=False)
 
     def progress(counts: dict[str, int], total: int) -> None:
@@ -45,7 +59,8 @@ def _run(args: argparse.Namespace) -> int:
         bar.refresh()
 
     try:
-        rows = run_sweep(args.sweep, out, plant=args.plant, workers=args.workers, progress=progress)
+        rows = run_sweep(args.sweep, out, plant=args.plant, workers=workers, executor=args.executor,
+                         address=args.address, progress=progress)
     finally:
         bar.close()
     try:  # the plant and period the theory is drawn for: the first run's
