@@ -5,7 +5,9 @@ Prints, each the median of 3 repetitions (the machine's load average noted first
    as a ratio to one raw single-robot period (two raw mj_step calls of the same model, one
    thread). The batch's cost is its marginal cost: the wall time of a longer run minus a shorter
    one, per added robot-period (so the one-off setup — model compile, rest height — is not in it;
-   it is reported apart, per robot). Target ≤ 0.6×.
+   it is reported apart, per robot). Target ≤ 0.6×. The engine is `mujoco.batch.Batch`
+   (`batch_mujoco.MujocoBatch`); the previous one (`mujoco_engine="pool"`: one MjData per robot,
+   mj_step1/mj_step2 from Python on a thread pool) is measured beside it, with the ratio of the two.
 2. Analytic: 1,000 case-3 runs of 20 s, extrapolated from one batch of the 1,000 robots over
    short runs: 1,000 × (setup per robot + 20,000 periods × marginal cost per robot-period). (All
    1,000 logs of 20 s would be 5.8 GB, as 1,000 `simulate` results are; a sweep runs them in
@@ -66,20 +68,20 @@ def raw_period(periods: int) -> tuple[float, float]:
     return (time.perf_counter() - t0) / periods, (time.process_time() - c0) / periods
 
 
-def batch_wall(scenarios: list[Scenario], plant: str, threads: int = 2) -> tuple[float, float]:
-    """Wall and CPU (all threads) seconds of simulate_batch(scenarios, plant)."""
+def batch_wall(scenarios: list[Scenario], plant: str, threads: int = 2, engine: str = "batch") -> tuple[float, float]:
+    """Wall and CPU (all threads) seconds of simulate_batch(scenarios, plant) on MuJoCo engine `engine`."""
     t0, c0 = time.perf_counter(), time.process_time()
-    simulate_batch(scenarios, plant, threads=threads)
+    simulate_batch(scenarios, plant, threads=threads, mujoco_engine=engine)
     return time.perf_counter() - t0, time.process_time() - c0
 
 
 def marginal(
-    make: Callable[[int, float], list[Scenario]], n: int, d1: float, d2: float, plant: str
+    make: Callable[[int, float], list[Scenario]], n: int, d1: float, d2: float, plant: str, engine: str = "batch"
 ) -> tuple[float, float, float]:
     """(marginal wall seconds per robot-period, setup-and-fixed wall seconds per robot, marginal
     CPU seconds per robot-period) of a batch of n."""
     s1, s2 = make(n, d1), make(n, d2)
-    (w1, c1), (w2, c2) = batch_wall(s1, plant), batch_wall(s2, plant)
+    (w1, c1), (w2, c2) = batch_wall(s1, plant, engine=engine), batch_wall(s2, plant, engine=engine)
     p1, p2 = s1[0].steps, s2[0].steps
     per = (w2 - w1) / (n * (p2 - p1))
     return per, (w1 - per * n * p1) / n, (c2 - c1) / (n * (p2 - p1))
@@ -97,6 +99,7 @@ def main() -> None:
 
     same = lambda n, d: [with_changes(case3(d), seed=i) for i in range(n)]
     raw, raw_cpu, mj, mj_cpu, mj_setup, an, an_setup, mc_setup = [], [], [], [], [], [], [], []
+    pool, pool_cpu = [], []
     for rep in range(3):
         for _ in range(2):
             w, c = raw_period(2000)
@@ -106,6 +109,9 @@ def main() -> None:
         mj.append(per)
         mj_setup.append(setup)
         mj_cpu.append(cpu)
+        per, _, cpu = marginal(same, 64, *mj_d, "mujoco", engine="pool")
+        pool.append(per)
+        pool_cpu.append(cpu)
         per, setup, _ = marginal(same, an_n, *an_d, "analytic")
         an.append(per)
         an_setup.append(setup)
@@ -120,6 +126,10 @@ def main() -> None:
     cpu_s, raw_c = statistics.median(mj_cpu), statistics.median(raw_cpu)
     print(f"   CPU time (both threads, load-independent): {cpu_s * 1e6:.1f} µs per robot-period vs raw "
           f"{raw_c * 1e6:.1f} µs: {cpu_s / raw_c:.2f}× (on 2 free cores the wall ratio is at best half of it)")
+    pool_s, pool_c = statistics.median(pool), statistics.median(pool_cpu)
+    print(f"   previous engine (one MjData per robot on a Python thread pool): {pool_s * 1e6:.1f} µs per "
+          f"robot-period ({pool_s / raw_s:.2f}× raw), CPU {pool_c * 1e6:.1f} µs ({pool_c / raw_c:.2f}× raw); "
+          f"mujoco.batch is {pool_s / mj_s:.2f}× faster (wall), {pool_c / cpu_s:.2f}× (CPU)")
     an_s = statistics.median(an)
     an_total = RUNS * (statistics.median(an_setup) + periods * an_s)
     print(f"2. analytic, N = {an_n}: {an_s * 1e6:.2f} µs per robot-period, setup "

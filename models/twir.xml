@@ -119,6 +119,12 @@
     <jointpos name="right_wheel_angle" joint="right_wheel"/>
     <jointvel name="left_wheel_speed" joint="left_wheel"/>
     <jointvel name="right_wheel_speed" joint="right_wheel"/>
+    <!-- Traction: each wheel collider's contact force in the contact frame (normal, tangent 1,
+         tangent 2) [N], the values mj_contactForce gives; a sphere on the floor has one contact.
+         An acceleration-stage sensor (after the constraint solver and noslip): it reads the
+         forces and changes nothing of the simulation. -->
+    <contact name="left_wheel_contact" geom1="left_wheel_collision" data="force" num="1"/>
+    <contact name="right_wheel_contact" geom1="right_wheel_collision" data="force" num="1"/>
   </sensor>
 
   <keyframe>

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twir_mj.batch import fast_path_reason, simulate_batch
+from twir_mj.batch import MUJOCO_ENGINES, fast_path_reason, simulate_batch
 from twir_mj.resources import resolve_scenario
 from twir_mj.scenario import Scenario, load_scenario, shortened, with_changes
 from twir_mj.sim import SimResult, simulate
@@ -76,6 +76,23 @@ def test_a_batch_is_deterministic_and_independent_of_its_threads() -> None:
     again = simulate_batch(scenarios[::-1], "mujoco", threads=1)[::-1]
     for a, b in zip(first, again):
         _assert_equal(a, b)
+
+
+def test_a_robot_mujoco_resets_is_rerun_alone_and_both_engines_agree() -> None:
+    """A 10⁶ N·m torque step makes MuJoCo reset one robot (a bad-qacc warning): its batch result is
+    its single run's (diverged, MuJoCo's words), its neighbours' are theirs, on both MuJoCo engines
+    (mujoco.batch.Batch and the previous per-robot pool), with robots of another control period."""
+    base = _shipped("paper_case3", 0.12)
+    blown = with_changes(base, disturbances=[{"kind": "step", "value": [1e6, -1e6], "t_on": 0.05}])
+    scenarios = [base, blown, _shipped("sensor_noise", 0.08, control_period=0.0005)]
+    singles = [simulate(s, "mujoco") for s in scenarios]
+    assert singles[1].status == "diverged" and singles[1].reason.startswith("MuJoCo: ")
+    from twir_mj.batch_mujoco import ENGINES
+
+    assert ENGINES == MUJOCO_ENGINES
+    for engine in MUJOCO_ENGINES:
+        for b, s in zip(simulate_batch(scenarios, "mujoco", threads=2, mujoco_engine=engine), singles):
+            _assert_equal(b, s)
 
 
 def test_same_scenario_many_times_and_seeds() -> None:

@@ -251,9 +251,8 @@ PAYLOAD_M, PAYLOAD_L = 0.965, (0.765 * 0.1 + 0.2 * 0.15) / 0.965  # 0.2 kg at 0.
 
 def test_a_payload_makes_the_chassis_of_mass_M_plus_mp() -> None:
     """0.2 kg at 0.15 m: chassis mass 0.965 kg, CoM at l' = (0.765 · 0.1 + 0.2 · 0.15)/0.965 above the
-    axle, inertias of the paper's body of that mass and CoM: I1 = I3 = M'd²/2, I2 = M'l'²/2; from the
-    next step on the robot moves as one built with that body — here with the solver constants of
-    the as-built model copied in (see the xfail test below for why)."""
+    axle, inertias of the paper's body of that mass and CoM: I1 = I3 = M'd²/2, I2 = M'l'²/2 (how it
+    then moves: the next test)."""
     M2, l2 = PAYLOAD_M, PAYLOAD_L
     a = MujocoPlant(PAPER)
     a.reset(x_(theta=0.05))
@@ -263,22 +262,11 @@ def test_a_payload_makes_the_chassis_of_mass_M_plus_mp() -> None:
     np.testing.assert_allclose(ch.ipos, [0, 0, l2], rtol=1e-14)
     np.testing.assert_allclose(ch.inertia, [M2 * 0.195**2 / 2, M2 * l2**2 / 2, M2 * 0.195**2 / 2], rtol=1e-12)
     assert a.params.M == pytest.approx(M2) and a.params.l == pytest.approx(l2)
-    as_built = build_model(PAPER)
-    b = MujocoPlant(Params(M=M2, l=l2))
-    for name in ("body_invweight0", "dof_invweight0"):
-        getattr(b.model, name)[:] = getattr(as_built, name)
-    b.model.stat.meaninertia = as_built.stat.meaninertia
-    b.rest_height = a.rest_height
-    b.reset(x_(theta=0.05))
-    np.testing.assert_allclose(run(a, 3, u=(0.02, 0.02)), run(b, 3, u=(0.02, 0.02)), rtol=1e-12, atol=1e-15)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="library bug: MujocoPlant.add_payload changes body_mass/ipos/inertia without mujoco.mj_setConst, "
-    "so body_invweight0/dof_invweight0 (the contacts' regularisation) stay those of the as-built body",
-)
 def test_a_payload_plant_moves_as_a_model_compiled_with_the_payload() -> None:
+    """add_payload re-derives MuJoCo's mass-dependent constants (mj_setConst): without that the
+    contacts' regularisation stayed the as-built body's and ẋ, θ̇ were 1.5 % off after 3 ms."""
     a = MujocoPlant(PAPER)
     a.reset(x_(theta=0.05))
     a.add_payload(0.2, 0.15)

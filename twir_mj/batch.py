@@ -11,9 +11,11 @@ over [t_k, t_{k+1}), unless t_k was its last instant. A robot that ends stops be
 log ends where simulate's does.
 
 The fast path does this on (N, …) arrays:
-- plants: `batch_analytic.AnalyticBatch` (vectorised RK4) or `batch_mujoco.MujocoBatch` (one
-  MjData per robot on a thread pool; robots with equal parameters, friction and control period
-  share one compiled MjModel, which nothing of theirs changes);
+- plants: `batch_analytic.AnalyticBatch` (vectorised RK4) or `batch_mujoco.MujocoBatch` (every
+  robot a simulation of one persistent `mujoco.batch.Batch`, stepped on its C threads; robots with
+  equal parameters, friction and control period share one compiled MjModel, which nothing of
+  theirs changes; `mujoco_engine="pool"` selects the previous engine, one MjData per robot on a
+  Python thread pool, for benchmarks);
 - controllers: `batch_control.batch_controller` per group of robots with the same controller
   spec and control period (laws 31/33/39 with or without the observer as array operations, other
   kinds one object per robot);
@@ -52,10 +54,14 @@ from twir_mj.scenario import Scenario
 from twir_mj.sim import RunLog, SimResult, Status, simulate
 from twir_mj.state import NU, NX, S
 
-__all__ = ["simulate_batch", "fast_path_reason", "BLOCK_PERIODS"]
+__all__ = ["BLOCK_PERIODS", "MUJOCO_ENGINES", "fast_path_reason", "simulate_batch"]
 
 Array = NDArray[np.float64]
 Rows = NDArray[np.intp]
+
+MUJOCO_ENGINES = ("batch", "pool")
+"""simulate_batch's MuJoCo engines (`batch_mujoco.ENGINES`; named here so that the analytic path
+imports no MuJoCo)."""
 
 BLOCK_PERIODS = 256
 """Control periods whose input, reference and noise tables are computed at once (bounds memory)."""
@@ -74,6 +80,15 @@ def fast_path_reason(scenario: Scenario) -> str:
         if present:
             return why
     return ""
+
+
+def _hashable(obj: object) -> object:
+    """obj as a dict key: itself where it hashes (equal signals compare equal), else its identity."""
+    try:
+        hash(obj)
+    except TypeError:
+        return ("id", id(obj))
+    return obj
 
 
 # ----------------------------------------------------------------------------------------------
@@ -196,8 +211,9 @@ class _Robot:
 class _Fast:
     """The fast path's robots on (N, …) arrays (see the module docstring)."""
 
-    def __init__(self, scenarios: list[Scenario], plant: str, threads: int) -> None:
+    def __init__(self, scenarios: list[Scenario], plant: str, threads: int, mujoco_engine: str = "batch") -> None:
         self.plant = plant
+        self.mujoco_engine = mujoco_engine
         n = self.n = len(scenarios)
         self.robots: list[_Robot] = []
         for sc in scenarios:
@@ -228,21 +244,23 @@ class _Fast:
         self._build_plants(scenarios, plant, threads)
         self._build_controllers()
         R = self.rows_max
+        # time-major (rows, robots, …): a period writes one contiguous block per array
         self.log = {
-            "x": np.full((n, R, NX), np.nan),
-            "x_true": np.full((n, R, NX), np.nan),
-            "x_ref": np.zeros((n, R, NX)),
-            "dx_ref": np.zeros((n, R, NX)),
-            "u": np.zeros((n, R, NU)),
-            "u_applied": np.zeros((n, R, NU)),
-            "d_true": np.zeros((n, R, NU)),
-            "d_hat": np.zeros((n, R, NU)),
-            "f_push": np.zeros((n, R, 2)),
-            "pos_xy": np.zeros((n, R, 2)),
+            "x": np.full((R, n, NX), np.nan),
+            "x_true": np.full((R, n, NX), np.nan),
+            "x_ref": np.zeros((R, n, NX)),
+            "dx_ref": np.zeros((R, n, NX)),
+            "u": np.zeros((R, n, NU)),
+            "u_applied": np.zeros((R, n, NU)),
+            "d_true": np.zeros((R, n, NU)),
+            "d_hat": np.zeros((R, n, NU)),
+            "f_push": np.zeros((R, n, 2)),
+            "pos_xy": np.zeros((R, n, 2)),
         }
-        self.compute = np.zeros((n, R))
-        self.contact = np.full((n, R, 2, 2), np.nan) if plant == "mujoco" else None
+        self.compute = np.zeros((R, n))
+        self.contact = np.full((R, n, 2, 2), np.nan) if plant == "mujoco" else None
         self._block = -1
+        self._groups_of_signals: list[tuple[tuple[Any, ...], list[int]]] | None = None
 
     # ------------------------------------------------------------------------------------------
     def _build_plants(self, scenarios: list[Scenario], plant: str, threads: int) -> None:
@@ -258,7 +276,7 @@ class _Fast:
                 self.robots[i].h, self.robots[i].substeps = self.Ts[i] / self.substeps, self.substeps
             self.h = self.Ts / self.substeps
             return
-        from twir_mj.batch_mujoco import MujocoBatch
+        from twir_mj.batch_mujoco import MujocoBatch, MujocoPoolBatch
         from twir_mj.mjcf import build_model
         from twir_mj.mujoco_plant import MujocoPlant
 
@@ -276,7 +294,8 @@ class _Fast:
             r.substeps = p.physics_steps(r.Ts)
             r.h = float(p.model.opt.timestep)
             self.x_true[i], self.pos_xy[i] = p.sense(), p.position_xy()
-        self.mujoco = MujocoBatch(plants, threads)
+        engine = MujocoPoolBatch if self.mujoco_engine == "pool" else MujocoBatch
+        self.mujoco = engine(plants, threads)  # "batch": the plants' MjData are not kept
         self.substeps = max(r.substeps for r in self.robots)
 
     def _build_controllers(self) -> None:
@@ -304,44 +323,75 @@ class _Fast:
         K = BLOCK_PERIODS
         n, S_ = self.n, self.substeps
         self.k0 = k0
-        self.t_ref = np.zeros((n, K, NX))
-        self.t_dref = np.zeros((n, K, NX))
-        self.t_d = np.zeros((n, K, NU))
-        self.t_push = np.zeros((n, K, 2))
-        self.t_noise = np.zeros((n, K, NX))
-        shape = (n, K, S_, STAGES, NU) if self.plant == "analytic" else (n, K, S_, NU)
+        # period-major (K, robots, …); the analytic inputs (K, substeps, STAGES, 2, robots), so
+        # that each RK4 stage reads a contiguous (robots,) row
+        self.t_ref = np.zeros((K, n, NX))
+        self.t_dref = np.zeros((K, n, NX))
+        self.t_d = np.zeros((K, n, NU))
+        self.t_push = np.zeros((K, n, 2))
+        self.t_noise = np.zeros((K, n, NX))
+        shape = (K, S_, STAGES, NU, n) if self.plant == "analytic" else (K, n, S_, NU)
         self.t_in = np.zeros(shape)
         self.t_in_push = np.zeros(shape) if self.pushed.any() else None
         cache: dict[Any, Any] = {}
-        for i, r in enumerate(self.robots):
-            if r.last >= 0 and r.last < k0:
-                continue  # ended
-            m = max(0, min(K, r.n_rows - k0))
-            if m == 0:
+        analytic = self.plant == "analytic"
+        for (reference, disturbance, pushes, Ts, substeps, h, n_rows), members in self._signal_groups():
+            m = max(0, min(K, n_rows - k0))
+            idx = np.array([i for i in members if not 0 <= self.robots[i].last < k0], dtype=np.intp)  # not ended
+            if m == 0 or not len(idx):
                 continue
-            t = np.arange(k0, k0 + m) * r.Ts  # t_k as Environment.times
-            key = ("ref", r.reference, r.Ts, k0, m)
+            t = np.arange(k0, k0 + m) * Ts  # t_k as Environment.times
+            key = ("ref", _hashable(reference), Ts, m)
             if key not in cache:
-                cache[key] = sample_reference(r.reference, t)
-            self.t_ref[i, :m], self.t_dref[i, :m] = cache[key]
-            key = ("d", r.disturbance, r.Ts, k0, m)
+                cache[key] = sample_reference(reference, t)
+            xd, dxd = cache[key]
+            self.t_ref[:m, idx], self.t_dref[:m, idx] = xd[:, None], dxd[:, None]
+            key = ("d", _hashable(disturbance), Ts, m)
             if key not in cache:
-                cache[key] = sample_inputs(r.disturbance, t)
-            self.t_d[i, :m] = cache[key]
-            if r.pushes is not None:
-                self.t_push[i, :m] = sample_inputs(r.pushes, t)
-            if r.rng is not None:
-                self.t_noise[i, :m] = r.noise_std * r.rng.standard_normal((m, NX))
-            if self.plant == "analytic":
-                ts = stage_times(t, r.Ts, r.substeps)  # (m, substeps, STAGES)
+                cache[key] = sample_inputs(disturbance, t)
+            self.t_d[:m, idx] = cache[key][:, None]
+            key = ("ts", Ts, substeps, h, m)
+            if key not in cache:
+                if analytic:
+                    cache[key] = stage_times(t, Ts, substeps)  # (m, substeps, STAGES)
+                else:
+                    cache[key] = t[:, None] + np.arange(substeps)[None, :] * h  # t0 + i h
+            ts = cache[key]
+            key = ("in", _hashable(disturbance), Ts, substeps, h, m)
+            if key not in cache:
+                cache[key] = sample_inputs(disturbance, ts)
+            if analytic:  # (m, substeps, STAGES, 2) onto every member's column
+                self.t_in[:m, :substeps, ..., idx] = cache[key][..., None]
             else:
-                ts = t[:, None] + np.arange(r.substeps)[None, :] * r.h  # t0 + i h
-            key = ("in", r.disturbance, r.Ts, k0, m)
-            if key not in cache:
-                cache[key] = sample_inputs(r.disturbance, ts)
-            self.t_in[i, :m, : r.substeps] = cache[key]
-            if r.pushes is not None and self.t_in_push is not None:
-                self.t_in_push[i, :m, : r.substeps] = sample_inputs(r.pushes, ts)
+                self.t_in[:m, idx, :substeps] = cache[key][:, None]
+            if pushes is not None:
+                self.t_push[:m, idx] = sample_inputs(pushes, t)[:, None]
+                if self.t_in_push is not None:
+                    p = sample_inputs(pushes, ts)
+                    if analytic:
+                        self.t_in_push[:m, :substeps, ..., idx] = p[..., None]
+                    else:
+                        self.t_in_push[:m, idx, :substeps] = p[:, None]
+        for i, r in enumerate(self.robots):  # each robot's own noise stream, block after block
+            if r.rng is None or 0 <= r.last < k0:
+                continue
+            m = max(0, min(K, r.n_rows - k0))
+            if m:
+                self.t_noise[:m, i] = r.noise_std * r.rng.standard_normal((m, NX))
+
+    def _signal_groups(self) -> list[tuple[tuple[Any, ...], list[int]]]:
+        """The robots grouped by what their tables depend on besides noise (reference, d(t),
+        pushes, control period, physics steps, rows), made once: equal signals are sampled once
+        per block and written to every member's column."""
+        if self._groups_of_signals is None:
+            groups: dict[tuple[Any, ...], list[int]] = {}
+            first: dict[tuple[Any, ...], tuple[Any, ...]] = {}
+            for i, r in enumerate(self.robots):
+                key = (_hashable(r.reference), _hashable(r.disturbance), _hashable(r.pushes), r.Ts, r.substeps, r.h, r.n_rows)
+                first.setdefault(key, (r.reference, r.disturbance, r.pushes, r.Ts, r.substeps, r.h, r.n_rows))
+                groups.setdefault(key, []).append(i)
+            self._groups_of_signals = [(first[key], members) for key, members in groups.items()]
+        return self._groups_of_signals
 
     # ------------------------------------------------------------------------------------------
     def run(self, progress: Callable[[int, int], None] | None, others: list[_Single]) -> None:
@@ -350,7 +400,7 @@ class _Fast:
         live = np.arange(n, dtype=np.intp)
         # t_0: the first sensed state resets each controller (run_loop: controller.reset(obs.x))
         self._tables(0)
-        x0 = self.x_true + self.bias + self.t_noise[:, 0]
+        x0 = self.x_true + self.bias + self.t_noise[0]
         for ctrl, members in self.groups:
             ctrl.reset(np.arange(len(members), dtype=np.intp), x0[members])
         for s in others:
@@ -378,14 +428,14 @@ class _Fast:
         every = len(live) == self.n
         ix: Any = slice(None) if every else live  # basic indexing while every robot runs
         x_true = self.x_true[ix]
-        x = x_true + self.bias[ix] + self.t_noise[ix, kb]
-        x_ref, dx_ref = self.t_ref[ix, kb], self.t_dref[ix, kb]
-        log["x"][ix, k], log["x_true"][ix, k] = x, x_true
-        log["x_ref"][ix, k], log["dx_ref"][ix, k] = x_ref, dx_ref
-        log["d_true"][ix, k], log["f_push"][ix, k] = self.t_d[ix, kb], self.t_push[ix, kb]
-        log["pos_xy"][ix, k] = self.pos_xy[ix]
+        x = x_true + self.bias[ix] + self.t_noise[kb, ix]
+        x_ref, dx_ref = self.t_ref[kb, ix], self.t_dref[kb, ix]
+        log["x"][k, ix], log["x_true"][k, ix] = x, x_true
+        log["x_ref"][k, ix], log["dx_ref"][k, ix] = x_ref, dx_ref
+        log["d_true"][k, ix], log["f_push"][k, ix] = self.t_d[kb, ix], self.t_push[kb, ix]
+        log["pos_xy"][k, ix] = self.pos_xy[ix]
         if self.contact is not None:
-            self.contact[ix, k] = self.mujoco.contact[ix]
+            self.contact[k, ix] = self.mujoco.contact[ix]
         finite = np.isfinite(x_true).all(axis=1)
         all_finite = bool(finite.all())
         # the controller of each group, on its robots that have not diverged
@@ -407,9 +457,9 @@ class _Fast:
             ug = ctrl.step(mem, k * self.Ts[robots], x[sel], x_ref[sel], dx_ref[sel])
             dt = (time.perf_counter() - c0) / count
             u[sel] = ug
-            log["u"][robots, k] = ug
-            log["d_hat"][robots, k] = ctrl.d_hat[mem]
-            self.compute[robots, k] = dt
+            log["u"][k, robots] = ug
+            log["d_hat"][k, robots] = ctrl.d_hat[mem]
+            self.compute[k, robots] = dt
         fell = finite & (np.abs(x_true[:, S.THETA]) > FALL_PITCH)
         bad_u = finite & ~fell & ~np.isfinite(u).all(axis=1)
         stop = ~finite | fell | bad_u
@@ -423,9 +473,9 @@ class _Fast:
                 u_applied[j] = self.robots[int(live[j])].actuator(u[j])  # type: ignore[misc]
         all_go = bool(go.all())
         if all_go:
-            log["u_applied"][ix, k] = u_applied
+            log["u_applied"][k, ix] = u_applied
         else:
-            log["u_applied"][live[go], k] = u_applied[go]
+            log["u_applied"][k, live[go]] = u_applied[go]
         for gi, (ctrl, members) in enumerate(self.groups):
             if all_go and every and len(self.groups) == 1:
                 ctrl.note_applied(slice(None), u_applied)
@@ -476,10 +526,15 @@ class _Fast:
         kb = k - self.k0
         ix: Any = slice(None) if every else live
         pushed = self.pushed[ix]
-        push = self.t_in_push[ix, kb] if (self.t_in_push is not None and pushed.any()) else None
+        with_push = self.t_in_push is not None and bool(pushed.any())
         if self.plant == "analytic":
-            return self.analytic.advance(live, every, u_applied, self.t_in[ix, kb], push, pushed, self.h[ix]).tolist()
-        cmd = u_applied[:, None, :] + self.t_in[ix, kb]  # u + d(t0 + i h), as MujocoPlant.advance
+            d = self.t_in[kb] if every else self.t_in[kb][..., live]
+            push = None
+            if with_push:
+                push = self.t_in_push[kb] if every else self.t_in_push[kb][..., live]  # type: ignore[index]
+            return self.analytic.advance(live, every, u_applied, d, push, pushed, self.h[ix]).tolist()
+        push = self.t_in_push[kb, ix] if with_push else None  # type: ignore[index]
+        cmd = u_applied[:, None, :] + self.t_in[kb, ix]  # u + d(t0 + i h), as MujocoPlant.advance
         return self.mujoco.advance(live, cmd, push, pushed)
 
     def close(self) -> None:
@@ -489,12 +544,13 @@ class _Fast:
     def result(self, i: int, wall: float) -> SimResult:
         r = self.robots[i]
         times = np.arange(r.n_rows) * r.Ts  # Environment.times
-        arrays = {name: a[i] for name, a in self.log.items()}
+        rows = slice(0, r.n_rows)
+        arrays = {name: a[rows, i] for name, a in self.log.items()}  # views: no second copy of the logs
         traction = None
         if self.contact is not None:
             traction = TractionLog(r.n_rows)
-            traction.forces[: r.last + 1] = self.contact[i, : r.last + 1]
-        return _result(r.scenario, self.plant, times, r.last, r.status, r.reason, wall, arrays, self.compute[i], traction)
+            traction.forces[: r.last + 1] = self.contact[: r.last + 1, i]
+        return _result(r.scenario, self.plant, times, r.last, r.status, r.reason, wall, arrays, self.compute[rows, i], traction)
 
 
 def simulate_batch(
@@ -503,6 +559,7 @@ def simulate_batch(
     *,
     threads: int = 2,
     progress: Callable[[int, int], None] | None = None,
+    mujoco_engine: str = "batch",
 ) -> list[SimResult]:
     """Run every scenario on `plant` ("mujoco" or "analytic") in lockstep; the results in order,
     each equal to `simulate(scenario, plant)`'s (see the module docstring).
@@ -512,13 +569,17 @@ def simulate_batch(
         plant: plant name.
         threads: threads stepping the MuJoCo robots (the calling one included).
         progress: called as progress(done_periods, total_periods) every 500 periods.
+        mujoco_engine: "batch" (`mujoco.batch.Batch`) or "pool" (the previous engine, one MjData
+            per robot on a Python thread pool); the same results bit for bit.
 
     Raises:
-        UsageError: an unknown plant or an empty list.
+        UsageError: an unknown plant or engine.
         ScenarioError: a condition the plant cannot represent (before anything runs), as simulate.
     """
     if plant not in PLANTS:
         raise UsageError(f"plant: expected one of {', '.join(PLANTS)} (got {plant!r})")
+    if mujoco_engine not in MUJOCO_ENGINES:
+        raise UsageError(f"mujoco_engine: expected one of {', '.join(MUJOCO_ENGINES)} (got {mujoco_engine!r})")
     scenarios = list(scenarios)
     if not scenarios:
         return []
@@ -526,7 +587,7 @@ def simulate_batch(
     fast = [i for i in range(len(scenarios)) if i not in set(slow)]
     singles = {i: _Single(scenarios[i], plant) for i in slow}  # raises ScenarioError, as simulate
     start = time.perf_counter()
-    engine = _Fast([scenarios[i] for i in fast], plant, threads) if fast else None
+    engine = _Fast([scenarios[i] for i in fast], plant, threads, mujoco_engine) if fast else None
     try:
         if engine is not None:
             engine.run(progress, list(singles.values()))

@@ -16,7 +16,7 @@ import numpy as np
 from twir_mj.params import DEFAULT_FRICTION, PAPER, Params
 from twir_mj.resources import models_dir
 
-__all__ = ["MODELS_DIR", "SCENE_XML", "ROBOT_XML", "Names", "NAMES", "build_spec", "build_model", "DEFAULT_FRICTION"]
+__all__ = ["DEFAULT_FRICTION", "MODELS_DIR", "NAMES", "ROBOT_XML", "SCENE_XML", "Names", "build_model", "build_spec"]
 
 MODELS_DIR = models_dir()
 SCENE_XML = MODELS_DIR / "scene.xml"
@@ -49,6 +49,8 @@ class Names:
     right_angle_sensor: str = "right_wheel_angle"
     left_speed_sensor: str = "left_wheel_speed"
     right_speed_sensor: str = "right_wheel_speed"
+    left_contact_sensor: str = "left_wheel_contact"
+    right_contact_sensor: str = "right_wheel_contact"
 
     def wheel_collision(self, wheel: str) -> str:
         return f"{wheel}_collision"

@@ -9,8 +9,10 @@ models/twir.xml). Conditions:
 - add_payload(mass, height): the chassis' mass, CoM and inertias become plant_api.payload_params'.
 
 Traction (`contact_forces`): the wheel–floor contact forces of the last physics step of each
-control period, per wheel (normal, |tangential|) [N], from mujoco.mj_contactForce; measured once
-per period (two contacts: a few µs), they change nothing of the simulation.
+control period, per wheel (normal, |tangential|) [N], read from each wheel's contact sensor
+(models/twir.xml: the contact-frame force, the values mj_contactForce gives) right after that
+step, so the batched engine (`twir_mj.batch_mujoco`) reads the same numbers from sensordata. They
+change nothing of the simulation.
 """
 
 from __future__ import annotations
@@ -25,10 +27,17 @@ from numpy.typing import NDArray
 from twir_mj.mjcf import DEFAULT_FRICTION, NAMES, build_model
 from twir_mj.params import Params
 from twir_mj.plant_api import DisturbanceFn, PushFn, payload_params
+
+SET_CONST_FIELDS = (
+    "body_subtreemass", "body_invweight0", "dof_invweight0", "dof_M0", "dof_length",
+    "actuator_acc0", "cam_poscom0", "light_poscom0", "bvh_aabb",
+)
+"""The model fields `mujoco.mj_setConst` derives from the masses (those it changed for a payload on
+this model), restored with the masses by reset()."""
 from twir_mj.sensing import StateSensor, embed_state
 from twir_mj.state import NX, S
 
-__all__ = ["MujocoPlant", "rest_height", "SIMULATION_CHANGING_WARNINGS"]
+__all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "contact_sensor_addresses", "rest_height", "wheel_contact_forces"]
 
 Vector = NDArray[np.float64]
 
@@ -72,12 +81,8 @@ class MujocoPlant:
         self._ctrl_l = int(self.model.actuator(NAMES.left_wheel).id)
         self._ctrl_r = int(self.model.actuator(NAMES.right_wheel).id)
         self._chassis = int(self.model.body(NAMES.chassis).id)
-        self._wheel_geoms = (
-            int(self.model.geom(NAMES.wheel_collision(NAMES.left_wheel)).id),
-            int(self.model.geom(NAMES.wheel_collision(NAMES.right_wheel)).id),
-        )
+        self._contact_adr = contact_sensor_addresses(self.model)
         self._contact = np.zeros((2, 2))  # per wheel (L, R): normal, |tangential| [N]
-        self._force6 = np.zeros(6)
         self.imu_enabled = False  # enable_imu(): measure the accelerometer once per period
         self._imu_site = int(self.model.site(NAMES.imu_site).id)
         self._accel = np.zeros(3)
@@ -88,10 +93,8 @@ class MujocoPlant:
         self._period, self._steps = math.nan, 0
         self._params0 = params
         self._as_built = {  # what conditions change, restored by reset()
-            "body_mass": self.model.body_mass.copy(),
-            "body_ipos": self.model.body_ipos.copy(),
-            "body_inertia": self.model.body_inertia.copy(),
-            "geom_friction": self.model.geom_friction.copy(),
+            name: getattr(self.model, name).copy()
+            for name in ("body_mass", "body_ipos", "body_inertia", "geom_friction", *SET_CONST_FIELDS)
         }
         self._gravity0 = self.model.opt.gravity.copy()
 
@@ -126,6 +129,13 @@ class MujocoPlant:
         self.model.body_ipos[b] = (0.0, 0.0, p.l)
         self.model.body_inertia[b] = (p.I1, p.I2, p.I3)
         self.params = p
+        # the constants MuJoCo derives from the masses (the contacts' regularisation weights
+        # body_invweight0/dof_invweight0, …) as a model compiled with this body has them;
+        # mj_setConst works in qpos0, so the state is kept aside and put back
+        state = np.empty(mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION))
+        mujoco.mj_getState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_setConst(self.model, self.data)
+        mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
         mujoco.mj_forward(self.model, self.data)
 
     @property
@@ -233,19 +243,12 @@ class MujocoPlant:
         self._accel[:] = self._acc6[3:]
 
     def _measure_contacts(self) -> None:
-        """The wheel–floor contact forces of the current data (after mj_step2 or mj_forward)."""
+        """The wheel–floor contact forces of the current data (after mj_step2 or mj_forward), from
+        the wheels' contact sensors (`wheel_contact_forces`)."""
+        sd = self.data.sensordata
         c = self._contact
-        c[:] = 0.0
-        f = self._force6
-        gl, gr = self._wheel_geoms
-        con = self.data.contact  # read as arrays: one wrapper per contact costs ~5 µs
-        for i, (g1, g2, adr) in enumerate(zip(con.geom1.tolist(), con.geom2.tolist(), con.efc_address.tolist())):
-            w = 0 if gl in (g1, g2) else 1 if gr in (g1, g2) else -1
-            if w < 0 or adr < 0:
-                continue
-            mujoco.mj_contactForce(self.model, self.data, i, f)
-            c[w, 0] += f[0]
-            c[w, 1] += math.hypot(f[1], f[2])
+        for w, adr in enumerate(self._contact_adr):
+            c[w] = wheel_contact_forces(sd[adr : adr + 3].tolist())
 
     def _after_step(self) -> None:
         """Hook called after every physics step (after mj_step2: the new state, with the contacts
@@ -253,6 +256,20 @@ class MujocoPlant:
 
     def _after_period(self) -> None:
         """Hook called at the end of every advance(), with the sensors of the new state (none here)."""
+
+
+def contact_sensor_addresses(model: mujoco.MjModel) -> tuple[int, int]:
+    """Where in sensordata the left and right wheels' contact sensors (models/twir.xml) start."""
+    return (
+        int(model.sensor(NAMES.left_contact_sensor).adr[0]),
+        int(model.sensor(NAMES.right_contact_sensor).adr[0]),
+    )
+
+
+def wheel_contact_forces(force: list[float]) -> tuple[float, float]:
+    """(normal, |tangential|) [N] of a contact sensor's contact-frame force (normal, tangent 1,
+    tangent 2) [N]: zeros without a contact; as the sums over the wheel's contacts from zero."""
+    return 0.0 + force[0], 0.0 + math.hypot(force[1], force[2])
 
 
 def rest_height(model: mujoco.MjModel, params: Params, iterations: int = 60) -> float:
