@@ -18,6 +18,7 @@ Prints, each the median of 3 repetitions (the machine's load average noted first
 
     .venv/bin/python benchmarks/bench_batch.py            # ~2–3 min
     .venv/bin/python benchmarks/bench_batch.py --quick    # ~1 min, shorter runs (noisier)
+    .venv/bin/python benchmarks/bench_batch.py --scaling  # cost per robot-period against N
 """
 
 from __future__ import annotations
@@ -87,10 +88,37 @@ def marginal(
     return per, (w1 - per * n * p1) / n, (c2 - c1) / (n * (p2 - p1))
 
 
+def scaling() -> None:
+    """Marginal wall cost per robot-period against N (median of 3), beside one `simulate` run's and
+    one raw single-robot period, all in this run: how a batch amortises the per-period Python."""
+    from twir_mj.sim import simulate
+
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; median of 3; case 3, marginal cost")
+    raw = statistics.median(raw_period(2000)[0] for _ in range(3))
+    same = lambda n, d: [with_changes(case3(d), seed=i) for i in range(n)]
+    for plant, sizes, d in (("mujoco", (1, 8, 64), (0.2, 0.6)), ("analytic", (1, 64, 1000), (0.2, 0.6))):
+        single = []
+        for _ in range(3):
+            t = [time.perf_counter()]
+            for dur in d:
+                simulate(case3(dur), plant)
+                t.append(time.perf_counter())
+            single.append(((t[2] - t[1]) - (t[1] - t[0])) / round((d[1] - d[0]) / 0.001))
+        line = [f"simulate {statistics.median(single) * 1e6:.1f}"]
+        for n in sizes:
+            per = statistics.median(marginal(same, n, *d, plant)[0] for _ in range(3))
+            line.append(f"N = {n}: {per * 1e6:.2f}")
+        print(f"{plant:9s} µs per robot-period: " + ", ".join(line) + f"  (raw MuJoCo period {raw * 1e6:.1f} µs)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs (about a minute, noisier)")
+    ap.add_argument("--scaling", action="store_true", help="cost per robot-period against the batch size instead")
     args = ap.parse_args()
+    if args.scaling:
+        scaling()
+        return
     mj_d = (0.1, 0.3) if args.quick else (0.2, 0.8)
     an_n, an_d = (500, (0.1, 0.3)) if args.quick else (1000, (0.2, 0.6))
     mc_n = 16 if args.quick else 32
