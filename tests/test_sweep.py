@@ -114,7 +114,7 @@ def test_linear_theory_puts_the_observer_loop_boundary_between_150_and_300_perce
     assert spectral_radius(Perturbation(dM=5 * 1.235).apply(PAPER), PAPER, PAPER_K, TS) < 1
 
 
-@pytest.mark.parametrize("name", ["case3_uncertainty", "monte_carlo"])
+@pytest.mark.parametrize("name", ["case3_uncertainty", "case3_mass_com", "monte_carlo"])
 def test_shipped_sweeps_load_and_expand(name: str) -> None:
     from twir_mj.sweep import load_sweep
 
@@ -192,3 +192,23 @@ def _state(pid: int) -> str:
         return Path(f"/proc/{pid}/status").read_text()
     except OSError:
         return "zombie"
+
+
+def test_a_map_cell_holds_every_run_of_the_axes_it_does_not_show() -> None:
+    """Two axes on the map, a third beside them: a cell of 3 runs is completed when all 3 are,
+    MIXED when 1 of 3 is (label 1/3 and that run's final |x|), and fell when none is."""
+    from twir_mj.sweep_report import MIXED, STATUS_CODES, map_cells
+
+    def row(x: float, y: float, z: float, status: str, fx: float = 0.01) -> dict:
+        return {"controller": "lqr_dob", "values": {"a": x, "b": y, "c": z}, "status": status,
+                "final_error": {"x": fx} if status == "completed" else None}
+
+    rows = [row(0.0, 0.0, z, "completed", 0.01 * (1 + z)) for z in (0.0, 1.0, 2.0)]
+    rows += [row(1.0, 0.0, 0.0, "completed", 0.5), row(1.0, 0.0, 1.0, "fell"), row(1.0, 0.0, 2.0, "fell")]
+    rows += [row(0.0, 1.0, z, "fell") for z in (0.0, 1.0, 2.0)]
+    xv, yv, status, labels, several = map_cells(rows, "lqr_dob", "a", "b")
+    assert xv == [0.0, 1.0] and yv == [0.0, 1.0] and several
+    assert status[0, 0] == STATUS_CODES["completed"] and labels[0, 0] == "3/3\n2.0e-02"  # median of 0.01, 0.02, 0.03
+    assert status[0, 1] == MIXED and labels[0, 1] == "1/3\n5.0e-01"
+    assert status[1, 0] == STATUS_CODES["fell"] and labels[1, 0] == "0/3\nfell"
+    assert np.isnan(status[1, 1])  # no run there

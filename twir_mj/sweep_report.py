@@ -19,11 +19,13 @@ import numpy as np
 
 from twir_mj.plots import new_figure, save_figure
 
-__all__ = ["write_report", "SUMMARY_FILE"]
+__all__ = ["write_report", "map_cells", "SUMMARY_FILE", "MIXED"]
 
 SUMMARY_FILE = "summary.md"
 SCALE_PREFIX = "plant.perturbation_scale."
 STATUS_CODES = {"completed": 0, "fell": 1, "diverged": 2, "failed": 3}
+MIXED = 4
+"""Map code of a cell whose runs (over the axes the map does not show) partly completed."""
 THEORY_POINTS = 41
 """Points per axis of the grid on which the linear theory's spectral radius is evaluated."""
 
@@ -110,40 +112,68 @@ def write_report(rows: list[dict[str, Any]], grid_keys: Sequence[str], out: Path
     return [out / SUMMARY_FILE, *written]
 
 
-def _map(rows: list[dict[str, Any]], controller: str, kx: str, ky: str, theory: Any, path: Path) -> Path:
-    from matplotlib.colors import ListedColormap
-
+def map_cells(
+    rows: list[dict[str, Any]], controller: str, kx: str, ky: str
+) -> tuple[list[Any], list[Any], np.ndarray, dict[tuple[int, int], str], bool]:
+    """The cells of `controller`'s map over grid axes kx, ky: (x values, y values, status code per
+    cell (len(y), len(x)), label per cell, whether a cell holds several runs). A cell holds every
+    run at its (kx, ky) values: with further axes, several; it is completed when all of them
+    completed, MIXED when some did (labelled completed/runs and the median final |x| of those),
+    else the status of most of them."""
     sel = [r for r in rows if str(r["controller"]) == controller]
     xv = sorted({r["values"][kx] for r in sel})
     yv = sorted({r["values"][ky] for r in sel})
-    status = np.full((len(yv), len(xv)), np.nan)
-    final = np.full((len(yv), len(xv)), np.nan)
+    cells: dict[tuple[int, int], list[dict[str, Any]]] = {}
     for r in sel:
-        i, j = yv.index(r["values"][ky]), xv.index(r["values"][kx])
-        status[i, j] = STATUS_CODES[r["status"]]
-        fx = (r.get("final_error") or {}).get("x")
-        final[i, j] = fx if fx is not None and r["status"] == "completed" else np.nan
+        cells.setdefault((yv.index(r["values"][ky]), xv.index(r["values"][kx])), []).append(r)
+    several = any(len(runs) > 1 for runs in cells.values())
+    status = np.full((len(yv), len(xv)), np.nan)
+    labels: dict[tuple[int, int], str] = {}
+    for (i, j), runs in cells.items():
+        done = [r for r in runs if r["status"] == "completed"]
+        finals = [fx for r in done if (fx := (r.get("final_error") or {}).get("x")) is not None]
+        med = f"{statistics.median(finals):.1e}" if finals else ""
+        if len(done) == len(runs):
+            status[i, j] = STATUS_CODES["completed"]
+            labels[i, j] = med if len(runs) == 1 else f"{len(runs)}/{len(runs)}\n{med}"
+        elif done:
+            status[i, j] = MIXED
+            labels[i, j] = f"{len(done)}/{len(runs)}\n{med}"
+        else:
+            worst = statistics.mode(r["status"] for r in runs)
+            status[i, j] = STATUS_CODES[worst]
+            labels[i, j] = worst if len(runs) == 1 else f"0/{len(runs)}\n{worst}"
+    return xv, yv, status, labels, several
+
+
+def _map(rows: list[dict[str, Any]], controller: str, kx: str, ky: str, theory: Any, path: Path) -> Path:
+    """The robustness map of `controller` over grid axes kx, ky (`map_cells`), with the theory's
+    boundary ρ = 1 when given."""
+    from matplotlib.colors import ListedColormap
+
+    xv, yv, status, labels, several = map_cells(rows, controller, kx, ky)
     fig, axes = new_figure(1, 1, (6.4, 5.0))
     ax = axes[0, 0]
-    cmap = ListedColormap(["#4caf50", "#ff9800", "#e53935", "#9e9e9e"])
-    ax.pcolormesh(np.arange(len(xv) + 1) - 0.5, np.arange(len(yv) + 1) - 0.5, status, cmap=cmap, vmin=-0.5, vmax=3.5)
-    for i in range(len(yv)):
-        for j in range(len(xv)):
-            if math.isfinite(final[i, j]):
-                ax.text(j, i, f"{final[i, j]:.1e}", ha="center", va="center", fontsize=7)
-            elif math.isfinite(status[i, j]):
-                ax.text(j, i, next(k for k, v in STATUS_CODES.items() if v == status[i, j]), ha="center", va="center", fontsize=7)
+    cmap = ListedColormap(["#4caf50", "#ff9800", "#e53935", "#9e9e9e", "#fdd835"])
+    ax.pcolormesh(np.arange(len(xv) + 1) - 0.5, np.arange(len(yv) + 1) - 0.5, status, cmap=cmap, vmin=-0.5, vmax=MIXED + 0.5)
+    for (i, j), text in labels.items():
+        ax.text(j, i, text, ha="center", va="center", fontsize=7)
     if theory is not None and controller.endswith("dob"):
         txs, tys, rho = theory
         # theory grid in the index coordinates of the map (axes are evenly spaced in value)
         jx = np.interp(txs, xv, np.arange(len(xv)))
         iy = np.interp(tys, yv, np.arange(len(yv)))
         ax.contour(jx, iy, rho, levels=[1.0], colors="k", linewidths=1.5)
-        ax.plot([], [], "k-", label="linear theory: ρ = 1")
+        ax.plot([], [], "k-", label="linear theory: ρ = 1" + (" (other axes as in the base)" if several else ""))
         ax.legend(loc="upper right", fontsize=8)
     ax.set_xticks(range(len(xv)), [f"{v:g}" if isinstance(v, float) else str(v) for v in xv])
     ax.set_yticks(range(len(yv)), [f"{v:g}" if isinstance(v, float) else str(v) for v in yv])
     ax.set_xlabel(kx)
     ax.set_ylabel(ky)
-    ax.set_title(f"{controller}: green completed, orange fell, red diverged; final |x| error [m]", fontsize=9)
+    ax.set_title(
+        f"{controller}: green completed, orange fell, red diverged"
+        + ("; yellow some: completed/runs" if several else "")
+        + "; final |x| error [m]" + (" (median)" if several else ""),
+        fontsize=9,
+    )
     return save_figure(fig, path)
