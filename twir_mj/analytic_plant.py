@@ -15,11 +15,14 @@ the floor path (x_w, y_w). Conditions, as far as the contact-free model can expr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
+from twir_mj import disturbances
+from twir_mj.disturbances import pair_sampler
 from twir_mj.model import accelerations, coefficients
 from twir_mj.params import Params
 from twir_mj.plant_api import ConditionError, DisturbanceFn, PushFn, payload_params
@@ -28,6 +31,16 @@ from twir_mj.state import NX, S
 __all__ = ["AnalyticPlant"]
 
 Vector = NDArray[np.float64]
+
+_ZERO2 = np.zeros(2)  # the push when there is none (read only)
+_NUMPY_FREE = (disturbances.Sinusoid, disturbances.Constant, disturbances.Step, disturbances.Ramp)
+
+
+def _samples_without_numpy(d: object) -> bool:
+    """Whether `pair_sampler(d)` runs on Python floats alone (no numpy overflow flags to silence)."""
+    if type(d) is disturbances.Sum and isinstance(d.parts, tuple):
+        return all(_samples_without_numpy(part) for part in d.parts)
+    return type(d) in _NUMPY_FREE
 
 
 class AnalyticPlant:
@@ -39,11 +52,14 @@ class AnalyticPlant:
         self.params = params
         self._params0 = params
         self.substeps = substeps
-        self._x = np.zeros(NX)
-        self._xy = np.zeros(2)
+        self._y = [0.0] * (NX + 2)  # [paper state (6), x_w, y_w] as floats
         self._slope = (0.0, 0.0)  # (angle, uphill direction) [rad]
         self._p_eff = params  # params with g → g cos(slope)
         self._coef = coefficients(params)  # eq. (5)'s coefficients of _p_eff
+        self._d_src: object = None  # the disturbance whose sampler _d_pair is
+        self._d_pair: Callable[[float], tuple[float, float]] = lambda t: (0.0, 0.0)
+        self._d_numpy = False
+        self._refresh_constants()
         self.failure_reason = ""
 
     can_slip = False
@@ -67,6 +83,20 @@ class AnalyticPlant:
         self._slope = (float(angle), float(direction))
         self._p_eff = replace(self.params, g=self.params.g * math.cos(angle))
         self._coef = coefficients(self._p_eff)
+        self._refresh_constants()
+
+    def _refresh_constants(self) -> None:
+        """The floats `advance` reads: eq. (5)'s coefficients of _p_eff, with the products of
+        parameters alone that it forms (a·c of det, 2·k_i of the Coriolis term), and the push /
+        slope mass-matrix groups of `_generalized_accel_at` (each the same expression, so the same value)."""
+        k = self._coef
+        self._k = (k.r, k.two_C, k.Ml, k.Mgl, k.k_i, k.k_yaw, k.a, k.c_, k.i_psi0, k.d, k.two_r, k.C_d2,
+                   k.two_r2, k.a * k.c_, 2 * k.k_i)
+        p = self.params
+        a = p.M + 2 * p.m + 2 * p.J / p.r**2
+        c = p.M * p.l**2 + p.I2
+        self._k_push = (-p.g * math.sin(self._slope[0]), self._slope[1], p.M + 2 * p.m, p.M, p.l, p.M * p.l,
+                        a, c, a * c)
 
     def set_friction(self, mu: float) -> None:
         raise ConditionError("the analytic plant rolls without slip: a friction change needs --plant mujoco")
@@ -78,15 +108,16 @@ class AnalyticPlant:
 
     def _generalized_accel(self, x: Vector, f_heading: float) -> tuple[float, float]:
         """(ẍ, θ̈) [m/s², rad/s²] of the extra generalized forces of a push / slope (mass matrix of eq. 5)."""
-        p = self.params
-        th = x[S.THETA]
-        a_t = -p.g * math.sin(self._slope[0]) * math.cos(x[S.PSI] - self._slope[1])  # along-floor gravity
-        q_x = f_heading + (p.M + 2 * p.m) * a_t
-        q_th = (f_heading + p.M * a_t) * p.l * math.cos(th)
-        a = p.M + 2 * p.m + 2 * p.J / p.r**2
-        b = p.M * p.l * math.cos(th)
-        c = p.M * p.l**2 + p.I2
-        det = a * c - b * b
+        return self._generalized_accel_at(x[S.THETA], x[S.PSI], f_heading)
+
+    def _generalized_accel_at(self, th: float, psi: float, f_heading: float) -> tuple[float, float]:
+        """`_generalized_accel` at pitch th, heading psi [rad], on the precomputed groups."""
+        g_sin, direction, M2m, M, l, Ml, a, c, a_c = self._k_push
+        a_t = g_sin * math.cos(psi - direction)  # along-floor gravity
+        q_x = f_heading + M2m * a_t
+        q_th = (f_heading + M * a_t) * l * math.cos(th)
+        b = Ml * math.cos(th)
+        det = a_c - b * b
         return (c * q_x - b * q_th) / det, (a * q_th - b * q_x) / det
 
     def reset(self, x0: Vector) -> None:
@@ -94,20 +125,23 @@ class AnalyticPlant:
         self.params = self._params0
         self.set_slope(0.0, 0.0)
         self.failure_reason = ""
-        self._x = np.array(x0, dtype=float)
+        x = np.array(x0, dtype=float)
         psi = float(x0[S.PSI])
-        self._xy = float(x0[S.X]) * np.array([math.cos(psi), math.sin(psi)])
+        xy = float(x0[S.X]) * np.array([math.cos(psi), math.sin(psi)])
+        self._y = x.tolist() + xy.tolist()
 
     def sense(self) -> Vector:
-        return self._x.copy()
+        return np.array(self._y[:NX])
 
     def position_xy(self) -> Vector:
-        return self._xy.copy()
+        return np.array(self._y[NX:])
 
     def _rhs(
         self, t: float, y: list[float], u_l: float, u_r: float, disturbance: DisturbanceFn, push: PushFn | None
     ) -> list[float]:
-        """d/dt of y = [paper state (6), x_w, y_w] at time t, on plain floats (eq. 5 plus the floor path)."""
+        """d/dt of y = [paper state (6), x_w, y_w] at time t, on plain floats (eq. 5 plus the floor path).
+
+        The reference form of what `advance` computes inline (the same operations in the same order)."""
         d = disturbance(t)
         psi, speed = y[S.PSI], y[S.DX]
         dy = list(accelerations(self._coef, y[S.THETA], speed, y[S.DTHETA], y[S.DPSI], u_l + float(d[0]), u_r + float(d[1])))
@@ -120,33 +154,186 @@ class AnalyticPlant:
         dy.append(speed * math.sin(psi))
         return dy
 
+    def _sampler(self, disturbance: DisturbanceFn) -> tuple[Callable[[float], tuple[float, float]], bool]:
+        """(t → (d_L, d_R) as floats, whether it goes through numpy), built once per disturbance object."""
+        if disturbance is not self._d_src:
+            self._d_pair = pair_sampler(disturbance)
+            self._d_numpy = not _samples_without_numpy(disturbance)
+            self._d_src = disturbance
+        return self._d_pair, self._d_numpy
+
     def advance(
         self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None
     ) -> None:
-        """Classical RK4 over [t0, t0 + duration] in `substeps` steps, on plain floats."""
+        """Classical RK4 over [t0, t0 + duration] in `substeps` steps, on plain floats.
+
+        `_rhs` inlined: the stage states are formed only for the components the right-hand side
+        reads (θ, ψ, ẋ, θ̇, ψ̇), d(t) (and the push) is sampled once per distinct stage time (k2 and
+        k3 share t + h/2), and eq. (5)'s `model.accelerations` is written out on local floats: the
+        same floating-point operations in the same order as `_rhs`, so the same bits."""
         if self.failure_reason:
             return
-        h = duration / self.substeps
-        y = [*self._x.tolist(), *self._xy.tolist()]
+        d_at, uses_numpy = self._sampler(disturbance)
+        extra = push is not None or self._slope[0] != 0.0
+        if uses_numpy or extra:
+            with np.errstate(all="ignore"):
+                self._advance(u, d_at, t0, duration, push, extra)
+        else:
+            self._advance(u, d_at, t0, duration, push, extra)
+
+    def _advance(
+        self,
+        u: Vector,
+        d_at: Callable[[float], tuple[float, float]],
+        t0: float,
+        duration: float,
+        push: PushFn | None,
+        extra: bool,
+    ) -> None:
+        n = self.substeps
+        h = duration / n
+        h2 = h / 2
+        h6 = h / 6
+        X, th, ps, dx, dth, dps, xw, yw = self._y
         u_l, u_r = float(u[0]), float(u[1])
+        r, two_C, Ml, Mgl, k_i, k_yaw, a, c_, i_psi0, d, two_r, C_d2, two_r2, a_c, two_k_i = self._k
+        gen = self._generalized_accel_at
+        sin, cos = math.sin, math.cos
         t = t0
         try:
-            with np.errstate(all="ignore"):
-                for j in range(self.substeps):
-                    t = t0 + j * h
-                    # Inputs act on the half-open [t, t + h), as MuJoCo samples them at the start of
-                    # each physics step: the last stage takes their value just before the step's end
-                    # (by 1e-9 h, far above the rounding of t0 + (j + 1) h, far below any input's
-                    # time scale), so a step switching at a control instant acts from that instant.
-                    t_end = t0 + (j + 1) * h - 1e-9 * h
-                    k1 = self._rhs(t, y, u_l, u_r, disturbance, push)
-                    k2 = self._rhs(t + h / 2, [a + h / 2 * b for a, b in zip(y, k1)], u_l, u_r, disturbance, push)
-                    k3 = self._rhs(t + h / 2, [a + h / 2 * b for a, b in zip(y, k2)], u_l, u_r, disturbance, push)
-                    k4 = self._rhs(t_end, [a + h * b for a, b in zip(y, k3)], u_l, u_r, disturbance, push)
-                    y = [a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+            for j in range(n):
+                t = t0 + j * h
+                # Inputs act on the half-open [t, t + h), as MuJoCo samples them at the start of
+                # each physics step: the last stage takes their value just before the step's end
+                # (by 1e-9 h, far above the rounding of t0 + (j + 1) h, far below any input's
+                # time scale), so a step switching at a control instant acts from that instant.
+                t_mid = t + h / 2
+                t_end = t0 + (j + 1) * h - 1e-9 * h
+                d1l, d1r = d_at(t)
+                dml, dmr = d_at(t_mid)
+                d4l, d4r = d_at(t_end)
+                if extra:
+                    f1 = push(t) if push is not None else _ZERO2
+                    fm = push(t_mid) if push is not None else _ZERO2
+                    f4 = push(t_end) if push is not None else _ZERO2
+
+                # k1 at y
+                tl = u_l + d1l
+                tr = u_r + d1r
+                ts = tl + tr
+                td = tr - tl
+                s, c = sin(th), cos(th)
+                slip = dx / r - dth
+                f_x = ts / r - two_C * slip / r + Ml * s * (dth * dth + dps * dps)
+                f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (dps * dps)
+                b = Ml * c
+                det = a_c - b * b
+                a1 = (c_ * f_x - b * f_th) / det
+                al1 = (a * f_th - b * f_x) / det
+                i_psi = i_psi0 + k_yaw * s * s
+                cor = (Ml * dx + two_k_i * dth * c) * dps * s
+                w1 = (td * d / two_r - cor - C_d2 * dps / two_r2) / i_psi
+                if extra:
+                    ex, eth = gen(th, ps, float(f1[0] * cos(ps) + f1[1] * sin(ps)))
+                    a1 += ex
+                    al1 += eth
+                vx1 = dx * cos(ps)
+                vy1 = dx * sin(ps)
+
+                # k2 at y + h/2 k1
+                th2 = th + h2 * dth
+                ps2 = ps + h2 * dps
+                v2 = dx + h2 * a1
+                q2 = dth + h2 * al1
+                p2 = dps + h2 * w1
+                tl = u_l + dml
+                tr = u_r + dmr
+                ts = tl + tr
+                td = tr - tl
+                s, c = sin(th2), cos(th2)
+                slip = v2 / r - q2
+                f_x = ts / r - two_C * slip / r + Ml * s * (q2 * q2 + p2 * p2)
+                f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (p2 * p2)
+                b = Ml * c
+                det = a_c - b * b
+                a2 = (c_ * f_x - b * f_th) / det
+                al2 = (a * f_th - b * f_x) / det
+                i_psi = i_psi0 + k_yaw * s * s
+                cor = (Ml * v2 + two_k_i * q2 * c) * p2 * s
+                w2 = (td * d / two_r - cor - C_d2 * p2 / two_r2) / i_psi
+                if extra:
+                    ex, eth = gen(th2, ps2, float(fm[0] * cos(ps2) + fm[1] * sin(ps2)))
+                    a2 += ex
+                    al2 += eth
+                vx2 = v2 * cos(ps2)
+                vy2 = v2 * sin(ps2)
+
+                # k3 at y + h/2 k2
+                th3 = th + h2 * q2
+                ps3 = ps + h2 * p2
+                v3 = dx + h2 * a2
+                q3 = dth + h2 * al2
+                p3 = dps + h2 * w2
+                s, c = sin(th3), cos(th3)
+                slip = v3 / r - q3
+                f_x = ts / r - two_C * slip / r + Ml * s * (q3 * q3 + p3 * p3)
+                f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (p3 * p3)
+                b = Ml * c
+                det = a_c - b * b
+                a3 = (c_ * f_x - b * f_th) / det
+                al3 = (a * f_th - b * f_x) / det
+                i_psi = i_psi0 + k_yaw * s * s
+                cor = (Ml * v3 + two_k_i * q3 * c) * p3 * s
+                w3 = (td * d / two_r - cor - C_d2 * p3 / two_r2) / i_psi
+                if extra:
+                    ex, eth = gen(th3, ps3, float(fm[0] * cos(ps3) + fm[1] * sin(ps3)))
+                    a3 += ex
+                    al3 += eth
+                vx3 = v3 * cos(ps3)
+                vy3 = v3 * sin(ps3)
+
+                # k4 at y + h k3
+                th4 = th + h * q3
+                ps4 = ps + h * p3
+                v4 = dx + h * a3
+                q4 = dth + h * al3
+                p4 = dps + h * w3
+                tl = u_l + d4l
+                tr = u_r + d4r
+                ts = tl + tr
+                td = tr - tl
+                s, c = sin(th4), cos(th4)
+                slip = v4 / r - q4
+                f_x = ts / r - two_C * slip / r + Ml * s * (q4 * q4 + p4 * p4)
+                f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (p4 * p4)
+                b = Ml * c
+                det = a_c - b * b
+                a4 = (c_ * f_x - b * f_th) / det
+                al4 = (a * f_th - b * f_x) / det
+                i_psi = i_psi0 + k_yaw * s * s
+                cor = (Ml * v4 + two_k_i * q4 * c) * p4 * s
+                w4 = (td * d / two_r - cor - C_d2 * p4 / two_r2) / i_psi
+                if extra:
+                    ex, eth = gen(th4, ps4, float(f4[0] * cos(ps4) + f4[1] * sin(ps4)))
+                    a4 += ex
+                    al4 += eth
+                vx4 = v4 * cos(ps4)
+                vy4 = v4 * sin(ps4)
+
+                X = X + h6 * (dx + 2 * v2 + 2 * v3 + v4)
+                th = th + h6 * (dth + 2 * q2 + 2 * q3 + q4)
+                ps = ps + h6 * (dps + 2 * p2 + 2 * p3 + p4)
+                dx = dx + h6 * (a1 + 2 * a2 + 2 * a3 + a4)
+                dth = dth + h6 * (al1 + 2 * al2 + 2 * al3 + al4)
+                dps = dps + h6 * (w1 + 2 * w2 + 2 * w3 + w4)
+                xw = xw + h6 * (vx1 + 2 * vx2 + 2 * vx3 + vx4)
+                yw = yw + h6 * (vy1 + 2 * vy2 + 2 * vy3 + vy4)
+            y = [X, th, ps, dx, dth, dps, xw, yw]
         except (ValueError, OverflowError, ZeroDivisionError) as exc:  # math.cos(inf): a state it cannot take
             self.failure_reason = f"analytic model: state out of range at t = {t:.4f} s ({exc})"
-            y = [math.nan] * len(y)
-        if not self.failure_reason and not all(math.isfinite(v) for v in y):
-            self.failure_reason = f"analytic model: state not finite at t = {t0 + duration:.4f} s"
-        self._x, self._xy = np.array(y[:NX]), np.array(y[NX:])
+            y = [math.nan] * (NX + 2)
+        else:
+            fin = math.isfinite
+            if not (fin(X) and fin(th) and fin(ps) and fin(dx) and fin(dth) and fin(dps) and fin(xw) and fin(yw)):
+                self.failure_reason = f"analytic model: state not finite at t = {t0 + duration:.4f} s"
+        self._y = y

@@ -8,6 +8,7 @@ plant at each RK4 stage.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol, Sequence
 
@@ -125,3 +126,79 @@ PAPER_EQ46 = Sinusoid(
     amplitude=(0.3, 0.4), frequency=(1.0, 2.0), phase=(math.pi / 6, math.pi / 4), offset=(0.2, -0.2)
 )
 """Eq. (46): d = [0.3 sin(t + π/6) + 0.2, 0.4 sin(2t + π/4) − 0.2] N·m."""
+
+
+def pair_sampler(disturbance: Disturbance) -> Callable[[float], tuple[float, float]]:
+    """t [s] → (d_L, d_R) [N·m] as two Python floats, bit for bit `disturbance(t)`'s entries, for the
+    integrators' inner loop: the known disturbances (`Sinusoid`, `Constant`, `Step`, `Ramp` and `Sum`
+    of a tuple of them) without building arrays; anything else through `disturbance(t)` itself.
+
+    The arithmetic is that of `__call__`, in the same order: numpy's float64 operations on the
+    entries round as Python's float operations, and `Sum` adds its parts onto 0.0 in turn.
+    """
+    kind = type(disturbance)
+    if kind is Sinusoid:
+        (a0, a1), (w0, w1), (p0, p1), (o0, o1) = (
+            disturbance.amplitude, disturbance.frequency, disturbance.phase, disturbance.offset)
+        a0, a1, w0, w1, p0, p1, o0, o1 = map(float, (a0, a1, w0, w1, p0, p1, o0, o1))
+        sin = math.sin
+
+        def sinusoid(t: float) -> tuple[float, float]:
+            return a0 * sin(w0 * t + p0) + o0, a1 * sin(w1 * t + p1) + o1
+
+        return sinusoid
+    if kind is Constant:
+        v0, v1 = (float(v) for v in np.array(disturbance.value, dtype=float))
+        return lambda t: (v0, v1)
+    if kind is Step:
+        v0, v1 = (float(v) for v in np.array(disturbance.value, dtype=float))
+        t_on, t_off = disturbance.t_on, disturbance.t_off
+        return lambda t: (v0, v1) if t_on <= t < t_off else (0.0, 0.0)
+    if kind is Ramp:
+        v0, v1 = (float(v) for v in np.array(disturbance.value, dtype=float))
+        t_on, t_off, rise = disturbance.t_on, disturbance.t_off, disturbance.rise_time
+
+        def ramp(t: float) -> tuple[float, float]:
+            if t < t_on or t >= t_off:
+                return 0.0, 0.0
+            frac = float(min(1.0, (t - t_on) / rise))
+            return frac * v0, frac * v1
+
+        return ramp
+    if kind is Sum and isinstance(disturbance.parts, tuple):
+        parts = tuple(pair_sampler(part) for part in disturbance.parts)
+        if not parts:
+            return lambda t: (0.0, 0.0)
+        if len(parts) == 1 and type(disturbance.parts[0]) is Sinusoid:  # eq. (46)'s form, in one call
+            part = disturbance.parts[0]
+            a0, a1, w0, w1, p0, p1, o0, o1 = map(float, (*part.amplitude, *part.frequency, *part.phase, *part.offset))
+            sin = math.sin
+
+            def sum_of_sinusoid(t: float) -> tuple[float, float]:
+                return 0.0 + (a0 * sin(w0 * t + p0) + o0), 0.0 + (a1 * sin(w1 * t + p1) + o1)
+
+            return sum_of_sinusoid
+        if len(parts) == 1:
+            (only,) = parts
+
+            def sum_of_one(t: float) -> tuple[float, float]:
+                d0, d1 = only(t)
+                return 0.0 + d0, 0.0 + d1
+
+            return sum_of_one
+
+        def sum_of_parts(t: float) -> tuple[float, float]:
+            s0 = s1 = 0.0
+            for part in parts:
+                d0, d1 = part(t)
+                s0 += d0
+                s1 += d1
+            return s0, s1
+
+        return sum_of_parts
+
+    def generic(t: float) -> tuple[float, float]:
+        d = disturbance(t)
+        return float(d[0]), float(d[1])
+
+    return generic
