@@ -11,7 +11,7 @@ machine where absolute times do not) and "met" or "missed by X":
   (b) the analytic plant's whole 20 s case 3 (in process, wall time)              < 1 s
   (c) the whole `twir run scenarios/paper_case3.yaml` process against a process that imports the
       same stack and raw-steps the same robot for 20 s                            ≤ 1.5×
-  (d) the shipped sweep scenarios/sweeps/case3_mass_com.yaml (50 MuJoCo runs of 5 s) with
+  (d) the shipped sweep scenarios/sweeps/case3_uncertainty.yaml (162 MuJoCo runs of 5 s) with
       2 local workers against 1: the runs (`run_sweep`), report excluded            ≥ 1.7×
       (the results of both are checked equal, wall times aside), beside the machine's own
       ceiling measured between the repeats (two processes of a pure-Python loop against one)
@@ -42,7 +42,7 @@ from twir_mj.sim import simulate  # noqa: E402
 from twir_mj.sweep import run_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-SWEEP = ROOT / "scenarios" / "sweeps" / "case3_mass_com.yaml"
+SWEEP = ROOT / "scenarios" / "sweeps" / "case3_uncertainty.yaml"
 
 
 def verdict(measured: float, target: float, at_most: bool, unit: str = "×") -> str:
