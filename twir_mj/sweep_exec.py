@@ -107,7 +107,7 @@ def _preload(plants: set[str]) -> None:
     import twir_mj.sim
 
     if "mujoco" in plants:
-        import twir_mj.mujoco_plant
+        import twir_mj.mujoco_plant  # noqa: F401 - loaded for the forked workers, not used here
 
 
 def _init_worker() -> None:
