@@ -208,12 +208,21 @@ class StateFeedbackLaw:
 
     def __init__(self, K: Matrix) -> None:
         self.K = np.asarray(K, dtype=float)
+        self._neg_k_of: Matrix | None = None  # the K that _neg_k negates
+        self._neg_k: Matrix = -self.K
 
     def reset(self, x0: Vector) -> None:
         """Stateless."""
 
+    def _minus_k(self) -> Matrix:
+        """−K (negation is exact: (−K) @ e is −K @ e bit for bit), built once per K."""
+        if getattr(self, "_neg_k_of", None) is not self.K:
+            self._neg_k = -self.K
+            self._neg_k_of = self.K
+        return self._neg_k
+
     def command(self, t: float, x: Vector, ref: RefSample) -> Vector:
-        return -self.K @ (x - ref.x)
+        return self._minus_k() @ (x - ref.x)
 
 
 class TrackingLaw(StateFeedbackLaw):
@@ -233,7 +242,7 @@ class TrackingLaw(StateFeedbackLaw):
         return self._pinv_b @ (self.A @ ref.x - ref.dx)
 
     def command(self, t: float, x: Vector, ref: RefSample) -> Vector:
-        return -self.K @ (x - ref.x) - self.feedforward(ref)
+        return self._minus_k() @ (x - ref.x) - self.feedforward(ref)
 
 
 def _clip(v: Vector, limit: float) -> Vector:

@@ -31,6 +31,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from twir_mj.disturbances import pair_sampler
 from twir_mj.conditions import (
     Actuator,
     FrictionChange,
@@ -114,6 +115,7 @@ class Environment:
         self.control_period = scenario.control_period
         self.n_periods = scenario.steps
         self.times = np.arange(self.n_periods + 1) * self.control_period  # t_0 … t_N [s]
+        self._times = self.times.tolist()  # the same instants as Python floats (no numpy scalar per period)
         self.reference = scenario.reference.build()
         self.disturbance = scenario.disturbance()
         self.pushes = scenario.pushes()
@@ -143,10 +145,19 @@ class Environment:
             FrictionChange(env.friction_change.t, env.friction_change.friction) if env.friction_change else None,
         )
         self._k = 0
+        self._d_src: object = None  # the disturbance that _d_pair samples (rebuilt if it is replaced)
+        self._d_pair = pair_sampler(self.disturbance)
 
     def time(self, k: int) -> float:
         """t_k [s]."""
-        return float(self.times[k]) if k <= self.n_periods else k * self.control_period
+        return self._times[k] if 0 <= k <= self.n_periods else k * self.control_period
+
+    def _d_true(self, t: float) -> Vector:
+        """d(t) [N·m] (2,) for the log: `self.disturbance(t)` bit for bit, through
+        `disturbances.pair_sampler` (no array per part of a sum)."""
+        if self.disturbance is not self._d_src:
+            self._d_src, self._d_pair = self.disturbance, pair_sampler(self.disturbance)
+        return np.array(self._d_pair(t))
 
     def reset(self, seed: int | None = None) -> Observation:
         """Start the run: the initial state on the scenario's floor, sensor noise from `seed`
@@ -197,10 +208,11 @@ class Environment:
 
     def termination(self, obs: Observation) -> Termination | None:
         """Diverged (the true state is not finite) or fell (|θ| > π/2), else None."""
-        if not np.all(np.isfinite(obs.x_true)):
+        x = obs.x_true.tolist()
+        if not math.isfinite(sum(x)) and not all(map(math.isfinite, x)):  # the sum is finite when all are
             return Termination("diverged", self.plant.failure_reason or "the plant's state is not finite")
-        if abs(obs.x_true[S.THETA]) > FALL_PITCH:
-            return Termination("fell", f"|θ| = {abs(obs.x_true[S.THETA]):.4g} rad > π/2")
+        if abs(x[S.THETA]) > FALL_PITCH:
+            return Termination("fell", f"|θ| = {abs(x[S.THETA]):.4g} rad > π/2")
         return None
 
     def _observe(self) -> Observation:
@@ -216,7 +228,7 @@ class Environment:
             x=self.sensor.measure(x_true if self.imu is None else self.imu.measure(*self.plant.imu_reading())),
             x_true=x_true,
             ref=self.reference(t),
-            d_true=self.disturbance(t),
+            d_true=self._d_true(t),
             f_push=self.pushes(t) if self.pushes is not None else np.zeros(2),
             pos_xy=self.plant.position_xy(),
         )

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import math
+from typing import Callable
 
 import mujoco
 import numpy as np
@@ -26,6 +27,7 @@ from numpy.typing import NDArray
 
 from twir_mj.mjcf import DEFAULT_FRICTION, NAMES, build_model
 from twir_mj.params import Params
+from twir_mj.disturbances import pair_sampler
 from twir_mj.plant_api import DisturbanceFn, PushFn, payload_params
 
 SET_CONST_FIELDS = (
@@ -91,6 +93,8 @@ class MujocoPlant:
         self.failure_reason = ""
         self._nominal_timestep = float(self.model.opt.timestep)
         self._period, self._steps = math.nan, 0
+        self._d_src: object = None  # the disturbance that _d_pair samples
+        self._d_pair: Callable[[float], tuple[float, float]] = lambda t: (0.0, 0.0)
         self._params0 = params
         self._as_built = {  # what conditions change, restored by reset()
             name: getattr(self.model, name).copy()
@@ -192,11 +196,14 @@ class MujocoPlant:
         # sensors of the current state (from reset's mj_forward or the previous step); the
         # controls are set, mj_step2 finishes the step, mj_step1 prepares the next one. Together
         # they are mj_step, and the sensors are valid after the period with no extra mj_forward.
+        if disturbance is not self._d_src:  # d(t) as two floats, bit for bit (built once per object)
+            self._d_src, self._d_pair = disturbance, pair_sampler(disturbance)
+        d_pair = self._d_pair
         for i in range(n):
             ti = t0 + i * h
-            d = disturbance(ti)
-            ctrl[self._ctrl_l] = u[0] + d[0]
-            ctrl[self._ctrl_r] = u[1] + d[1]
+            d0, d1 = d_pair(ti)
+            ctrl[self._ctrl_l] = u[0] + d0
+            ctrl[self._ctrl_r] = u[1] + d1
             if push is not None:
                 xfrc[:2] = push(ti)
             mujoco.mj_step2(model, data)

@@ -24,6 +24,7 @@ Each of these is a part of `twir_mj.conditions`, composed by `twir_mj.env.Enviro
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Literal
@@ -110,6 +111,14 @@ class RunLog:
         self.u[k], self.d_hat[k], self.compute[k] = u, d_hat, compute
 
 
+def _finite(u: object) -> bool:
+    """np.all(np.isfinite(u)), without numpy's per-call overhead for a 1-D float array."""
+    if type(u) is np.ndarray and u.ndim == 1 and u.dtype.kind == "f":
+        vals = u.tolist()
+        return math.isfinite(sum(vals)) or all(map(math.isfinite, vals))  # the sum is finite when all are
+    return bool(np.all(np.isfinite(u)))
+
+
 def run_loop(
     env: Environment,
     controller: Controller,
@@ -141,7 +150,7 @@ def run_loop(
         if ended is not None:
             status, reason = ended.status, ended.reason
             break
-        if not np.all(np.isfinite(u)):
+        if not _finite(u):
             status, reason = "diverged", f"{controller.name} returned a non-finite torque"
             break
         u_applied = env.actuate(u)
