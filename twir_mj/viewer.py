@@ -29,6 +29,7 @@ import os
 import queue
 import subprocess
 import sys
+import threading
 import time
 from typing import Any, Callable
 
@@ -273,6 +274,10 @@ class ViewSession:
         self.batch.close()
 
 
+VIEWER_EXIT_WAIT = 2.0
+"""How long [s] run_viewer waits for MuJoCo's viewer thread to stop after its handle is closed."""
+
+
 def run_viewer(scenario: Scenario, *, speed: float = 1.0, paused: bool = False, scenario_arg: str = "SCENARIO") -> str:
     """Show the run in MuJoCo's interactive viewer until its window is closed. Returns how the run
     ended ("completed", "FELL", "DIVERGED", or "" when the window closed first).
@@ -288,6 +293,7 @@ def run_viewer(scenario: Scenario, *, speed: float = 1.0, paused: bool = False, 
         raise UsageError("twir view: on macOS MuJoCo's viewer needs mjpython: run mjpython -m twir_mj view …")
     session = ViewSession(scenario, speed=speed, paused=paused)
     frame = 1.0 / 60.0
+    before = set(threading.enumerate())
     try:
         with mujoco.viewer.launch_passive(session.model, session.data, key_callback=session.on_key) as handle:
             with handle.lock():
@@ -304,5 +310,10 @@ def run_viewer(scenario: Scenario, *, speed: float = 1.0, paused: bool = False, 
                 handle.sync()
                 time.sleep(max(0.0, frame - (time.perf_counter() - start)))
     finally:
+        # closing the handle only asks the viewer's thread to stop: wait for it before the model
+        # and data go and the interpreter exits (after Ctrl-C or SIGTERM it otherwise drew into a
+        # window GLFW's exit handler had destroyed: an X error and a hung or crashed process)
+        for thread in set(threading.enumerate()) - before:
+            thread.join(VIEWER_EXIT_WAIT)
         session.close()
     return session.ended
