@@ -19,6 +19,7 @@ Prints, each the median of 3 repetitions (the machine's load average noted first
     .venv/bin/python benchmarks/bench_batch.py            # ~2–3 min
     .venv/bin/python benchmarks/bench_batch.py --quick    # ~1 min, shorter runs (noisier)
     .venv/bin/python benchmarks/bench_batch.py --scaling  # cost per robot-period against N
+    .venv/bin/python benchmarks/bench_batch.py --monte-carlo  # item 3 run for real (~4 min)
 """
 
 from __future__ import annotations
@@ -88,6 +89,21 @@ def marginal(
     return per, (w1 - per * n * p1) / n, (c2 - c1) / (n * (p2 - p1))
 
 
+def monte_carlo_direct(runs: int = RUNS, chunk: int = 64) -> None:
+    """Item 3 measured, not extrapolated: `runs` Monte-Carlo robots of RUN_SECONDS each, in batches
+    of `chunk` on 2 threads (each batch's logs dropped before the next)."""
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+    t0 = time.perf_counter()
+    scenarios = monte_carlo(runs, RUN_SECONDS, seed=7)
+    completed = 0
+    for i in range(0, runs, chunk):
+        completed += sum(r.status == "completed" for r in simulate_batch(scenarios[i : i + chunk], "mujoco", threads=2))
+    wall = time.perf_counter() - t0
+    print(f"{runs} MuJoCo Monte-Carlo runs of case 3, {RUN_SECONDS:g} s each, batches of {chunk} on 2 threads: "
+          f"{wall:.1f} s ({wall / 60:.1f} min; target ≤ 5 min); {completed} completed, {runs - completed} fell or diverged; "
+          f"load average {os.getloadavg()[0]:.2f} at the end")
+
+
 def scaling() -> None:
     """Marginal wall cost per robot-period against N (median of 3), beside one `simulate` run's and
     one raw single-robot period, all in this run: how a batch amortises the per-period Python."""
@@ -115,9 +131,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs (about a minute, noisier)")
     ap.add_argument("--scaling", action="store_true", help="cost per robot-period against the batch size instead")
+    ap.add_argument("--monte-carlo", action="store_true", help="run item 3's 1,000 runs for real (about 4 minutes)")
     args = ap.parse_args()
     if args.scaling:
         scaling()
+        return
+    if args.monte_carlo:
+        monte_carlo_direct()
         return
     mj_d = (0.1, 0.3) if args.quick else (0.2, 0.8)
     an_n, an_d = (500, (0.1, 0.3)) if args.quick else (1000, (0.2, 0.6))
