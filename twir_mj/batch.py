@@ -584,7 +584,8 @@ def simulate_batch(
     if not scenarios:
         return []
     slow = [i for i, sc in enumerate(scenarios) if fast_path_reason(sc)]
-    fast = [i for i in range(len(scenarios)) if i not in set(slow)]
+    slow_set = set(slow)
+    fast = [i for i in range(len(scenarios)) if i not in slow_set]
     singles = {i: _Single(scenarios[i], plant) for i in slow}  # raises ScenarioError, as simulate
     start = time.perf_counter()
     engine = _Fast([scenarios[i] for i in fast], plant, threads, mujoco_engine) if fast else None
