@@ -316,3 +316,31 @@ def test_a_state_that_overflows_to_inf_is_reported_not_finite_at_the_end_of_the_
     assert np.all(np.isnan(p.sense()))
     p.advance(np.zeros(2), no_disturbance, 0.003, 0.001)
     assert p.failure_reason == "analytic model: state not finite at t = 0.0030 s"
+
+
+def test_an_analytic_step_is_classical_rk4_on_eq5() -> None:
+    """One period of the analytic plant (2 RK4 substeps, constant torques and disturbance) equals
+    classical RK4 of `model.accelerations` (eq. 5) written out here, bit for bit: the plant's
+    inlined stages do the same operations in the same order."""
+    from twir_mj.disturbances import Constant
+    from twir_mj.model import accelerations, coefficients
+
+    x0 = np.array([0.1, 0.3, 0.2, 0.4, -0.5, 0.25])
+    u, dist = np.array([0.15, -0.05]), (0.2, -0.1)
+    plant = AnalyticPlant(PAPER, substeps=2)
+    plant.reset(x0)
+    plant.advance(u, Constant(dist), 0.0, 1e-3)
+    k = coefficients(PAPER)
+    tl, tr = float(u[0]) + dist[0], float(u[1]) + dist[1]
+
+    def f(y: list[float]) -> tuple[float, ...]:
+        return accelerations(k, y[S.THETA], y[S.DX], y[S.DTHETA], y[S.DPSI], tl, tr)
+
+    y, h = x0.tolist(), 1e-3 / 2
+    for _ in range(2):
+        k1 = f(y)
+        k2 = f([yi + h / 2 * ki for yi, ki in zip(y, k1)])
+        k3 = f([yi + h / 2 * ki for yi, ki in zip(y, k2)])
+        k4 = f([yi + h * ki for yi, ki in zip(y, k3)])
+        y = [yi + h / 6 * (a + 2 * b + 2 * c + d) for yi, a, b, c, d in zip(y, k1, k2, k3, k4)]
+    np.testing.assert_array_equal(plant.sense(), np.array(y))

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from twir_mj import disturbances
 from twir_mj.disturbances import pair_sampler
-from twir_mj.model import accelerations, coefficients
+from twir_mj.model import coefficients
 from twir_mj.params import Params
 from twir_mj.plant_api import ConditionError, DisturbanceFn, PushFn, payload_params
 from twir_mj.state import NX, S
@@ -106,12 +106,9 @@ class AnalyticPlant:
         self.params = payload_params(self.params, mass, height)
         self.set_slope(*self._slope)
 
-    def _generalized_accel(self, x: Vector, f_heading: float) -> tuple[float, float]:
-        """(ẍ, θ̈) [m/s², rad/s²] of the extra generalized forces of a push / slope (mass matrix of eq. 5)."""
-        return self._generalized_accel_at(x[S.THETA], x[S.PSI], f_heading)
-
     def _generalized_accel_at(self, th: float, psi: float, f_heading: float) -> tuple[float, float]:
-        """`_generalized_accel` at pitch th, heading psi [rad], on the precomputed groups."""
+        """(ẍ, θ̈) [m/s², rad/s²] of the extra generalized forces of a push / slope (mass matrix of
+        eq. 5) at pitch th, heading psi [rad], heading force f_heading [N], on the precomputed groups."""
         g_sin, direction, M2m, M, l, Ml, a, c, a_c = self._k_push
         a_t = g_sin * math.cos(psi - direction)  # along-floor gravity
         q_x = f_heading + M2m * a_t
@@ -136,24 +133,6 @@ class AnalyticPlant:
     def position_xy(self) -> Vector:
         return np.array(self._y[NX:])
 
-    def _rhs(
-        self, t: float, y: list[float], u_l: float, u_r: float, disturbance: DisturbanceFn, push: PushFn | None
-    ) -> list[float]:
-        """d/dt of y = [paper state (6), x_w, y_w] at time t, on plain floats (eq. 5 plus the floor path).
-
-        The reference form of what `advance` computes inline (the same operations in the same order)."""
-        d = disturbance(t)
-        psi, speed = y[S.PSI], y[S.DX]
-        dy = list(accelerations(self._coef, y[S.THETA], speed, y[S.DTHETA], y[S.DPSI], u_l + float(d[0]), u_r + float(d[1])))
-        if push is not None or self._slope[0] != 0.0:
-            f = push(t) if push is not None else np.zeros(2)
-            ddx, ddth = self._generalized_accel(y, float(f[0] * math.cos(psi) + f[1] * math.sin(psi)))
-            dy[S.DX] += ddx
-            dy[S.DTHETA] += ddth
-        dy.append(speed * math.cos(psi))
-        dy.append(speed * math.sin(psi))
-        return dy
-
     def _sampler(self, disturbance: DisturbanceFn) -> tuple[Callable[[float], tuple[float, float]], bool]:
         """(t → (d_L, d_R) as floats, whether it goes through numpy), built once per disturbance object."""
         if disturbance is not self._d_src:
@@ -167,10 +146,10 @@ class AnalyticPlant:
     ) -> None:
         """Classical RK4 over [t0, t0 + duration] in `substeps` steps, on plain floats.
 
-        `_rhs` inlined: the stage states are formed only for the components the right-hand side
-        reads (θ, ψ, ẋ, θ̇, ψ̇), d(t) (and the push) is sampled once per distinct stage time (k2 and
-        k3 share t + h/2), and eq. (5)'s `model.accelerations` is written out on local floats: the
-        same floating-point operations in the same order as `_rhs`, so the same bits."""
+        The stage states are formed only for the components the right-hand side reads (θ, ψ, ẋ,
+        θ̇, ψ̇), d(t) (and the push) is sampled once per distinct stage time (k2 and k3 share
+        t + h/2), and eq. (5)'s `model.accelerations` is written out on local floats (`stage`) in
+        the same floating-point operations and order, so the same bits as calling it."""
         if self.failure_reason:
             return
         d_at, uses_numpy = self._sampler(disturbance)
@@ -199,6 +178,29 @@ class AnalyticPlant:
         r, two_C, Ml, Mgl, k_i, k_yaw, a, c_, i_psi0, d, two_r, C_d2, two_r2, a_c, two_k_i = self._k
         gen = self._generalized_accel_at
         sin, cos = math.sin, math.cos
+
+        def stage(th: float, ps: float, v: float, q: float, p: float, ts: float, td: float, f: Vector) -> tuple[float, ...]:
+            """(ẍ, θ̈, ψ̈, ẋ_w, ẏ_w) at pitch th, heading ps, speeds v, q = θ̇, p = ψ̇, with the wheel
+            torques' sum ts and difference td (R − L) [N·m] and the push f: eq. (5) as
+            model.accelerations writes it, plus the push / slope and the floor path."""
+            s, c = sin(th), cos(th)
+            slip = v / r - q
+            f_x = ts / r - two_C * slip / r + Ml * s * (q * q + p * p)
+            f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (p * p)
+            b = Ml * c
+            det = a_c - b * b
+            acc = (c_ * f_x - b * f_th) / det
+            alpha = (a * f_th - b * f_x) / det
+            i_psi = i_psi0 + k_yaw * s * s
+            cor = (Ml * v + two_k_i * q * c) * p * s
+            w = (td * d / two_r - cor - C_d2 * p / two_r2) / i_psi
+            if extra:
+                ex, eth = gen(th, ps, float(f[0] * cos(ps) + f[1] * sin(ps)))
+                acc += ex
+                alpha += eth
+            return acc, alpha, w, v * cos(ps), v * sin(ps)
+
+        f1 = fm = f4 = _ZERO2
         t = t0
         try:
             for j in range(n):
@@ -217,108 +219,17 @@ class AnalyticPlant:
                     fm = push(t_mid) if push is not None else _ZERO2
                     f4 = push(t_end) if push is not None else _ZERO2
 
-                # k1 at y
-                tl = u_l + d1l
-                tr = u_r + d1r
-                ts = tl + tr
-                td = tr - tl
-                s, c = sin(th), cos(th)
-                slip = dx / r - dth
-                f_x = ts / r - two_C * slip / r + Ml * s * (dth * dth + dps * dps)
-                f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (dps * dps)
-                b = Ml * c
-                det = a_c - b * b
-                a1 = (c_ * f_x - b * f_th) / det
-                al1 = (a * f_th - b * f_x) / det
-                i_psi = i_psi0 + k_yaw * s * s
-                cor = (Ml * dx + two_k_i * dth * c) * dps * s
-                w1 = (td * d / two_r - cor - C_d2 * dps / two_r2) / i_psi
-                if extra:
-                    ex, eth = gen(th, ps, float(f1[0] * cos(ps) + f1[1] * sin(ps)))
-                    a1 += ex
-                    al1 += eth
-                vx1 = dx * cos(ps)
-                vy1 = dx * sin(ps)
-
-                # k2 at y + h/2 k1
-                th2 = th + h2 * dth
-                ps2 = ps + h2 * dps
-                v2 = dx + h2 * a1
-                q2 = dth + h2 * al1
-                p2 = dps + h2 * w1
-                tl = u_l + dml
-                tr = u_r + dmr
-                ts = tl + tr
-                td = tr - tl
-                s, c = sin(th2), cos(th2)
-                slip = v2 / r - q2
-                f_x = ts / r - two_C * slip / r + Ml * s * (q2 * q2 + p2 * p2)
-                f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (p2 * p2)
-                b = Ml * c
-                det = a_c - b * b
-                a2 = (c_ * f_x - b * f_th) / det
-                al2 = (a * f_th - b * f_x) / det
-                i_psi = i_psi0 + k_yaw * s * s
-                cor = (Ml * v2 + two_k_i * q2 * c) * p2 * s
-                w2 = (td * d / two_r - cor - C_d2 * p2 / two_r2) / i_psi
-                if extra:
-                    ex, eth = gen(th2, ps2, float(fm[0] * cos(ps2) + fm[1] * sin(ps2)))
-                    a2 += ex
-                    al2 += eth
-                vx2 = v2 * cos(ps2)
-                vy2 = v2 * sin(ps2)
-
-                # k3 at y + h/2 k2
-                th3 = th + h2 * q2
-                ps3 = ps + h2 * p2
-                v3 = dx + h2 * a2
-                q3 = dth + h2 * al2
-                p3 = dps + h2 * w2
-                s, c = sin(th3), cos(th3)
-                slip = v3 / r - q3
-                f_x = ts / r - two_C * slip / r + Ml * s * (q3 * q3 + p3 * p3)
-                f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (p3 * p3)
-                b = Ml * c
-                det = a_c - b * b
-                a3 = (c_ * f_x - b * f_th) / det
-                al3 = (a * f_th - b * f_x) / det
-                i_psi = i_psi0 + k_yaw * s * s
-                cor = (Ml * v3 + two_k_i * q3 * c) * p3 * s
-                w3 = (td * d / two_r - cor - C_d2 * p3 / two_r2) / i_psi
-                if extra:
-                    ex, eth = gen(th3, ps3, float(fm[0] * cos(ps3) + fm[1] * sin(ps3)))
-                    a3 += ex
-                    al3 += eth
-                vx3 = v3 * cos(ps3)
-                vy3 = v3 * sin(ps3)
-
-                # k4 at y + h k3
-                th4 = th + h * q3
-                ps4 = ps + h * p3
-                v4 = dx + h * a3
-                q4 = dth + h * al3
-                p4 = dps + h * w3
-                tl = u_l + d4l
-                tr = u_r + d4r
-                ts = tl + tr
-                td = tr - tl
-                s, c = sin(th4), cos(th4)
-                slip = v4 / r - q4
-                f_x = ts / r - two_C * slip / r + Ml * s * (q4 * q4 + p4 * p4)
-                f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (p4 * p4)
-                b = Ml * c
-                det = a_c - b * b
-                a4 = (c_ * f_x - b * f_th) / det
-                al4 = (a * f_th - b * f_x) / det
-                i_psi = i_psi0 + k_yaw * s * s
-                cor = (Ml * v4 + two_k_i * q4 * c) * p4 * s
-                w4 = (td * d / two_r - cor - C_d2 * p4 / two_r2) / i_psi
-                if extra:
-                    ex, eth = gen(th4, ps4, float(f4[0] * cos(ps4) + f4[1] * sin(ps4)))
-                    a4 += ex
-                    al4 += eth
-                vx4 = v4 * cos(ps4)
-                vy4 = v4 * sin(ps4)
+                # the four stages; k3 holds the inputs of k2 (the same instant t + h/2)
+                tl, tr = u_l + d1l, u_r + d1r
+                a1, al1, w1, vx1, vy1 = stage(th, ps, dx, dth, dps, tl + tr, tr - tl, f1)
+                th2, ps2, v2, q2, p2 = th + h2 * dth, ps + h2 * dps, dx + h2 * a1, dth + h2 * al1, dps + h2 * w1
+                tl, tr = u_l + dml, u_r + dmr
+                a2, al2, w2, vx2, vy2 = stage(th2, ps2, v2, q2, p2, tl + tr, tr - tl, fm)
+                th3, ps3, v3, q3, p3 = th + h2 * q2, ps + h2 * p2, dx + h2 * a2, dth + h2 * al2, dps + h2 * w2
+                a3, al3, w3, vx3, vy3 = stage(th3, ps3, v3, q3, p3, tl + tr, tr - tl, fm)
+                th4, ps4, v4, q4, p4 = th + h * q3, ps + h * p3, dx + h * a3, dth + h * al3, dps + h * w3
+                tl, tr = u_l + d4l, u_r + d4r
+                a4, al4, w4, vx4, vy4 = stage(th4, ps4, v4, q4, p4, tl + tr, tr - tl, f4)
 
                 X = X + h6 * (dx + 2 * v2 + 2 * v3 + v4)
                 th = th + h6 * (dth + 2 * q2 + 2 * q3 + q4)
