@@ -24,7 +24,7 @@ The fast path does this on (N, …) arrays:
 - logs preallocated as (N, rows, …) arrays.
 Scenarios with what the fast path does not model — a slope, a payload, a friction change, the imu
 sensor model, a motor — are stepped as their own `env.Environment` with their own controller
-inside the same loop (`_Single`: `run_loop`'s body, one period per call). A robot whose plant
+inside the same loop (`_Single`: `sim.LoopStepper`, run_loop's body, one period per call). A robot whose plant
 stops being finite in the fast path (MuJoCo's simulation-changing warning, a non-finite analytic
 state) is re-run alone with `simulate`, which says why in the scalar plant's words.
 
@@ -51,7 +51,7 @@ from twir_mj.errors import UsageError
 from twir_mj.plant_api import PLANTS
 from twir_mj.plants import make_plant
 from twir_mj.scenario import Scenario
-from twir_mj.sim import RunLog, SimResult, Status, simulate
+from twir_mj.sim import LoopStepper, SimResult, Status, log_arrays, run_result, simulate
 from twir_mj.state import NU, NX, S
 
 __all__ = ["BLOCK_PERIODS", "MUJOCO_ENGINES", "fast_path_reason", "simulate_batch"]
@@ -91,96 +91,32 @@ def _hashable(obj: object) -> object:
     return obj
 
 
-# ----------------------------------------------------------------------------------------------
-def _result(
-    scenario: Scenario,
-    plant: str,
-    times: Array,
-    last: int,
-    status: Status,
-    reason: str,
-    wall: float,
-    arrays: dict[str, Array],
-    compute: Array,
-    traction: TractionLog | None,
-) -> SimResult:
-    """The SimResult of one run, as `simulate` assembles it (rows 0…last)."""
-    rows = slice(0, last + 1)
-    steps_run = compute[rows]
-    figures = traction.figures(times, last, scenario.control_period) if traction is not None else {}
-    return SimResult(
-        scenario=scenario,
-        plant=plant,
-        t=times[rows],
-        x=arrays["x"][rows],
-        x_ref=arrays["x_ref"][rows],
-        dx_ref=arrays["dx_ref"][rows],
-        u=arrays["u"][rows],
-        d_true=arrays["d_true"][rows],
-        d_hat=arrays["d_hat"][rows],
-        pos_xy=arrays["pos_xy"][rows],
-        status=status,
-        reason=reason,
-        t_end=float(times[last]),
-        wall_time=wall,
-        extras={
-            "compute_per_step_mean_s": float(np.mean(steps_run)),
-            "compute_per_step_max_s": float(np.max(steps_run)),
-        }
-        | figures,
-        logs={"x_true": arrays["x_true"][rows], "u_applied": arrays["u_applied"][rows], "f_push": arrays["f_push"][rows]}
-        | ({"wheel_contact": traction.forces[rows]} if traction is not None else {}),
-    )
-
-
 class _Single:
-    """One robot as its own Environment and controller: `sim.run_loop`'s body, one period per call."""
+    """One robot as its own Environment and controller, stepped by `sim.LoopStepper` (run_loop's
+    body, one period per call) inside the batch's loop."""
 
     def __init__(self, scenario: Scenario, plant: str) -> None:
         self.scenario = scenario
-        self.env = Environment(scenario, plant)
+        self.env = Environment(scenario, plant)  # raises ScenarioError here, as simulate
         self.controller = build_controller(scenario.controller, scenario.control_period)
-        self.n = self.env.n_periods + 1
-        self.log = RunLog(self.n)
-        self.status: Status = "completed"
-        self.reason = ""
-        self.done = False
-        self.k = 0
+        self.n = self.env.n_periods + 1  # rows at t_0 … t_N
+        self.stepper: LoopStepper | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.stepper is not None and self.stepper.done
 
     def start(self) -> None:
-        self.obs = self.env.reset(None)
-        self.controller.reset(self.obs.x)
+        self.stepper = LoopStepper(self.env, self.controller)
 
     def period(self) -> None:
-        """Row k: observe, command, actuate and advance (or end), as run_loop's loop body."""
-        env, controller, log, obs = self.env, self.controller, self.log, self.obs
-        k = self.k = obs.k
-        log.observe(obs)
-        ended = env.termination(obs)
-        if ended is not None and ended.status == "diverged":
-            self.status, self.reason, self.done = ended.status, ended.reason, True
-            return
-        c0 = time.perf_counter()
-        u = controller.step(obs.t, obs.x, obs.ref)
-        log.command(k, u, controller.d_hat, time.perf_counter() - c0)
-        if ended is not None:
-            self.status, self.reason, self.done = ended.status, ended.reason, True
-            return
-        if not np.all(np.isfinite(u)):
-            self.status, self.reason, self.done = "diverged", f"{controller.name} returned a non-finite torque", True
-            return
-        u_applied = env.actuate(u)
-        log.u_applied[k] = u_applied
-        controller.note_applied(u_applied)
-        if k + 1 >= self.n:
-            self.done = True
-            return
-        self.obs = env.advance(u_applied)
+        assert self.stepper is not None, "start() first"
+        self.stepper.period()
 
     def result(self, wall: float) -> SimResult:
-        log = self.log
-        arrays = {name: getattr(log, name) for name in ("x", "x_true", "x_ref", "dx_ref", "u", "u_applied", "d_true", "d_hat", "f_push", "pos_xy")}
-        return _result(self.scenario, self.env.plant_name, self.env.times, self.k, self.status, self.reason, wall, arrays, log.compute, self.env.traction)
+        st, env = self.stepper, self.env
+        assert st is not None, "start() first"
+        return run_result(self.scenario, env.plant_name, env.times, log_arrays(st.log), st.log.compute, st.k, st.status, st.reason, wall, env.traction)
 
 
 @dataclass
@@ -550,7 +486,7 @@ class _Fast:
         if self.contact is not None:
             traction = TractionLog(r.n_rows)
             traction.forces[: r.last + 1] = self.contact[: r.last + 1, i]
-        return _result(r.scenario, self.plant, times, r.last, r.status, r.reason, wall, arrays, self.compute[rows, i], traction)
+        return run_result(r.scenario, self.plant, times, arrays, self.compute[rows, i], r.last, r.status, r.reason, wall, traction)
 
 
 def simulate_batch(

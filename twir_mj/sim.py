@@ -27,18 +27,19 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Literal
+from typing import Callable, Literal, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
+from twir_mj.conditions import TractionLog
 from twir_mj.control import Controller
 from twir_mj.env import FALL_PITCH, Environment, Observation
 from twir_mj.plant_api import Plant
 from twir_mj.scenario import Scenario, build_controller
 from twir_mj.state import NU, NX
 
-__all__ = ["SimResult", "simulate", "run_loop", "RunLog", "FALL_PITCH", "Status"]
+__all__ = ["SimResult", "simulate", "run_loop", "LoopStepper", "RunLog", "run_result", "log_arrays", "LOG_ARRAYS", "FALL_PITCH", "Status"]
 
 Status = Literal["completed", "fell", "diverged"]
 Array = NDArray[np.float64]
@@ -119,6 +120,62 @@ def _finite(u: object) -> bool:
     return bool(np.all(np.isfinite(u)))
 
 
+class LoopStepper:
+    """`run_loop`'s body, one control period per `period()` call, for loops that interleave runs
+    (the batched engine's per-robot path): from `env.reset(seed)` on construction, row k is
+    observed, checked, commanded, actuated and advanced exactly as run_loop does it."""
+
+    def __init__(
+        self,
+        env: Environment,
+        controller: Controller,
+        *,
+        seed: int | None = None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> None:
+        self.env, self.controller, self.progress = env, controller, progress
+        self.n = env.n_periods + 1  # rows at t_0 … t_N
+        self.log = RunLog(self.n)
+        self.status: Status = "completed"
+        self.reason = ""
+        self.k = 0  # the last row logged
+        self.done = False
+        self.obs = env.reset(seed)
+        controller.reset(self.obs.x)
+
+    def _end(self, status: Status, reason: str) -> bool:
+        self.status, self.reason, self.done = status, reason, True
+        return True
+
+    def period(self) -> bool:
+        """Row k = obs.k: log it, stop if the true state diverged, command, stop if it fell or the
+        torque is not finite, actuate, and advance unless t_k was the last instant. True once the
+        run has ended (`status`, `reason`, `k` then say how and where)."""
+        env, controller, log, obs = self.env, self.controller, self.log, self.obs
+        k = self.k = obs.k
+        log.observe(obs)
+        ended = env.termination(obs)
+        if ended is not None and ended.status == "diverged":
+            return self._end(ended.status, ended.reason)
+        c0 = time.perf_counter()
+        u = controller.step(obs.t, obs.x, obs.ref)
+        log.command(k, u, controller.d_hat, time.perf_counter() - c0)
+        if ended is not None:
+            return self._end(ended.status, ended.reason)
+        if not _finite(u):
+            return self._end("diverged", f"{controller.name} returned a non-finite torque")
+        u_applied = env.actuate(u)
+        log.u_applied[k] = u_applied
+        controller.note_applied(u_applied)
+        n = self.n
+        if self.progress is not None and (k % 500 == 0 or k == n - 1):
+            self.progress(k + 1, n)
+        if k + 1 >= n:
+            return self._end("completed", "")
+        self.obs = env.advance(u_applied)
+        return False
+
+
 def run_loop(
     env: Environment,
     controller: Controller,
@@ -130,38 +187,63 @@ def run_loop(
 
     Returns the log, the index of its last row, the status and the reason (see module docstring).
     """
-    n = env.n_periods + 1  # rows at t_0 … t_N
-    log = RunLog(n)
-    obs = env.reset(seed)
-    controller.reset(obs.x)
-    status: Status = "completed"
-    reason = ""
-    k = 0
-    while True:
-        k = obs.k
-        log.observe(obs)
-        ended = env.termination(obs)
-        if ended is not None and ended.status == "diverged":
-            status, reason = ended.status, ended.reason
-            break
-        c0 = time.perf_counter()
-        u = controller.step(obs.t, obs.x, obs.ref)
-        log.command(k, u, controller.d_hat, time.perf_counter() - c0)
-        if ended is not None:
-            status, reason = ended.status, ended.reason
-            break
-        if not _finite(u):
-            status, reason = "diverged", f"{controller.name} returned a non-finite torque"
-            break
-        u_applied = env.actuate(u)
-        log.u_applied[k] = u_applied
-        controller.note_applied(u_applied)
-        if progress is not None and (k % 500 == 0 or k == n - 1):
-            progress(k + 1, n)
-        if k + 1 >= n:
-            break
-        obs = env.advance(u_applied)
-    return log, k, status, reason
+    stepper = LoopStepper(env, controller, seed=seed, progress=progress)
+    period = stepper.period
+    while not period():
+        pass
+    return stepper.log, stepper.k, stepper.status, stepper.reason
+
+
+LOG_ARRAYS = ("x", "x_true", "x_ref", "dx_ref", "u", "u_applied", "d_true", "d_hat", "f_push", "pos_xy")
+"""The per-row arrays of a run's log (`RunLog`'s attributes), by name."""
+
+
+def run_result(
+    scenario: Scenario,
+    plant: str,
+    times: Array,
+    arrays: Mapping[str, Array],
+    compute: Array,
+    last: int,
+    status: Status,
+    reason: str,
+    wall: float,
+    traction: TractionLog | None,
+) -> SimResult:
+    """The SimResult of a run whose log rows 0…last are `arrays` (LOG_ARRAYS by name) and
+    `compute` (controller seconds per row), at instants `times` [s]; `traction`: the contact
+    forces recorded, where the plant measures them."""
+    rows = slice(0, last + 1)
+    steps_run = compute[rows]
+    figures = traction.figures(times, last, scenario.control_period) if traction is not None else {}
+    return SimResult(
+        scenario=scenario,
+        plant=plant,
+        t=times[rows],
+        x=arrays["x"][rows],
+        x_ref=arrays["x_ref"][rows],
+        dx_ref=arrays["dx_ref"][rows],
+        u=arrays["u"][rows],
+        d_true=arrays["d_true"][rows],
+        d_hat=arrays["d_hat"][rows],
+        pos_xy=arrays["pos_xy"][rows],
+        status=status,
+        reason=reason,
+        t_end=float(times[last]),
+        wall_time=wall,
+        extras={
+            "compute_per_step_mean_s": float(np.mean(steps_run)),
+            "compute_per_step_max_s": float(np.max(steps_run)),
+        }
+        | figures,  # traction figures, where the plant measures contact forces
+        logs={"x_true": arrays["x_true"][rows], "u_applied": arrays["u_applied"][rows], "f_push": arrays["f_push"][rows]}
+        | ({"wheel_contact": traction.forces[rows]} if traction is not None else {}),
+    )
+
+
+def log_arrays(log: RunLog) -> dict[str, Array]:
+    """A RunLog's per-row arrays by name (LOG_ARRAYS)."""
+    return {name: getattr(log, name) for name in LOG_ARRAYS}
 
 
 def simulate(
@@ -185,28 +267,4 @@ def simulate(
     start = time.perf_counter()
     log, last, status, reason = run_loop(env, controller, progress=progress)
     wall = time.perf_counter() - start
-    rows = slice(0, last + 1)
-    steps_run = log.compute[rows]
-    return SimResult(
-        scenario=scenario,
-        plant=env.plant_name,
-        t=env.times[rows],
-        x=log.x[rows],
-        x_ref=log.x_ref[rows],
-        dx_ref=log.dx_ref[rows],
-        u=log.u[rows],
-        d_true=log.d_true[rows],
-        d_hat=log.d_hat[rows],
-        pos_xy=log.pos_xy[rows],
-        status=status,
-        reason=reason,
-        t_end=float(env.times[last]),
-        wall_time=wall,
-        extras={
-            "compute_per_step_mean_s": float(np.mean(steps_run)),
-            "compute_per_step_max_s": float(np.max(steps_run)),
-        }
-        | env.figures(last),  # traction figures, where the plant measures contact forces
-        logs={"x_true": log.x_true[rows], "u_applied": log.u_applied[rows], "f_push": log.f_push[rows]}
-        | ({"wheel_contact": env.traction.forces[rows]} if env.traction is not None else {}),
-    )
+    return run_result(scenario, env.plant_name, env.times, log_arrays(log), log.compute, last, status, reason, wall, env.traction)
