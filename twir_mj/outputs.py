@@ -12,7 +12,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["write_atomic", "write_log", "write_json", "read_log", "default_file_mode", "RunDirectory"]
+__all__ = [
+    "write_atomic", "write_log", "write_json", "read_log", "default_file_mode", "RunDirectory",
+    "check_output_folder", "check_output_file",
+]
 
 
 def default_file_mode() -> int:
@@ -178,3 +181,63 @@ def is_replaceable(out: Path) -> bool:
         return True
     names = {p.name for p in out.iterdir()}
     return not names or all(f in names for f in RUN_FILES)
+
+
+def _nearest_existing(path: Path) -> Path:
+    for p in (path, *path.parents):
+        if p.exists():
+            return p
+    return Path(path.anchor or ".")  # pragma: no cover - the root exists
+
+
+def _probe_writable(folder: Path, option: str, target: Path) -> None:
+    """Create and remove a hidden folder in `folder`: the one test of writability that holds as root
+    and on a read-only file system alike (os.access does not)."""
+    try:
+        Path(tempfile.mkdtemp(prefix=".twir-probe-", dir=folder)).rmdir()
+    except OSError as exc:
+        from twir_mj.errors import UsageError
+
+        raise UsageError(f"{option}: cannot write {target} ({exc.strerror or exc})") from None
+
+
+def check_output_folder(out: Path, marker_files: tuple[str, ...] = RUN_FILES, *, option: str = "--out",
+                        what: str = "a twir run") -> Path:
+    """Check, before any work, that the folder `out` can receive a command's outputs; return it resolved.
+
+    Refused (UsageError, exit 2, nothing written): `out` exists and is not a folder; `out` holds
+    files and is not an earlier output of the same kind (all of `marker_files` present) — the
+    user's folder (their own `summary.md`, the current directory of a checkout) is never
+    overwritten; the nearest existing folder on the way to `out` cannot be written.
+    """
+    from twir_mj.errors import UsageError
+
+    resolved = Path(os.path.abspath(out))
+    if resolved.exists() and not resolved.is_dir():
+        raise UsageError(f"{option}: {out} exists and is not a directory")
+    if resolved.is_dir():
+        try:
+            names = {p.name for p in resolved.iterdir()}
+        except OSError as exc:
+            raise UsageError(f"{option}: cannot read {out} ({exc.strerror or exc})") from None
+        if names and not all(f in names for f in marker_files):
+            raise UsageError(f"{option}: {out} holds files that are not {what} (no {' and '.join(marker_files)}); "
+                             "choose a new or empty folder")
+    _probe_writable(_nearest_existing(resolved), option, Path(out))
+    return resolved
+
+
+def check_output_file(path: Path, suffixes: tuple[str, ...], *, option: str = "-o") -> Path:
+    """Check, before any work, that the file `path` can be written (a suffix of `suffixes`, not a
+    folder, its folder writable or creatable); return it resolved. UsageError (exit 2) otherwise."""
+    from twir_mj.errors import UsageError
+
+    resolved = Path(os.path.abspath(path))
+    if resolved.suffix.lower() not in suffixes:
+        raise UsageError(f"{option}: expected a file name ending in {' or '.join(suffixes)} (got {path})")
+    if resolved.is_dir():
+        raise UsageError(f"{option}: {path} is a directory; expected a file name")
+    if resolved.parent.exists() and not resolved.parent.is_dir():
+        raise UsageError(f"{option}: {resolved.parent} exists and is not a directory")
+    _probe_writable(_nearest_existing(resolved.parent), option, Path(path))
+    return resolved

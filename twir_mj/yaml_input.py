@@ -22,9 +22,7 @@ PyYAML's constructor shares aliased objects, so the data is cheap; it is what wa
 
 from __future__ import annotations
 
-import os
 import re
-import stat
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +30,7 @@ import yaml
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from twir_mj.errors import ScenarioError
+from twir_mj.readers import read_bounded
 
 __all__ = [
     "read_yaml",
@@ -59,13 +58,6 @@ MAX_SCALAR_CHARS = 10_000
 """Longest single value [characters] (a description; a number has a few dozen)."""
 
 _MERGE = "tag:yaml.org,2002:merge"
-_KINDS = {
-    stat.S_IFDIR: "a directory",
-    stat.S_IFIFO: "a FIFO",
-    stat.S_IFCHR: "a character device",
-    stat.S_IFBLK: "a block device",
-    stat.S_IFSOCK: "a socket",
-}
 _BREAKS = str.maketrans({c: " " for c in "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"})
 
 
@@ -87,40 +79,8 @@ def _fail(source: str, where: str, expected: str) -> ScenarioError:
 
 def _read_bounded(path: Path, source: str) -> bytes:
     """At most MAX_BYTES of a regular file; an error for anything else (never blocks on a FIFO)."""
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
-    flags |= getattr(os, "O_BINARY", 0)
-    try:
-        fd = os.open(path, flags)
-    except OSError as exc:
-        raise _fail(source, "(file)", f"expected a readable file ({exc.strerror or type(exc).__name__})") from None
-    except ValueError:  # an embedded NUL in the path
-        raise _fail(source, "(file)", "expected a readable file (the path has a NUL character)") from None
-    try:
-        try:
-            mode = os.fstat(fd).st_mode
-        except OSError as exc:
-            raise _fail(source, "(file)", f"expected a readable file ({exc.strerror})") from None
-        if not stat.S_ISREG(mode):
-            kind = _KINDS.get(stat.S_IFMT(mode), "not a regular file")
-            raise _fail(source, "(file)", f"expected a regular file (got {kind})")
-        chunks: list[bytes] = []
-        size = 0
-        while size <= MAX_BYTES:
-            try:
-                chunk = os.read(fd, MAX_BYTES + 1 - size)
-            except BlockingIOError:  # pragma: no cover - a regular file does not block
-                break
-            except OSError as exc:
-                raise _fail(source, "(file)", f"expected a readable file ({exc.strerror})") from None
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
-        if size > MAX_BYTES:
-            raise _fail(source, "(file)", f"expected at most {MAX_BYTES // 1024} KiB (a scenario is a few KB)")
-        return b"".join(chunks)
-    finally:
-        os.close(fd)
+    return read_bounded(path, MAX_BYTES, lambda key, expected: _fail(source, key, expected),
+                        limit_text=f"expected at most {MAX_BYTES // 1024} KiB (a scenario is a few KB)")
 
 
 def _decode(data: bytes, source: str) -> str:
