@@ -337,14 +337,17 @@ def test_a_wrong_shaped_gain_names_what_its_form_expects(gain, key: str, expecte
 @pytest.mark.parametrize(
     "weights, key, expected",
     [
-        ({"Q": [0] * 6, "R": [1, 1]}, "controller.gain.lqr", "LQR design at the upright equilibrium is solvable (LinAlgError"),
+        ({"Q": [0] * 6, "R": [1, 1]}, "controller.gain.lqr", "LQR design stabilises the upright robot ((A, Q^½) not detectable"),
+        ({"Q": [1, 0, 0, 0, 0, 0], "R": [1, 1]}, "controller.gain.lqr", "not detectable: Q puts no weight on the mode at λ = 0 (ψ)"),
         ({"Q": [1, 1, 1, 1, 1, -1], "R": [1, 1]}, "controller.gain.lqr.Q.5", "greater than or equal to 0"),
         ({"Q": [1] * 6, "R": [0, 1]}, "controller.gain.lqr.R.0", "greater than 0"),
         ({"Q": [1] * 6, "R": [-1, 1]}, "controller.gain.lqr.R.0", "greater than 0"),
     ],
-    ids=["Q=0", "Q-indefinite", "R-singular", "R-indefinite"],
+    ids=["Q=0", "Q-only-x", "Q-indefinite", "R-singular", "R-indefinite"],
 )
 def test_lqr_weights_must_make_the_design_solvable(weights: dict, key: str, expected: str) -> None:
+    """The refusal is by the design's properties (control.check_design), not by whether this
+    machine's LAPACK raises (tests/test_design_check.py)."""
     with pytest.raises(ScenarioError) as info:
         parse_scenario(with_(controller={"kind": "lqr", "gain": {"lqr": weights}}), "f.yaml")
     assert info.value.key == key and expected in info.value.expected, str(info.value)
@@ -360,7 +363,7 @@ def test_solvable_lqr_weights_validate_and_build() -> None:
 @pytest.mark.parametrize(
     "options, key, expected",
     [
-        ({"Q": [0] * 6, "R": [1, 1], "gamma": 1.001}, "controller", "H∞ design at the upright equilibrium is solvable"),
+        ({"Q": [0] * 6, "R": [1, 1], "gamma": 1.001}, "controller", "H∞ design stabilises the upright robot ((A, Q^½) not detectable"),
         ({"R": [4, 1], "gamma": 1.5}, "controller.gamma", "expected gamma² > max(R) = 4"),
         ({"R": [0, 1]}, "controller.R.0", "greater than 0"),
         ({"Q": [-1, 1, 1, 1, 1, 1]}, "controller.Q.0", "greater than or equal to 0"),
@@ -377,7 +380,8 @@ def test_the_cli_turns_an_unsolvable_design_into_exit_2(tmp_path: Path, capsys) 
     path = write(tmp_path, with_(controller={"kind": "lqr_dob", "gain": {"lqr": {"Q": [0] * 6, "R": [1, 1]}}}))
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--plant", "analytic"]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip()
-    assert err.startswith(f"twir: error: {path}: controller.gain.lqr: expected Q, R for which the LQR design")
+    assert err.startswith(f"twir: error: {path}: controller.gain.lqr: expected Q, R for which the LQR design stabilises")
+    assert "(A, Q^½) not detectable" in err
     assert len(err.splitlines()) == 1 and not (tmp_path / "o").exists()
 
 

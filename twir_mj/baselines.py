@@ -30,12 +30,12 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from twir_mj.control import RefSample
+from twir_mj.control import RefSample, designed_gain
 from twir_mj.model import numeric_jacobian
 from twir_mj.params import PAPER, Params
 from twir_mj.state import NU, NX, S, U
 
-__all__ = ["hinf_gain", "HinfRelin", "PDGains", "PDCascade", "DEFAULT_HINF_Q", "DEFAULT_HINF_R", "DEFAULT_GAMMA"]
+__all__ = ["hinf_gain", "hinf_design", "HinfRelin", "PDGains", "PDCascade", "DEFAULT_HINF_Q", "DEFAULT_HINF_R", "DEFAULT_GAMMA"]
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -85,6 +85,16 @@ def hinf_gain(A: Matrix, B: Matrix, Q: Matrix, R: Matrix, gamma: float, *, metho
     return np.linalg.solve(R, B.T @ P)
 
 
+def hinf_design(A: Matrix, B: Matrix, Q: Matrix, R: Matrix, gamma: float) -> Matrix:
+    """`hinf_gain` as a design: the same K (2×6), held to `control.check_design` ((A, B)
+    stabilisable, (A, Q^½) detectable, finite, A − BK stable by the margin).
+
+    Raises:
+        control.DesignError: naming the property that failed (a solver exception included).
+    """
+    return designed_gain(A, B, Q, lambda: hinf_gain(A, B, Q, R, gamma))
+
+
 class HinfRelin:
     """H∞ state feedback, re-linearised at every control period (ref. [20]); u = −K(x̄)(x − x_d).
 
@@ -93,6 +103,8 @@ class HinfRelin:
     into the gain: on case 1 that chatters (max |Δu| 3.2 N·m per period on the analytic plant)
     and the MuJoCo robot falls at 0.7 s; at ū = 0 it does neither (docs/baselines.md). If the Riccati equation has no stabilising
     solution at some operating point the previous gain is kept (`riccati_failures` counts it).
+    The first gain K0 (at x_e = 0) is a design, held to `control.check_design` (`hinf_design`);
+    the re-linearised gains along the run are not (they are the comparator's own rule).
     """
 
     def __init__(
@@ -111,7 +123,7 @@ class HinfRelin:
         self.gamma = float(gamma)
         self.nominal = nominal
         self.relinearize_every = relinearize_every
-        self.K0 = hinf_gain(*numeric_jacobian(nominal), self.Q, self.R, self.gamma)  # at x_e = 0
+        self.K0 = hinf_design(*numeric_jacobian(nominal), self.Q, self.R, self.gamma)  # at x_e = 0, checked
         self.K = self.K0.copy()
         self.riccati_failures = 0
         self._k = 0

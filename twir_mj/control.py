@@ -17,8 +17,9 @@ the estimate computed at the start of the period, d̂_k here: the newest causal 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +31,10 @@ __all__ = [
     "PAPER_QC",
     "PAPER_RC",
     "lqr_gain",
+    "CLOSED_LOOP_MARGIN",
+    "DesignError",
+    "check_design",
+    "designed_gain",
     "RefSample",
     "CompoundDisturbanceObserver",
     "Law",
@@ -60,16 +65,113 @@ PAPER_RC: Matrix = np.eye(NU)
 """The input weight R_c stated in §4."""
 
 
+CLOSED_LOOP_MARGIN = 1e-3
+"""A designed gain must put every eigenvalue of the nominal closed loop A − BK at Re λ < −1e-3
+[1/s] (time constants under 1000 s). Two reasons: (a) it is far above the rounding of computed
+eigenvalues at the modes a design leaves where they are (x and ψ sit at λ = 0 in eq. 13; with
+Q = 0 some LAPACK builds return a gain leaving them at |Re λ| ~ 1e-14, others raise), so a mode
+the design does not move can never pass as stable, whatever the solver does; (b) a mode slower
+than that keeps more than 1 % of its error after the longest run allowed (scenario.MAX_DURATION
+= 3600 s: e^(−3.6) ≈ 2.7 %), so no run could show the setpoint reached. The designs in use are far
+inside: eq. (45) at −0.70, §4's Q_c, R_c at −1.07, hinf_relin's default at −0.86 [1/s]."""
+
+
+class DesignError(ValueError):
+    """A gain design from weights that does not give what the design means; `why` names the
+    property that failed (one line)."""
+
+    def __init__(self, why: str) -> None:
+        self.why = why
+        super().__init__(why)
+
+
+def _mode_name(v: NDArray[np.complex128]) -> str:
+    """The state component a mode's vector v (n,) mostly lies along (x, θ, …), for an error line."""
+    if len(v) != NX:
+        return f"component {int(np.argmax(np.abs(v)))}"
+    return ("x", "θ", "ψ", "ẋ", "θ̇", "ψ̇")[int(np.argmax(np.abs(v)))]
+
+
+def _eig_text(lam: complex) -> str:
+    return f"{lam.real:.3g}" if abs(lam.imag) < 1e-12 else f"{lam.real:.3g}{lam.imag:+.3g}j"
+
+
+def _lost_mode(M: NDArray[np.complex128]) -> NDArray[np.complex128] | None:
+    """A vector of the numerical null space of M (by SVD, numpy's matrix_rank tolerance), or None."""
+    _, sv, vh = np.linalg.svd(M)
+    tol = sv[0] * max(M.shape) * np.finfo(float).eps if sv.size else 0.0
+    return None if sv[-1] > tol else vh[-1].conj()
+
+
+def check_design(A: Matrix, B: Matrix, Q: Matrix, K: Matrix | None, solver_error: BaseException | None = None) -> None:
+    """What a gain designed from the weight Q on the model (A, B) must satisfy; raises
+    `DesignError` naming the first property that fails, in this order:
+
+    1. (A, B) stabilisable: no eigenvalue λ of A with Re λ ≥ −CLOSED_LOOP_MARGIN has
+       rank [A − λI, B] < n (PBH test: the torques reach every mode the design must move);
+    2. (A, Q^½) detectable: no such λ has rank [A − λI; Q^½] < n (the cost sees every mode the
+       design must move; Q = 0, or Q without ψ, leaves modes at λ = 0 that no weight asks to move);
+    3. a gain at all (`K` None: the solver failed, `solver_error` says how) and a finite one;
+    4. the nominal closed loop A − BK has every eigenvalue at Re λ < −CLOSED_LOOP_MARGIN [1/s].
+
+    1 and 2 hold or fail before any solver runs, so their outcome does not depend on whether a
+    LAPACK build raises; 3–4 check what the solver returned, so a gain that does not stabilise is
+    refused whether or not it raised. Costs well under a millisecond for n = 6.
+    """
+    A, B, Q = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, Q))
+    n = A.shape[0]
+    w, V = np.linalg.eigh((Q + Q.T) / 2)
+    q_half = (V * np.sqrt(np.clip(w, 0.0, None))) @ V.T  # the symmetric square root of Q ≥ 0
+    for lam in np.linalg.eigvals(A):
+        if lam.real < -CLOSED_LOOP_MARGIN:
+            continue  # already stable enough: the design need not move it
+        shifted = A - lam * np.eye(n)
+        lost = _lost_mode(np.hstack((shifted, B.astype(complex))).conj().T)  # a left vector wᴴ[A − λI, B] = 0
+        if lost is not None:
+            raise DesignError(f"(A, B) not stabilisable: the torques do not reach the mode at λ = {_eig_text(lam)} ({_mode_name(lost)})")
+        lost = _lost_mode(np.vstack((shifted, q_half.astype(complex))))
+        if lost is not None:
+            raise DesignError(f"(A, Q^½) not detectable: Q puts no weight on the mode at λ = {_eig_text(lam)} ({_mode_name(lost)})")
+    if K is None:
+        cause = " ".join(str(solver_error).split()) if solver_error is not None else ""
+        what = f"{type(solver_error).__name__}: {cause}" if cause else type(solver_error).__name__
+        raise DesignError(f"no gain from the solver ({what})")
+    K = np.asarray(K, dtype=float)
+    if not np.all(np.isfinite(K)):
+        raise DesignError("a non-finite gain")
+    with np.errstate(all="ignore"):  # a huge gain may overflow A − BK: that is a failure below
+        closed = A - B @ K
+    worst = float(np.max(np.linalg.eigvals(closed).real)) if np.all(np.isfinite(closed)) else math.inf
+    if not worst < -CLOSED_LOOP_MARGIN:
+        raise DesignError(f"closed loop A − BK's slowest mode at Re λ = {worst:.3g} 1/s, not below −{CLOSED_LOOP_MARGIN:g}")
+
+
+def designed_gain(A: Matrix, B: Matrix, Q: Matrix, solve: Callable[[], Matrix]) -> Matrix:
+    """The gain `solve()` designs from the weight Q on (A, B), checked by `check_design` (every
+    gain designed from weights goes through here). Any exception of the solver becomes the
+    `DesignError` of the first property that fails (the solver's own message when all else holds).
+    """
+    try:
+        with np.errstate(all="ignore"):  # a failing design says so in its error, not in warnings
+            K, failure = np.asarray(solve(), dtype=float), None
+    except Exception as exc:  # noqa: BLE001 - any failure of a solver is a failure of the design
+        K, failure = None, exc
+    check_design(A, B, Q, K, failure)
+    return K  # type: ignore[return-value]  # check_design raised if K is None
+
+
 def lqr_gain(A: Matrix, B: Matrix, Q: Matrix, R: Matrix) -> Matrix:
     """LQR gain K (2×6) of eq. (41)–(42), minimising F = ½∫(xᵀQx + uᵀRu) dt with u = −Kx.
 
     K = R⁻¹BᵀP, with P the stabilising solution of PBR⁻¹BᵀP − PA − AᵀP = Q (python-control,
     imported here: it loads scipy.signal and scipy.stats, ~1 s that a run with a given gain skips).
+
+    Raises:
+        DesignError: the design does not give a stabilising gain (`check_design`: which property).
     """
     import control as ct
 
-    K, _, _ = ct.lqr(A, B, Q, R)
-    return np.asarray(K, dtype=float)
+    return designed_gain(A, B, Q, lambda: ct.lqr(A, B, Q, R)[0])
 
 
 @dataclass(frozen=True, slots=True)

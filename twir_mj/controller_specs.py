@@ -75,11 +75,6 @@ def _upright_jacobian() -> tuple[np.ndarray, np.ndarray]:
     return numeric_jacobian(PAPER)
 
 
-def _design_failure(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
 class LqrWeights(_Strict):
     """Diagonals of Q_c (6, state, ≥ 0) and R_c (2, input, > 0) of eq. (40)."""
 
@@ -91,22 +86,23 @@ class LqrGainSpec(_Strict):
     lqr: LqrWeights
 
     @model_validator(mode="after")
-    def _solvable(self) -> "LqrGainSpec":
-        """The design is tried now, on the nominal model: weights that pass the field checks can
-        still leave the Riccati equation without a stabilising solution (e.g. Q = 0)."""
+    def _stabilising(self) -> "LqrGainSpec":
+        """The design is made now, on the nominal model it will be built on, and held to what it
+        means (`control.check_design`: (A, B) stabilisable, (A, Q^½) detectable, a finite gain,
+        A − BK stable by `control.CLOSED_LOOP_MARGIN`); weights that pass the field checks can
+        still fail it (Q = 0, Q without ψ), whether or not this machine's LAPACK raises."""
         try:
-            with np.errstate(all="ignore"):  # a failing design says so below, not in warnings
-                K = control.lqr_gain(*_upright_ab(), np.diag(self.lqr.Q), np.diag(self.lqr.R))
-            ok = bool(np.all(np.isfinite(K)))
-            why = "a non-finite gain"
-        except Exception as exc:  # noqa: BLE001 - any failure of the solver is the weights' fault
-            ok, why = False, _design_failure(exc)
-        if not ok:
-            raise ValueError(f"lqr: expected Q, R for which the LQR design at the upright equilibrium is solvable ({why})")
+            control.lqr_gain(*_upright_ab(), np.diag(self.lqr.Q), np.diag(self.lqr.R))
+        except control.DesignError as exc:
+            raise ValueError(f"lqr: expected Q, R for which the LQR design stabilises the upright robot ({exc.why})") from None
         return self
 
 
 class ExplicitGainSpec(_Strict):
+    """A 2×6 gain given as it is. It is not designed, so it is not held to `control.check_design`:
+    a K (or paper_eq45) that does not stabilise the nominal model is a legitimate experiment (the
+    run ends `fell` or `diverged`, a true result), not bad input; only its values must be finite."""
+
     K: Annotated[tuple[Six, Six], listlike]
 
 
@@ -220,14 +216,10 @@ class HinfRelinSpec(_Strict):
         r_max = max(self.R)
         if not self.gamma * self.gamma > r_max:
             raise ValueError(f"gamma: expected gamma² > max(R) = {r_max:g} (got {self.gamma!r})")
-        try:  # the gain K0 at x_e = 0, as HinfRelin.__init__ computes it
-            with np.errstate(all="ignore"):  # a failing design says so below, not in warnings
-                K0 = baselines.hinf_gain(*_upright_jacobian(), np.diag(self.Q), np.diag(self.R), self.gamma)
-            ok, why = bool(np.all(np.isfinite(K0))), "a non-finite gain"
-        except Exception as exc:  # noqa: BLE001 - any failure of the solver is the weights' fault
-            ok, why = False, _design_failure(exc)
-        if not ok:
-            raise ValueError(f"expected Q, R, gamma for which the H∞ design at the upright equilibrium is solvable ({why})")
+        try:  # the gain K0 at x_e = 0, as HinfRelin.__init__ computes it (control.check_design)
+            baselines.hinf_design(*_upright_jacobian(), np.diag(self.Q), np.diag(self.R), self.gamma)
+        except control.DesignError as exc:
+            raise ValueError(f"expected Q, R, gamma for which the H∞ design stabilises the upright robot ({exc.why})") from None
         return self
 
     def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
