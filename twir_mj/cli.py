@@ -14,11 +14,12 @@ import threading
 from typing import Sequence
 
 from twir_mj.commands import compare, linearize, plot, render, reproduce, run, sweep, validate, view
+from twir_mj.commands import list as list_
 from twir_mj.errors import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, BadInput, UsageError
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "UsageError"]
 
-COMMAND_MODULES = (run, linearize, render, view, plot, reproduce, validate, compare, sweep)
+COMMAND_MODULES = (run, linearize, render, view, plot, reproduce, validate, compare, sweep, list_)
 """The subcommands, in the order `twir --help` lists them."""
 
 
@@ -29,10 +30,21 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="twir", description="MuJoCo testbed for two-wheeled inverted robots.")
+    parser.add_argument("--version", action="version", version=f"twir_mj {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for module in COMMAND_MODULES:
         module.add_parser(sub)
     return parser
+
+
+def _version() -> str:
+    """The installed twir_mj's version (the package metadata's)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("twir_mj")
+    except PackageNotFoundError:  # pragma: no cover - run from a source tree that is not installed
+        return "unknown (not installed)"
 
 
 class Terminated(KeyboardInterrupt):

@@ -9,9 +9,9 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-from twir_mj.errors import ScenarioError
+from twir_mj.errors import ScenarioError, close_names
 
-__all__ = ["models_dir", "scenarios_dir", "shipped_scenarios", "resolve_scenario"]
+__all__ = ["models_dir", "scenarios_dir", "shipped_scenarios", "shipped_sweeps", "resolve_scenario", "SWEEPS_FOLDER"]
 
 
 def _data_dir(name: str) -> Path:
@@ -32,20 +32,42 @@ def scenarios_dir() -> Path:
 
 
 def shipped_scenarios() -> dict[str, Path]:
-    """Shipped scenarios by short name (the file name without .yaml), sorted."""
-    return {p.stem: p for p in sorted(scenarios_dir().glob("*.yaml"))}
+    """Shipped scenarios by name, sorted: the path under scenarios/ without .yaml (`paper_case3`,
+    `realistic/case1`). The sweep files of scenarios/sweeps/ are not scenarios and are left out."""
+    root = scenarios_dir()
+    found = {}
+    for p in sorted(root.rglob("*.yaml")):
+        rel = p.relative_to(root).with_suffix("")
+        if rel.parts[0] != SWEEPS_FOLDER:
+            found[rel.as_posix()] = p
+    return found
 
 
-def resolve_scenario(arg: str | Path) -> Path:
+SWEEPS_FOLDER = "sweeps"
+"""The folder of scenarios/ that holds sweep files (`twir sweep`), not scenarios."""
+
+
+def shipped_sweeps() -> dict[str, Path]:
+    """Shipped sweep files by name (`sweeps/case3_uncertainty`), sorted."""
+    root = scenarios_dir()
+    return {p.relative_to(root).with_suffix("").as_posix(): p for p in sorted((root / SWEEPS_FOLDER).glob("*.yaml"))}
+
+
+def resolve_scenario(arg: str | Path, *, shipped: dict[str, Path] | None = None, what: str = "scenario") -> Path:
     """A scenario given on the command line: an existing file, a path, or a shipped scenario's name.
 
-    A bare name (no folder, no suffix) that is not a file names a shipped scenario; anything
-    else is returned as a path (so a missing file gets load_scenario's usual error).
+    An argument that is not an existing file and has no .yaml/.yml suffix names a shipped
+    scenario (`paper_case3`, `realistic/case1`); an unknown name is an error with the closest
+    names ("did you mean"); anything else is returned as a path (so a missing file gets
+    load_scenario's usual error). `shipped`: the names to look in (default: the scenarios).
     """
     path = Path(arg)
-    if path.exists() or path.suffix or len(path.parts) != 1:
+    if path.exists() or path.suffix.lower() in (".yaml", ".yml"):
         return path
-    shipped = shipped_scenarios()
-    if str(arg) in shipped:
-        return shipped[str(arg)]
-    raise ScenarioError(str(arg), "(file)", f"expected a scenario file or a shipped scenario's name ({', '.join(shipped)})")
+    names = shipped_scenarios() if shipped is None else shipped
+    text = str(arg).removesuffix("/")
+    if text in names:
+        return names[text]
+    close = close_names(text, names)
+    hint = f"did you mean {' or '.join(repr(c) for c in close)}? " if close else ""
+    raise ScenarioError(str(arg), "(file)", f"expected a {what} file or a shipped {what}'s name ({hint}`twir list` names them)")

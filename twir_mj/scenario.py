@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import re
 import reprlib
+import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
@@ -35,7 +36,7 @@ from twir_mj.controller_specs import (
     build_controller,
     listlike,
 )
-from twir_mj.errors import ScenarioError
+from twir_mj.errors import ScenarioError, did_you_mean
 from twir_mj.params import DEFAULT_FRICTION, PAPER, PERTURBATIONS, Params, Perturbation, perturbed
 from twir_mj.yaml_input import display_source, one_line, read_yaml
 
@@ -447,7 +448,53 @@ def _key_part(part: Any) -> str:
     return text if len(text) <= 40 and text.isprintable() else _short(text, 40)
 
 
-def _describe(err: dict[str, Any]) -> tuple[str, str]:
+def _model_keys(model: Any, seen: set[int] | None = None) -> set[str]:
+    """Every key any model reachable from `model` (a pydantic model class) accepts."""
+    seen = set() if seen is None else seen
+    keys: set[str] = set()
+
+    def walk(tp: Any) -> None:
+        if isinstance(tp, type) and issubclass(tp, BaseModel):
+            if id(tp) in seen:
+                return
+            seen.add(id(tp))
+            for name, f in tp.model_fields.items():
+                keys.add(f.alias or name)
+                walk(f.annotation)
+        for arg in typing.get_args(tp):
+            walk(arg)
+
+    walk(model)
+    return keys
+
+
+_VOCABULARY: set[str] = set()
+
+
+def _unknown_key_hint(err: dict[str, Any], errors: list[dict[str, Any]]) -> str:
+    """A suggestion for an unknown key: a required key missing beside it first, else any key of the schema."""
+    loc = err["loc"]
+    word = loc[-1] if loc and isinstance(loc[-1], str) else None
+    if word is None:
+        return ""
+    siblings = [e["loc"][-1] for e in errors if e["type"] == "missing" and tuple(e["loc"][:-1]) == tuple(loc[:-1])]
+    hint = did_you_mean(word, [k for k in siblings if isinstance(k, str)])
+    if hint:
+        return hint
+    if not _VOCABULARY:
+        _VOCABULARY.update(_model_keys(Scenario))
+    return did_you_mean(word, _VOCABULARY)
+
+
+def _first_error(errors: list[dict[str, Any]]) -> dict[str, Any]:
+    """The error to report: an unknown key before a missing one (a typo explains the missing key)."""
+    for err in errors:
+        if err["type"] == "extra_forbidden":
+            return err
+    return errors[0]
+
+
+def _describe(err: dict[str, Any], errors: list[dict[str, Any]] | None = None) -> tuple[str, str]:
     """(key, what was expected) of pydantic's first error, in the file's own terms."""
     loc = [
         p
@@ -467,6 +514,9 @@ def _describe(err: dict[str, Any]) -> tuple[str, str]:
         ):
             own = ", ".join(KIND_OPTIONS[kind]) or "none"
             return f"controller.{loc[1]}", f"not an option of controller kind {kind!r} (its options: {own})"
+        if err["type"] == "extra_forbidden" and len(loc) == 2 and isinstance(loc[1], str):
+            hint = did_you_mean(loc[1], KIND_OPTIONS[kind])
+            return f"controller.{loc[1]}", f"unknown key{hint or f' (the options of {kind!r}: ' + (', '.join(KIND_OPTIONS[kind]) or 'none') + ')'}"
     key = ".".join(_key_part(p) for p in loc)
     if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
         ctx = err.get("ctx") or {}
@@ -474,12 +524,16 @@ def _describe(err: dict[str, Any]) -> tuple[str, str]:
         if "tag" not in ctx:
             return where, "expected a kind (required)"
         expected = str(ctx.get("expected_tags", "")).replace(chr(39), "")
+        tags = [t.strip() for t in expected.split(",")]
+        hint = did_you_mean(ctx["tag"], tags) if isinstance(ctx["tag"], str) else ""
+        if hint:  # the suggestion first: a long list of kinds is cut at the line's end
+            return where, f"got {_short(ctx['tag'])}{hint}; expected one of {expected}"
         return where, f"expected one of {expected} (got {_short(ctx['tag'])})"
     field_msg = re.match(r"(\w+): (.*)", msg)
     if err["type"] == "value_error" and field_msg:  # a model validator naming the field it rejects
         return f"{key}.{field_msg[1]}" if key else field_msg[1], field_msg[2]
     if err["type"] == "extra_forbidden":
-        msg = "unknown key"
+        msg = "unknown key" + _unknown_key_hint(err, errors or [])
     elif err["type"] == "string_type" and isinstance(err.get("input"), bool) and msg.startswith("Keys"):
         msg = f"{msg} (got {err['input']}: YAML reads an unquoted yes/no/on/off/true/false as a boolean)"
     elif "input" in err and err["type"] != "missing":
@@ -515,7 +569,8 @@ def parse_scenario(data: Any, source: str = "<scenario>", default_name: str = "s
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        key, msg = _describe(exc.errors(include_url=False)[0])
+        errors = exc.errors(include_url=False)
+        key, msg = _describe(_first_error(errors), errors)
         raise ScenarioError(source, one_line(key, 80), one_line(msg)) from None
     periods = scenario.duration / scenario.control_period  # ≤ MAX_DURATION / MIN_CONTROL_PERIOD: finite
     if periods > MAX_PERIODS + 0.5:

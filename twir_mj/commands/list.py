@@ -1,0 +1,77 @@
+"""`twir list [scenarios|sweeps|controllers|robots]`: what ships with twir_mj, one line each (name and
+description), so that a name can be given to `twir run`, `twir compare --controllers` or a scenario."""
+
+from __future__ import annotations
+
+import argparse
+import re
+
+from twir_mj.errors import EXIT_OK
+
+__all__ = ["add_parser", "TOPICS", "entries"]
+
+TOPICS = ("scenarios", "sweeps", "controllers", "robots")
+"""What `twir list` can list (default: all of them)."""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("list", help="list the shipped scenarios, sweeps, controller kinds and robots")
+    p.add_argument("topic", nargs="?", choices=TOPICS, help="only this (default: all)")
+    p.set_defaults(func=_run)
+
+
+def _first_line(text: str | None, limit: int = 110) -> str:
+    """The first sentence of `text`'s first paragraph, on one line, cut to `limit` characters."""
+    para = " ".join((text or "").strip().split("\n\n")[0].split())
+    m = re.search(r"(?:\w{3}|\))\.\s", para)  # a sentence ends, not an abbreviation (Eq. 31)
+    sentence = para if m is None else para[: m.end() - 1]
+    return sentence if len(sentence) <= limit else sentence[: limit - 1] + "…"
+
+
+def entries(topic: str) -> list[tuple[str, str]]:
+    """(name, one-line description) of everything of `topic` (one of TOPICS), sorted by name."""
+    if topic in ("scenarios", "sweeps"):
+        from twir_mj.readers import read_bounded
+        from twir_mj.resources import shipped_scenarios, shipped_sweeps
+        from twir_mj.yaml_input import MAX_BYTES, parse_yaml
+
+        def fail(key: str, expected: str) -> ValueError:
+            return ValueError(f"{key}: {expected}")
+
+        found = shipped_scenarios() if topic == "scenarios" else shipped_sweeps()
+        rows = []
+        for name, path in found.items():
+            try:
+                data = parse_yaml(read_bounded(path, MAX_BYTES, fail).decode("utf-8"), str(path))
+                text = data.get("description", "") if isinstance(data, dict) else ""
+            except Exception:  # noqa: BLE001 - a listing names what it cannot describe
+                text = "(unreadable)"
+            rows.append((name, _first_line(str(text))))
+        return rows
+    if topic == "controllers":
+        from twir_mj.controller_specs import CONTROLLER_KINDS, SPECS
+
+        return sorted((kind, _first_line(spec.__doc__)) for kind, spec in zip(CONTROLLER_KINDS, SPECS))
+    if topic == "robots":
+        from twir_mj.params import PAPER, PERTURBATIONS
+
+        p = PAPER
+        rows = [("paper", f"the paper's robot (§4): M = {p.M} kg, m = {p.m} kg, l = {p.l} m, d = {p.d} m, r = {p.r} m, C = {p.C}")]
+        for name, dp in PERTURBATIONS.items():
+            if name != "none":
+                q = dp.apply(p)
+                rows.append((f"paper + plant.perturbation {name}", f"M = {q.M:g} kg, m = {q.m:g} kg, l = {q.l:g} m, d = {q.d:g} m, r = {q.r:g} m"))
+        return rows
+    raise ValueError(f"unknown topic {topic!r}")
+
+
+def _run(args: argparse.Namespace) -> int:
+    topics = (args.topic,) if args.topic else TOPICS
+    for topic in topics:
+        rows = entries(topic)
+        if len(topics) > 1:
+            print(f"{topic}:")
+        width = max((len(n) for n, _ in rows), default=0)
+        for name, text in rows:
+            print(f"{'  ' if len(topics) > 1 else ''}{name:<{width}}  {text}".rstrip())
+    return EXIT_OK
