@@ -64,6 +64,10 @@ def read_log(path: Path) -> dict[str, np.ndarray]:
         return {k: data[k] for k in data.files}
 
 
+RUN_FILES = ("log.npz", "summary.json")
+"""What makes a folder a twir run's, which a new run into it may replace whole."""
+
+
 PARTIAL_MARK = ".partial-"
 """Infix of the hidden temporary folder a run's outputs are written into: .<DIR name>.partial-<pid>-…"""
 
@@ -87,51 +91,70 @@ def _remove_stale_partials(out: Path) -> None:
 
 
 class RunDirectory:
-    """A run's output folder, written whole or not at all.
+    """A command's output folder, written whole or not at all.
 
-    `prepare()` checks `out` before anything runs (not an existing file; its parent can be
-    created and written) and makes a hidden temporary folder beside it; the outputs are written
-    there (`path`); `commit()` moves it into place, replacing an earlier run's folder whole (so
-    no old plot stays beside a new log, and two runs into the same `out` leave one complete run);
-    `discard()` (or leaving a `with` block by an exception, Ctrl-C or SIGTERM) removes it.
+    `prepare()` checks `out` before anything runs (`check_output_folder` with this command's
+    `marker_files`: not an existing file, not the user's folder, writable) and makes a hidden
+    temporary folder beside it; the outputs are written there (`path`); `commit()` moves them into
+    place; `discard()` (or leaving a `with` block by an exception, Ctrl-C or SIGTERM) removes them,
+    so a failure leaves `out` as it was.
+
+    `whole=True` (`twir run`): `commit()` replaces an earlier output folder at `out` whole (no old
+    plot stays beside a new log; two runs into one `out` leave one complete run); the current
+    folder and those above it are refused (they cannot be replaced). `whole=False` (`compare`,
+    `plot`, `reproduce`, `validate`, whose folders may hold other things: `renders/` holds videos
+    and sweeps too): each file written is moved into place by a rename, replacing the file of the
+    same name, and nothing else in `out` is touched.
     """
 
-    def __init__(self, out: Path) -> None:
-        self.out = Path(out)
+    def __init__(self, out: Path, marker_files: tuple[str, ...] = RUN_FILES, *, what: str = "a twir run",
+                 option: str = "--out", whole: bool = True) -> None:
+        self.given = Path(out)
+        self.out = Path(os.path.abspath(out))  # "." and ".." have no name to make a sibling of
+        self.marker_files, self.what, self.option, self.whole = tuple(marker_files), what, option, whole
         self.path: Path | None = None
         self._made: list[Path] = []  # parent folders prepare() created (removed again by discard)
 
     def prepare(self) -> Path:
+        """Check `out` (UsageError, exit 2, nothing written) and make the temporary folder; its path."""
         from twir_mj.errors import UsageError
 
         out = self.out
-        if out.exists() and not out.is_dir():
-            raise UsageError(f"--out: {out} exists and is not a directory")
-        if not is_replaceable(out):
-            raise UsageError(f"--out: {out} holds files that are not a twir run (no log.npz and summary.json); "
-                             "choose a new or empty folder")
+        _remove_stale_partials(out)
+        cwd = Path(os.path.abspath(os.getcwd()))
+        if self.whole and (out == cwd or out in cwd.parents):
+            raise UsageError(f"{self.option}: {self.given} is the current folder or one above it; "
+                             "choose a new folder (e.g. runs/NAME)")
+        check_output_folder(self.given, self.marker_files, option=self.option, what=self.what)
         try:
             missing = [d for d in (out.parent, *out.parent.parents) if not d.exists()]
             out.parent.mkdir(parents=True, exist_ok=True)
             self._made = missing
-            _remove_stale_partials(out)
             self.path = Path(tempfile.mkdtemp(prefix=f".{out.name}{PARTIAL_MARK}{os.getpid()}-", dir=out.parent))
         except OSError as exc:
             self._remove_made()
-            raise UsageError(f"--out: cannot write {out} ({exc.strerror or exc})") from None
+            raise UsageError(f"{self.option}: cannot write {self.given} ({exc.strerror or exc})") from None
         os.chmod(self.path, default_dir_mode())  # mkdtemp's 0700 is not what a plain mkdir gives
         return self.path
 
     def commit(self) -> None:
         """Move the finished outputs into place (replacing an earlier run's folder at `out` whole)."""
         assert self.path is not None, "prepare() first"
+        if not self.whole and self.out.is_dir():
+            try:
+                _merge_into(self.path, self.out)
+            except BaseException:
+                self.discard()
+                raise
+            self.discard()
+            return
         try:
             while True:
                 try:
                     os.rename(self.path, self.out)
                     break
                 except OSError:  # `out` exists (and is not empty): set it aside, then try again
-                    if not is_replaceable(self.out):  # another program filled it meanwhile
+                    if not is_replaceable(self.out, self.marker_files):  # another program filled it meanwhile
                         raise
                     old = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.old-", dir=self.out.parent))
                     try:
@@ -170,17 +193,30 @@ class RunDirectory:
             self.discard()
 
 
-RUN_FILES = ("log.npz", "summary.json")
-"""What makes a folder a twir run's, which a new run into it may replace whole."""
-
-
-def is_replaceable(out: Path) -> bool:
-    """Whether a run may be written to `out`: it does not exist, is empty, or holds a twir run
-    (log.npz and summary.json). Any other folder is the user's: a run never deletes it."""
+def is_replaceable(out: Path, marker_files: tuple[str, ...] = RUN_FILES) -> bool:
+    """Whether outputs may be written to `out`: it does not exist, is empty (a temporary folder of
+    a run in flight aside), or holds an earlier output of the kind (all of `marker_files`). Any
+    other folder is the user's: a command never deletes it."""
     if not out.is_dir():
         return True
-    names = {p.name for p in out.iterdir()}
-    return not names or all(f in names for f in RUN_FILES)
+    names = _own_names(out)
+    return not names or all(f in names for f in marker_files)
+
+
+def _own_names(folder: Path) -> set[str]:
+    """The names in `folder`, less the hidden temporary folders of twir's writes in flight."""
+    return {p.name for p in folder.iterdir() if not (p.name.startswith(".") and PARTIAL_MARK in p.name)}
+
+
+def _merge_into(src: Path, dst: Path) -> None:
+    """Move every file under `src` to the same relative place under `dst` (each by a rename, which
+    replaces a file of that name whole; folders are created as needed; nothing else is touched)."""
+    for path in sorted(src.rglob("*")):
+        if path.is_dir():
+            continue
+        target = dst / path.relative_to(src)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(path, target)
 
 
 def _nearest_existing(path: Path) -> Path:
@@ -217,7 +253,7 @@ def check_output_folder(out: Path, marker_files: tuple[str, ...] = RUN_FILES, *,
         raise UsageError(f"{option}: {out} exists and is not a directory")
     if resolved.is_dir():
         try:
-            names = {p.name for p in resolved.iterdir()}
+            names = _own_names(resolved)
         except OSError as exc:
             raise UsageError(f"{option}: cannot read {out} ({exc.strerror or exc})") from None
         if names and not all(f in names for f in marker_files):

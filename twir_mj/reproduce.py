@@ -25,8 +25,11 @@ from twir_mj.scenario import Scenario, load_scenario, with_changes
 
 __all__ = [
     "reproduce", "evaluate_claims", "gain_finding", "comparator_scenario", "ClaimResult",
-    "SCENARIO_GLOB", "COMPARATOR_KIND", "ALT_Q", "FIG_FILES",
+    "SCENARIO_GLOB", "COMPARATOR_KIND", "ALT_Q", "FIG_FILES", "REPORT_FILES",
 ]
+
+REPORT_FILES = ("report.md", "results.json")
+"""What makes a folder a reproduction's (renders/ holds one, beside videos and sweeps)."""
 
 SCENARIO_DIR = scenarios_dir()
 SCENARIO_GLOB = "paper_case*.yaml"
@@ -191,15 +194,17 @@ def gain_finding() -> dict[str, Any]:
 
 
 def reproduce(out: Path, plants: list[str], *, progress: Progress | None = None, jobs: int = 1,
-              comparator: bool = True) -> dict[str, Any]:
+              comparator: bool = True, option: str = "out") -> dict[str, Any]:
     """Run everything, write figures, results.json and report.md into `out`; return the results.
 
     Args:
-        out: output directory.
+        out: output directory: new, empty, or an earlier reproduction's (REPORT_FILES); UsageError
+            otherwise, before any run. Files of the same names are replaced, nothing else is touched.
         plants: plant names ("mujoco", "analytic"); UsageError for none or an unknown one.
         progress: called as progress(scenario name, plant) after each run.
         jobs: runs at a time (worker processes; 1 = in this process); UsageError if < 1.
         comparator: include the ref. [20] comparator (hinf_relin re-linearises every period: slow).
+        option: the name `out` goes by in error messages (the CLI's "--out").
     """
     from twir_mj.plant_api import PLANTS
     from twir_mj.reproduce_figures import write_figures
@@ -209,13 +214,17 @@ def reproduce(out: Path, plants: list[str], *, progress: Progress | None = None,
         raise UsageError(f"plants: expected one or more of {', '.join(PLANTS)} (got {', '.join(map(str, plants)) or 'none'})")
     if not isinstance(jobs, int) or jobs < 1:
         raise UsageError(f"jobs: expected a positive number of processes (got {jobs!r})")
-    out = Path(out)
+    from twir_mj.outputs import RunDirectory
+
     start = time.perf_counter()
-    scenarios, notes = _scenarios(comparator)
-    runs = _run_all(scenarios, list(plants), progress or (lambda name, plant: None), jobs)
-    claims, figures = evaluate_claims(runs)
-    gain = gain_finding()
-    for p in plants:
-        write_figures(runs[p], out / p)
-    write_report(out, claims, list(plants), notes, gain, runs, figures, time.perf_counter() - start)
+    # `out` is checked before any run (not a file, not the user's folder, writable); everything is
+    # written into a hidden folder beside it and moved in at the end: a failure leaves `out` as it was.
+    with RunDirectory(Path(out), REPORT_FILES, what="a twir reproduce", option=option, whole=False) as tmp:
+        scenarios, notes = _scenarios(comparator)
+        runs = _run_all(scenarios, list(plants), progress or (lambda name, plant: None), jobs)
+        claims, figures = evaluate_claims(runs)
+        gain = gain_finding()
+        for p in plants:
+            write_figures(runs[p], tmp / p)
+        write_report(tmp, claims, list(plants), notes, gain, runs, figures, time.perf_counter() - start)
     return {"claims": claims, "runs": runs, "gain": gain, "notes": notes, "figures": figures}

@@ -33,19 +33,26 @@ def parse_kinds(text: str) -> list[str]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from contextlib import nullcontext
+
     from twir_mj.compare import COMPARE_JSON, COMPARE_PNG, compare, plot_compare, table
-    from twir_mj.outputs import write_json
+    from twir_mj.outputs import RunDirectory, write_json
     from twir_mj.resources import resolve_scenario
     from twir_mj.scenario import load_scenario
 
     kinds = parse_kinds(args.controllers)
     scenario = load_scenario(resolve_scenario(args.scenario))
-    metrics, results = compare(scenario, kinds, args.plant)
+    staged = None
+    if args.out:  # checked before any run; the two files are moved in together at the end
+        staged = RunDirectory(Path(args.out), (COMPARE_JSON, COMPARE_PNG), what="a twir compare", whole=False)
+    with staged if staged is not None else nullcontext() as tmp:
+        metrics, results = compare(scenario, kinds, args.plant)
+        if tmp is not None:
+            write_json(tmp / COMPARE_JSON, metrics)
+            plot_compare(results, tmp / COMPARE_PNG)
     print(f"{scenario.name} on {args.plant}")
     print(table(metrics))
     if args.out:
         out = Path(args.out)
-        write_json(out / COMPARE_JSON, metrics)
-        plot_compare(results, out / COMPARE_PNG)
         print(f"→ {out / COMPARE_JSON}, {out / COMPARE_PNG}")
     return EXIT_OK

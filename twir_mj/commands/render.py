@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from twir_mj.commands.options import add_plant, add_scenario, add_video_options, video_options
-from twir_mj.errors import EXIT_OK, UsageError
+from twir_mj.errors import EXIT_OK
 
 __all__ = ["add_parser"]
 
@@ -23,6 +23,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from twir_mj.outputs import check_output_file
     from twir_mj.progress import progress_bar
     from twir_mj.render import check_video, render_result, select_backend
     from twir_mj.resources import resolve_scenario
@@ -30,8 +31,7 @@ def _run(args: argparse.Namespace) -> int:
     from twir_mj.sim import simulate
 
     out = Path(args.output)
-    if out.suffix.lower() != ".mp4":
-        raise UsageError(f"-o: expected a .mp4 file name (got {args.output!r})")
+    check_output_file(out, (".mp4",), option="-o")  # before the run: a bad name, a folder, an unwritable place
     options = video_options(args)
     check_video(options)
     scenario = load_scenario(resolve_scenario(args.scenario))

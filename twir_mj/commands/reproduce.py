@@ -36,7 +36,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         res = reproduce(
             Path(args.out), plants, jobs=args.jobs, comparator=not args.no_comparator,
-            progress=lambda n, p: (bar.set_postfix_str(f"{n} [{p}]"), bar.update(1)),
+            progress=lambda n, p: (bar.set_postfix_str(f"{n} [{p}]"), bar.update(1)), option="--out",
         )
     finally:
         bar.close()

@@ -21,9 +21,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from twir_mj.outputs import RunDirectory
     from twir_mj.params import PERTURBATIONS
     from twir_mj.progress import progress_bar
     from twir_mj.validation import print_table, run_validation, write_report
+    from twir_mj.validation.report import REPORT_FILES
 
     if args.perturbation == "all":
         perts = list(PERTURBATIONS)
@@ -34,8 +36,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"--duration: expected a positive number of seconds (got {args.duration!r})")
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out: {out} exists and is not a directory")
+    # Checked before any work (not a file, not the user's folder, writable); the report is written
+    # into a hidden folder beside it and moved in at the end: a failure leaves `out` as it was.
+    staged = RunDirectory(out, REPORT_FILES, what="a twir validate", whole=False)
     command = "twir validate " + " ".join(
         part
         for part in (
@@ -46,11 +49,12 @@ def _run(args: argparse.Namespace) -> int:
         )
         if part
     )
-    update, close = progress_bar("validate")
-    try:
-        v = run_validation(perts, duration=args.duration, options=args.options, progress=update)
-    finally:
-        close()
-    data = write_report(v, out, command)
+    with staged as tmp:
+        update, close = progress_bar("validate")
+        try:
+            v = run_validation(perts, duration=args.duration, options=args.options, progress=update)
+        finally:
+            close()
+        data = write_report(v, tmp, command)
     print_table(data, out)
     return EXIT_OK if data["passed"] else EXIT_FAILURE

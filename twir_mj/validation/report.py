@@ -5,13 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from twir_mj.outputs import write_json
+from twir_mj.outputs import write_atomic, write_json
 from twir_mj.validation.report_json import to_json
 from twir_mj.validation.report_markdown import to_markdown
 from twir_mj.validation.report_plots import write_plots
 from twir_mj.validation.run import Validation
 
-__all__ = ["write_report"]
+__all__ = ["write_report", "REPORT_FILES"]
+
+REPORT_FILES = ("validation.json", "validation.md")
+"""What makes a folder a validation report's (renders/validation holds one)."""
 
 
 def write_report(v: Validation, out: Path, command: str = "twir validate") -> dict[str, Any]:
@@ -21,5 +24,6 @@ def write_report(v: Validation, out: Path, command: str = "twir validate") -> di
     data["command"] = command
     write_plots(v, out)
     write_json(out / "validation.json", data)
-    (out / "validation.md").write_text(to_markdown(data, command) + "\n", encoding="utf-8")
+    text = to_markdown(data, command) + "\n"
+    write_atomic(out / "validation.md", lambda fh: fh.write(text.encode("utf-8")), ".md")
     return data
