@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from twir_mj.errors import UsageError
 from twir_mj.state import S
 
-__all__ = ["plot_run", "save_figure", "new_figure", "reference_path_xy", "is_trajectory", "PLOT_FILES", "DPI", "ZOOM_S"]
+__all__ = ["plot_run", "load_run", "read_run_log", "read_run_summary", "save_figure", "new_figure", "reference_path_xy", "is_trajectory", "PLOT_FILES", "DPI", "ZOOM_S"]
 
 Array = NDArray[np.float64]
 
@@ -71,14 +71,29 @@ def save_figure(fig, path: Path) -> Path:
     return Path(path)
 
 
+TITLE_CHARS = 60
+"""Longest piece of summary.json text put in a title [characters]."""
+
+
+def _title_part(value: object) -> str:
+    """summary.json text as title text: printable characters only, cut to TITLE_CHARS, and `$`
+    escaped (Matplotlib would parse $…$ as mathtext, and fail on a bad formula)."""
+    text = "".join(ch for ch in str(value) if ch.isprintable())
+    if len(text) > TITLE_CHARS:
+        text = text[: TITLE_CHARS - 1] + "…"
+    return text.replace("$", r"\$")
+
+
 def plot_run(log: Mapping[str, Array], summary: Mapping, out: Path) -> list[Path]:
     """Write the run's PNGs (PLOT_FILES, path.png for trajectories, traction.png where the log has
     the wheels' contact forces) into `out`; returns paths."""
     out = Path(out)
     t, x, x_ref, u = log["t"], log["x"], log["x_ref"], log["u"]
-    title = f"{summary.get('scenario', '?')} on {summary.get('plant', '?')} ({summary.get('controller', '?')})"
+    name, plant, controller = (_title_part(summary.get(k, "?")) for k in ("scenario", "plant", "controller"))
+    title = f"{name} on {plant} ({controller})"
     if summary.get("status", "completed") != "completed":
-        title += f" — {str(summary['status']).upper()} at t = {summary.get('t_end', t[-1]):.3f} s"
+        t_end = summary.get("t_end")
+        title += f" — {_title_part(summary['status']).upper()} at t = {float(t[-1] if t_end is None else t_end):.3f} s"
     written = []
 
     fig, ax = new_figure(3)
@@ -170,27 +185,172 @@ def _traction(t: Array, contact: Array, title: str, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def load_run(directory: Path) -> tuple[dict[str, Array], dict]:
-    """The arrays of DIR/log.npz and the mapping of DIR/summary.json. Raises UsageError."""
-    from twir_mj.outputs import read_log
+MAX_LOG_BYTES = 512 << 20
+"""Bound on a log.npz read back [bytes], on the file and on its arrays' declared sizes: the
+longest run a scenario may ask for (1,000,000 periods, about 40 float64 a row) is about 320 MB."""
 
+MAX_SUMMARY_BYTES = 1 << 20
+"""Bound on a summary.json read back [bytes] (a run's is under 2 KB)."""
+
+MAX_MEMBERS = 64
+"""Bound on the arrays of a log.npz (a run writes 12)."""
+
+NX, NU, N_WHEELS, N_CONTACT = 6, 2, 2, 2
+
+LOG_SHAPES: dict[str, tuple[int, ...]] = {
+    "t": (), "x": (NX,), "x_ref": (NX,), "dx_ref": (NX,), "u": (NU,), "d_true": (NU,), "d_hat": (NU,), "pos_xy": (2,),
+}
+"""The arrays `plot_run` needs and the shape of one row of each (N rows, N ≥ 2)."""
+
+OPTIONAL_SHAPES: dict[str, tuple[int, ...]] = {"wheel_contact": (N_WHEELS, N_CONTACT)}
+"""Arrays `plot_run` draws when present (MuJoCo runs), and the shape of one row."""
+
+SUMMARY_TEXT_KEYS = ("scenario", "plant", "controller", "status")
+"""summary.json's keys `plot_run` prints in titles: strings when present."""
+
+_REAL_KINDS = "biuf"  # numpy dtype kinds plotted: bool, signed and unsigned integers, floats
+
+
+def _shape_text(row: tuple[int, ...]) -> str:
+    return "(" + ", ".join(["N", *map(str, row)]) + (",)" if not row else ")")
+
+
+def _npz_member(names: set[str], key: str) -> str | None:
+    """The zip member np.load would open for `key` ("t" itself, else "t.npy"); None if absent."""
+    return key if key in names else (key + ".npy" if key + ".npy" in names else None)
+
+
+def _check_header(zf, member: str, key: str, row: tuple[int, ...], fail) -> None:
+    """Check the .npy header of `member` before its data is read: version, real dtype, shape
+    (N, *row), and a declared size within the member's (so nothing larger is ever allocated)."""
+    import math
+
+    from numpy.lib import format as npy
+
+    info = zf.getinfo(member)
+    try:
+        with zf.open(info) as fh:
+            version = npy.read_magic(fh)
+            if version == (1, 0):
+                shape, _fortran, dtype = npy.read_array_header_1_0(fh)
+            elif version == (2, 0):
+                shape, _fortran, dtype = npy.read_array_header_2_0(fh)
+            else:
+                raise fail(key, f"expected a .npy array of format 1.0 or 2.0 (got {version})")
+    except UsageError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any unreadable header is bad input
+        raise fail(key, f"expected a .npy array ({type(exc).__name__})") from None
+    if dtype.hasobject or dtype.kind not in _REAL_KINDS or dtype.shape:
+        raise fail(key, f"expected real numbers (got dtype {str(dtype)[:40]})")
+    if len(shape) != 1 + len(row) or tuple(shape[1:]) != row:
+        raise fail(key, f"expected an array of shape {_shape_text(row)} (got {tuple(shape)})")
+    if math.prod(shape) * dtype.itemsize > min(info.file_size, MAX_LOG_BYTES):
+        raise fail(key, f"expected an array of the size it declares (shape {tuple(shape)} of {dtype} is larger than its data)")
+
+
+def read_run_log(path: Path, shown: str | None = None) -> dict[str, Array]:
+    """The arrays `plot_run` needs from a log.npz (LOG_SHAPES, and OPTIONAL_SHAPES when present),
+    as float64 (±inf as NaN: the plots draw what is finite), read within bounds and validated.
+
+    The file is read with `readers.read_bounded` (a regular file of at most MAX_LOG_BYTES); each
+    array's header (shape, dtype) is checked against what the plots need and against its declared
+    size BEFORE its data is read (a zip bomb or a header declaring a huge shape is refused); then
+    np.load(allow_pickle=False). Raises UsageError `PATH: KEY: expected …` (one line)."""
+    import io
+    import zipfile
+
+    from twir_mj.readers import read_bounded
+
+    shown = shown or str(path)
+
+    def fail(key: str, expected: str) -> UsageError:
+        return UsageError(f"{shown}: {key}: {expected}")
+
+    data = read_bounded(Path(path), MAX_LOG_BYTES, fail,
+                        limit_text=f"expected a log.npz of at most {MAX_LOG_BYTES >> 20} MiB")
+    try:
+        zf = zipfile.ZipFile(io.BytesIO(data))
+        infos = zf.infolist()
+    except Exception as exc:  # noqa: BLE001 - not a zip (BadZipFile, a bad central directory …)
+        raise fail("(file)", f"expected a .npz archive, as `twir run` writes ({type(exc).__name__})") from None
+    with zf:
+        if len(infos) > MAX_MEMBERS:
+            raise fail("(file)", f"expected at most {MAX_MEMBERS} arrays (got {len(infos)})")
+        if sum(i.file_size for i in infos) > MAX_LOG_BYTES:
+            raise fail("(file)", f"expected at most {MAX_LOG_BYTES >> 20} MiB of arrays uncompressed")
+        names = {i.filename for i in infos}
+        missing = [k for k in LOG_SHAPES if _npz_member(names, k) is None]
+        if missing:
+            raise fail(missing[0], f"expected the arrays {', '.join(LOG_SHAPES)} of `twir run` (missing {', '.join(missing)})")
+        wanted = {**LOG_SHAPES, **{k: r for k, r in OPTIONAL_SHAPES.items() if _npz_member(names, k) is not None}}
+        for key, row in wanted.items():
+            _check_header(zf, _npz_member(names, key), key, row, fail)
+    log: dict[str, Array] = {}
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+            for key in wanted:
+                try:
+                    a = npz[key]
+                except Exception as exc:  # noqa: BLE001 - a bad CRC, truncated data, a bad stream
+                    raise fail(key, f"expected a readable array ({type(exc).__name__})") from None
+                with np.errstate(all="ignore"):
+                    a = np.asarray(a, dtype=np.float64)
+                log[key] = np.where(np.isfinite(a), a, np.nan)
+    except UsageError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - np.load's own refusal
+        raise fail("(file)", f"expected a .npz archive, as `twir run` writes ({type(exc).__name__})") from None
+    n = len(log["t"])
+    if n < 2:
+        raise fail("t", f"expected at least 2 rows (got {n})")
+    for key, a in log.items():
+        if len(a) != n:
+            raise fail(key, f"expected {n} rows, as t has (got {len(a)})")
+    return log
+
+
+def read_run_summary(path: Path, shown: str | None = None) -> dict:
+    """summary.json as `plot_run` uses it: a JSON object of at most MAX_SUMMARY_BYTES whose
+    SUMMARY_TEXT_KEYS are strings and `t_end` a number [s] when present. Raises UsageError."""
+    import math
+
+    from twir_mj.readers import read_bounded
+
+    shown = shown or str(path)
+
+    def fail(key: str, expected: str) -> UsageError:
+        return UsageError(f"{shown}: {key}: {expected}")
+
+    raw = read_bounded(Path(path), MAX_SUMMARY_BYTES, fail)
+    try:
+        summary = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise fail("(file)", f"expected UTF-8 text (byte at offset {exc.start} is not)") from None
+    except (ValueError, RecursionError) as exc:
+        where = f"line {exc.lineno}" if isinstance(exc, json.JSONDecodeError) else "(file)"
+        raise fail(where, "expected JSON, as `twir run` writes") from None
+    if not isinstance(summary, dict):
+        raise fail("(top level)", f"expected a JSON object (got {type(summary).__name__})")
+    for key in SUMMARY_TEXT_KEYS:
+        if key in summary and not isinstance(summary[key], str):
+            raise fail(key, f"expected a string (got {type(summary[key]).__name__})")
+    t_end = summary.get("t_end")
+    if t_end is not None:
+        try:
+            ok = isinstance(t_end, (int, float)) and not isinstance(t_end, bool) and math.isfinite(float(t_end))
+        except OverflowError:  # an integer beyond float's range
+            ok = False
+        if not ok:
+            raise fail("t_end", "expected a finite number of seconds")
+    return summary
+
+
+def load_run(directory: Path) -> tuple[dict[str, Array], dict]:
+    """The validated arrays of DIR/log.npz and mapping of DIR/summary.json (`read_run_log`,
+    `read_run_summary`). Raises UsageError (one line: file, key, what was expected)."""
+    shown = str(directory).rstrip("/") or "/"
     directory = Path(directory)
-    log_path, summary_path = directory / "log.npz", directory / "summary.json"
-    for p in (log_path, summary_path):
-        if not p.is_file():
-            raise UsageError(f"{p}: expected the output of `twir run` (file missing)")
-    try:
-        log = read_log(log_path)
-    except Exception as exc:  # noqa: BLE001 - any unreadable archive is bad input
-        raise UsageError(f"{log_path}: expected a readable log.npz ({type(exc).__name__})") from None
-    try:
-        summary = json.loads(summary_path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        raise UsageError(f"{summary_path}: expected valid JSON") from None
-    needed = ("t", "x", "x_ref", "dx_ref", "u", "d_true", "d_hat", "pos_xy")
-    missing = [k for k in needed if k not in log]
-    if missing:
-        raise UsageError(f"{log_path}: expected arrays {', '.join(needed)} (missing {', '.join(missing)})")
-    if len(log["t"]) < 2:
-        raise UsageError(f"{log_path}: t: expected at least 2 rows")
+    log = read_run_log(directory / "log.npz", f"{shown}/log.npz")
+    summary = read_run_summary(directory / "summary.json", f"{shown}/summary.json")
     return log, summary

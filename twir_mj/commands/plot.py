@@ -1,4 +1,10 @@
-"""`twir plot DIR`: the plots of an existing run directory (DIR/log.npz + DIR/summary.json)."""
+"""`twir plot DIR`: the plots of an existing run directory (DIR/log.npz + DIR/summary.json).
+
+DIR/log.npz and DIR/summary.json are read within bounds and validated first (`plots.load_run`:
+one line and exit 2 for anything the plots cannot use); DIR is checked as an output folder; the
+PNGs are drawn into a hidden folder beside DIR and moved in at the end, so a failure leaves DIR
+as it was (no PNG of this call in it).
+"""
 
 from __future__ import annotations
 
@@ -17,9 +23,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from twir_mj.outputs import RUN_FILES, RunDirectory
     from twir_mj.plots import load_run, plot_run
 
-    log, summary = load_run(Path(args.dir))
-    for p in plot_run(log, summary, Path(args.dir)):
-        print(p)
+    directory = Path(args.dir)
+    log, summary = load_run(directory)
+    staged = RunDirectory(directory, RUN_FILES, what="a twir run", option="DIR", whole=False)
+    with staged as tmp:
+        names = [p.name for p in plot_run(log, summary, tmp)]
+    for name in names:
+        print(directory / name)
     return EXIT_OK
