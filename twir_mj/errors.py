@@ -32,11 +32,11 @@ class ScenarioError(BadInput):
 
 
 def close_names(word: str, candidates: Iterable[str], n: int = 3) -> list[str]:
-    """The names among `candidates` a user most likely meant by `word`: those it starts (or that
-    start it), then difflib's closest, ignoring case; at most `n`, best first."""
+    """The names among `candidates` a user most likely meant by `word`: the same ignoring case, those
+    it is the start of, then difflib's closest; at most `n`, best first."""
     names = sorted(set(candidates))
     w = word.lower()
-    prefixed = [c for c in names if c.lower() != w and (c.lower().startswith(w) or w.startswith(c.lower())) and min(len(w), len(c)) >= 3]
+    prefixed = [c for c in names if c.lower() != w and c.lower().startswith(w) and len(w) >= 3]
     by_lower = {c.lower(): c for c in names}
     similar = [by_lower[c] for c in difflib.get_close_matches(w, list(by_lower), n=n, cutoff=0.6)]
     exact_case = [c for c in names if c.lower() == w and c != word]
