@@ -32,9 +32,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.params import Params
-from twir_mj.state import NU, NX, S, U
+from twir_mj.state import INPUT_NAMES, NU, NX, STATE_NAMES, S, U
 
-__all__ = ["dynamics", "accelerations", "coefficients", "Coefficients", "linear_ab", "numeric_jacobian", "energy", "Lambda"]
+__all__ = [
+    "dynamics", "accelerations", "coefficients", "Coefficients", "linear_ab", "numeric_jacobian", "energy", "Lambda",
+    "state_space", "linear_summary",
+]
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -160,6 +163,41 @@ def linear_ab(p: Params) -> tuple[Matrix, Matrix]:
     B[S.DTHETA] = (b5, b5)
     B[S.DPSI] = (b6, -b6)
     return A, B
+
+
+def state_space(A: Matrix, B: Matrix, *, name: str = "twir"):
+    """ẋ = A x + B u as a python-control StateSpace with the paper's state and input names
+    (STATE_NAMES, INPUT_NAMES; the outputs are the states, C = I, D = 0)."""
+    import control as ct
+
+    return ct.ss(A, B, np.eye(NX), np.zeros((NX, NU)), name=name, states=list(STATE_NAMES), inputs=list(INPUT_NAMES),
+                 outputs=list(STATE_NAMES))
+
+
+def _eigenvalues(M: Matrix) -> list[complex]:
+    """M's eigenvalues, sorted by real part, then imaginary part (so that output is stable)."""
+    return sorted((complex(v) for v in np.linalg.eigvals(M)), key=lambda v: (round(v.real, 12), round(v.imag, 12)))
+
+
+def linear_summary(A: Matrix, B: Matrix, K: Matrix | None = None) -> dict[str, object]:
+    """What a control engineer reads off a linearisation: the named A (6×6) and B (6×2), the
+    eigenvalues of A (open loop) and of A − BK (closed loop, when a gain K (2×6) is given), and the
+    rank of the controllability matrix [B, AB, …, A⁵B] (full = 6: every mode can be moved).
+
+    Returns a mapping of plain Python values (lists of floats; eigenvalues as complex numbers)."""
+    ctrb = np.hstack([np.linalg.matrix_power(A, i) @ B for i in range(NX)])
+    out: dict[str, object] = {
+        "states": list(STATE_NAMES),
+        "inputs": list(INPUT_NAMES),
+        "A": np.asarray(A, dtype=float).tolist(),
+        "B": np.asarray(B, dtype=float).tolist(),
+        "eig_A": _eigenvalues(A),
+        "controllability_rank": int(np.linalg.matrix_rank(ctrb)),
+    }
+    if K is not None:
+        out["K"] = np.asarray(K, dtype=float).tolist()
+        out["eig_closed_loop"] = _eigenvalues(A - B @ K)
+    return out
 
 
 def numeric_jacobian(
