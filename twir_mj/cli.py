@@ -16,6 +16,7 @@ from typing import Sequence
 from twir_mj.commands import compare, linearize, plot, render, reproduce, run, sweep, validate, view
 from twir_mj.commands import list as list_
 from twir_mj.errors import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, BadInput, UsageError
+from twir_mj.progress import set_quiet
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "UsageError"]
 
@@ -34,6 +35,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for module in COMMAND_MODULES:
         module.add_parser(sub)
+    for command in sub.choices.values():  # the same flag after any subcommand
+        command.add_argument("--quiet", action="store_true", default=argparse.SUPPRESS,
+                             help="no progress output (a bar on a terminal, a line per tenth of the work elsewhere)")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
     return parser
 
 
@@ -57,6 +62,7 @@ def _on_sigterm(signum: int, frame: object) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    set_quiet(bool(getattr(args, "quiet", False)))
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _on_sigterm)
     try:
