@@ -94,7 +94,7 @@ class MujocoPlant:
         self._nominal_timestep = float(self.model.opt.timestep)
         self._period, self._steps = math.nan, 0
         self._d_src: object = None  # the disturbance that _d_pair samples
-        self._d_pair: Callable[[float], tuple[float, float]] = lambda t: (0.0, 0.0)
+        self._d_pair: Callable[[float], tuple[float, float]] = _no_disturbance
         self._params0 = params
         self._as_built = {  # what conditions change, restored by reset()
             name: getattr(self.model, name).copy()
@@ -104,6 +104,14 @@ class MujocoPlant:
 
     can_slip = True
     """Wheel–floor contact with friction: the wheels can slip."""
+
+    def __getstate__(self) -> dict[str, object]:
+        """For pickle and deepcopy: everything (MjModel and MjData pickle whole) but the cached
+        d(t) sampler, a closure of `disturbances.pair_sampler` that pickle cannot take; the next
+        advance() rebuilds it from its disturbance (the same function of t, so the same bits)."""
+        state = self.__dict__.copy()
+        state["_d_src"], state["_d_pair"] = None, _no_disturbance
+        return state
     measures_contact = True
     """contact_forces() reads MuJoCo's contact forces."""
     has_imu = True
@@ -263,6 +271,11 @@ class MujocoPlant:
 
     def _after_period(self) -> None:
         """Hook called at the end of every advance(), with the sensors of the new state (none here)."""
+
+
+def _no_disturbance(t: float) -> tuple[float, float]:
+    """d(t) = 0 [N·m] (the sampler before the first advance; a module function so that it pickles)."""
+    return 0.0, 0.0
 
 
 def contact_sensor_addresses(model: mujoco.MjModel) -> tuple[int, int]:
