@@ -68,7 +68,8 @@ for plant in ("analytic", "mujoco"):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)      # with the render check: env.spec.make(render_mode="rgb_array")
-    r = gym.make("twir_mj/Balance-v0", plant=plant, duration=0.05, width=96, height=64, render_mode="rgb_array")
+    r = gym.make("twir_mj/Balance-v0", plant=plant, duration=0.05, width=96, height=64, render_mode="rgb_array",
+                 action_repeat=1)  # 30 steps of 1 ms below
     r.reset(seed=0)
     first = r.render()
     for _ in range(30):
@@ -158,7 +159,7 @@ REPRODUCED = {
 def test_zero_residual_episode_reproduces_twir_run_log(case: str, tmp_path: Path) -> None:
     data, plant = REPRODUCED[case]
     log = _twir_run(data, plant, tmp_path)
-    env = BalanceEnv(parse_scenario(data), plant, residual=True)
+    env = BalanceEnv(parse_scenario(data), plant, residual=True, action_repeat=1, init_noise=0)  # every row, the exact x0
     rows, rewards, (terminated, truncated) = _episode(env)
     n = len(log["t"])
     assert len(rows) == n
@@ -210,7 +211,7 @@ def test_fresh_reset_is_the_scenarios_seed_and_seeds_reproduce() -> None:
 
 
 def test_reward_is_the_documented_quadratic_cost() -> None:
-    env = BalanceEnv("paper_case3", "analytic", duration=0.02)
+    env = BalanceEnv("paper_case3", "analytic", duration=0.02, action_repeat=1)  # one period a step
     obs, info = env.reset()
     action = np.array([0.3, -0.2])
     obs, reward, *_ , info = env.step(action)
@@ -277,14 +278,19 @@ def test_bad_arguments_are_one_line_errors() -> None:
 def test_mujoco_info_has_traction_and_slip() -> None:
     from twir_mj.conditions import slip_distance
 
-    env = BalanceEnv(parse_scenario(_case("paper_case3", 0.3, plant={"friction": 0.05})), "mujoco")
+    from twir_mj.conditions import LIFT_FORCE
+
+    env = BalanceEnv(parse_scenario(_case("paper_case3", 0.3, plant={"friction": 0.05})), "mujoco", action_repeat=1)
     obs, info = env.reset()
-    assert np.all(np.isfinite(info["traction"])) and info["slip"] == 0.0  # the contact at rest
+    assert np.all(np.array(info["wheel_load"]) > LIFT_FORCE) and info["slip"] == 0.0  # the contact at rest
+    assert np.all(np.isfinite(info["traction"]))
     rows, _, _ = _episode(env, action=np.array([1.0, 1.0]))  # full torque on a slippery floor
     traction = np.array([i["traction"] for _, i in rows[1:]])
+    load = np.array([i["wheel_load"] for _, i in rows[1:]])
     slip = np.array([i["slip"] for _, i in rows[1:]])
     mu = env.scenario.plant.friction
-    ok = np.isfinite(traction)
+    assert np.all(np.isfinite(traction)) and np.all(traction[load <= LIFT_FORCE] == 0.0)  # no load: 0, never NaN
+    ok = load > LIFT_FORCE
     assert ok.any() and np.all(traction[ok] <= mu * (1 + 1e-6)) and np.max(traction[ok]) > 0.99 * mu  # sliding
     assert np.max(np.abs(slip)) > 1e-3  # the wheels spin: odometry runs ahead of the path
     x_true, pos = np.array([i["x_true"] for _, i in rows]), np.array([i["pos_xy"] for _, i in rows])
@@ -294,7 +300,7 @@ def test_mujoco_info_has_traction_and_slip() -> None:
     assert abs(rows[-1][1]["slip"]) < 1e-3 and np.all(np.array(rows[-1][1]["traction"]) < 1.0)
     analytic = BalanceEnv("paper_case3", "analytic", residual=True, duration=0.3)
     rows, _, _ = _episode(analytic)
-    assert rows[-1][1]["traction"] is None and abs(rows[-1][1]["slip"]) < 1e-8
+    assert rows[-1][1]["traction"] is None and rows[-1][1]["wheel_load"] is None and abs(rows[-1][1]["slip"]) < 1e-8
 
 
 # --------------------------------------------------------------------------------------------
@@ -333,7 +339,7 @@ def _same(a, b, where: str) -> None:
 def test_vector_env_equals_sync_vector_env_of_single_envs(scenario: str, plant: str, mode: AutoresetMode, residual: bool) -> None:
     if scenario == "pd":
         scenario = parse_scenario(_case("sensor_noise", 3.0, controller={"kind": "pd_cascade_dob"}))
-    kwargs = dict(scenario=scenario, plant=plant, residual=residual, duration=0.03, fall_penalty=7.0)
+    kwargs = dict(scenario=scenario, plant=plant, residual=residual, duration=0.03, fall_penalty=7.0, action_repeat=1)
     n = 3
     vec = BalanceVectorEnv(n, autoreset_mode=mode, **kwargs)
     sync = SyncVectorEnv([lambda: BalanceEnv(**kwargs) for _ in range(n)], autoreset_mode=mode)

@@ -4,9 +4,12 @@
   plant's own measurement (`MujocoPlant.contact_forces`: mj_contactForce over data.contact for
   the wheel colliders, at the last physics step before t_k, the forces `twir run` logs into
   summary.json's traction figures). The share of the friction cone in use: below the friction
-  coefficient μ while the wheel grips, at μ when it slides. NaN for a wheel that carries no load
-  (F_n ≤ conditions.LIFT_FORCE: off the floor, or fallen). The analytic plant has no contact
-  model: there the info's traction is None.
+  coefficient μ while the wheel grips, at μ when it slides. 0 for a wheel that carries no load
+  (F_n ≤ conditions.LIFT_FORCE: off the floor, or fallen: it transmits no force), which the
+  info's `wheel_load` (F_n per wheel [N]) tells apart from a loaded wheel at rest. (Not NaN: a
+  NaN in info breaks Gymnasium's check_env, whose determinism check compares infos with
+  np.allclose, and the loggers' means.) The analytic plant has no contact model: there the
+  info's traction and wheel_load are None.
 - slip [m]: odometry against the floor path, (x(t_k) − x(t_0)) − s(t_k), where x is the
   odometry distance of the true state (r(½(φ_L + φ_R) + θ), `twir_mj.sensing`) and
   s = Σ Δp · (cos ψ, sin ψ) the path of the axle midpoint p (`pos_xy`) along the heading ψ at
@@ -31,10 +34,10 @@ Array = NDArray[np.float64]
 
 def traction_ratio(forces: Array) -> Array:
     """(…, 2) |F_t| / F_n per wheel from contact forces (…, 2, 2), [[N_L, T_L], [N_R, T_R]] [N];
-    NaN where a wheel carries no load."""
+    0 where a wheel carries no load."""
     normal, tangential = forces[..., 0], forces[..., 1]
     loaded = normal > LIFT_FORCE
-    return np.where(loaded, tangential / np.where(loaded, normal, 1.0), np.nan)
+    return np.where(loaded, tangential / np.where(loaded, normal, 1.0), 0.0)
 
 
 class SlipTracker:

@@ -20,6 +20,7 @@ into the applied torque, the controller is told (`note_applied`) and the plant h
 
 from __future__ import annotations
 
+import copyreg
 import math
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence, Union
@@ -30,8 +31,10 @@ from numpy.typing import NDArray
 from twir_mj.env import FALL_PITCH, Environment, Observation
 from twir_mj.controller_specs import build_controller
 from twir_mj.batch_control import batch_controller
+from twir_mj.analytic_plant import AnalyticPlant
 from twir_mj.envs.contact import SlipTracker, traction_ratio
-from twir_mj.envs.spaces import RewardWeights, observations, period_cost, torques
+from twir_mj.envs.initial import InitNoise, episode_scenario
+from twir_mj.envs.spaces import REWARD_FALL, REWARD_TERMS, RewardWeights, observations, period_cost, period_cost_terms, torques
 from twir_mj.errors import UsageError
 from twir_mj.scenario import Scenario
 from twir_mj.state import NU, NX, S
@@ -42,6 +45,8 @@ Array = NDArray[np.float64]
 Rows = NDArray[np.intp]
 Index = Union[slice, NDArray[np.intp]]
 """Rows of the batch's arrays: a slice where they are one run, else an index array."""
+NORMAL = 0
+"""Column of the normal force in a plant's contact_forces() (2 wheels × (normal, |tangential|))."""
 
 INFO_KEYS = (
     "t",
@@ -54,11 +59,14 @@ INFO_KEYS = (
     "f_push",
     "pos_xy",
     "traction",
+    "wheel_load",
     "slip",
     "fell",
     "diverged",
+    *REWARD_TERMS,
 )
-"""Keys of every `info` (reset and step), each at the instant of the observation it comes with."""
+"""Keys of every `info` (reset and step), each at the instant of the observation it comes with
+(the reward's terms: of the step that led to it; zeros at reset)."""
 
 
 class RobotBatch:
@@ -73,6 +81,8 @@ class RobotBatch:
         weights: the reward's weights and fall penalty.
         action_repeat: control periods an action is held for (the controller runs every period).
         threads: advance the robots' plants on this many threads (0: in the calling thread).
+        init_noise: the start's distribution around the scenario's x0 (`envs.initial`); None:
+            the scenario's x0 exactly (as `simulate`).
     """
 
     def __init__(
@@ -86,6 +96,7 @@ class RobotBatch:
         weights: RewardWeights,
         action_repeat: int = 1,
         threads: int = 0,
+        init_noise: InitNoise | None = None,
     ) -> None:
         _check_arguments(plant, scale, action_repeat)
         if not (isinstance(n, int) and n >= 1):
@@ -98,6 +109,8 @@ class RobotBatch:
         self.n_periods = scenario.steps
         self.controller = batch_controller(scenario.controller, self.Ts, n)
         self.slip_tracker = SlipTracker(n)
+        self.init_noise = init_noise
+        self.threads = threads
         self._pool = ThreadPoolExecutor(threads) if threads > 0 else None
         z2, z6 = (lambda: np.zeros((n, NU))), (lambda: np.zeros((n, NX)))
         self.k = np.zeros(n, dtype=np.intp)
@@ -106,23 +119,45 @@ class RobotBatch:
         self.obs_x, self.obs_ref = z6(), z6()  # the last finite sensed state and its reference
         self.d_true, self.d_hat, self.u_base, self.u_applied = z2(), z2(), z2(), z2()
         self.f_push, self.pos_xy = z2(), z2()
-        self.traction = np.full((n, NU), np.nan)
+        self.traction = np.zeros((n, NU))
+        self.wheel_load = np.zeros((n, NU))  # normal force per wheel [N]
         self.has_traction = self._contact_forces[0] is not None
         """The MuJoCo plant measures its contact forces; the analytic one (no contact model) does not."""
         self.slip = np.zeros(n)
         self.fell = np.zeros(n, dtype=bool)
         self.diverged = np.zeros(n, dtype=bool)
         self.reason = [""] * n
+        self.reward_terms = np.zeros((n, len(REWARD_TERMS)))
+        """Each robot's reward of its last step, term by term (spaces.REWARD_TERMS)."""
         self._obs: dict[int, Observation] = {}
 
+    def __getstate__(self) -> dict[str, Any]:
+        """For pickle and deepcopy: all but the thread pool (made anew for the copy)."""
+        state = self.__dict__.copy()
+        state["_pool"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        if self.threads > 0:
+            self._pool = ThreadPoolExecutor(self.threads)
+
     # ----------------------------------------------------------------------------------------
-    def reset(self, rows: Rows, seeds: Sequence[int | None]) -> None:
+    def reset(self, rows: Rows, seeds: Sequence[int | None], init_noise: InitNoise | None = None) -> None:
         """Start robots `rows` (sorted, distinct) anew, their sensor noise drawn from
-        default_rng(seed) (None: the scenario's seed, as `twir run`)."""
+        default_rng(seed) (None: the scenario's seed, as `twir run`) and their start from
+        init_rng(seed) (`envs.initial`, with `init_noise`, else the batch's own)."""
         rows = np.asarray(rows, dtype=np.intp)
         ix = _index(rows)
-        self._store(rows, ix, [self.envs[i].reset(seed) for i, seed in zip(rows, seeds)])
+        noise = self.init_noise if init_noise is None else init_noise
+        observed = []
+        for i, seed in zip(rows, seeds):
+            env = self.envs[i]
+            env.scenario = episode_scenario(self.scenario, noise, seed)
+            observed.append(env.reset(seed))
+        self._store(rows, ix, observed)
         self.u_applied[ix] = 0.0
+        self.reward_terms[ix] = 0.0
         self.slip[ix] = 0.0
         self.fell[ix] = False
         self.diverged[ix] = ~np.isfinite(self.x_true[ix]).all(axis=1)
@@ -142,6 +177,7 @@ class RobotBatch:
         if not np.isfinite(actions).all():
             raise ValueError(f"actions must be finite (got {actions.tolist()})")
         reward = np.zeros(m)
+        terms = np.zeros((m, len(REWARD_TERMS)))
         terminated = np.zeros(m, dtype=bool)
         truncated = np.zeros(m, dtype=bool)
         live = np.arange(m)  # positions in `rows` still running
@@ -166,7 +202,9 @@ class RobotBatch:
                 self.diverged[i] = why.status == "diverged"
                 self.fell[i] = why.status == "fell"
             ok = ~self.diverged[ix]
-            cost = period_cost(x_true - self.x_ref[ix], u_applied, self.weights, self.Ts)
+            e = x_true - self.x_ref[ix]
+            cost = period_cost(e, u_applied, self.weights, self.Ts)
+            parts = period_cost_terms(e, u_applied, self.weights, self.Ts)
             every = ok.all()
             bad = self._command(robots if every else robots[ok], ix if every else _index(robots[ok]))
             if len(bad):  # the controller returned a non-finite torque: diverged, as in `simulate`
@@ -175,6 +213,8 @@ class RobotBatch:
                 for i in bad:
                     self.reason[i] = f"{self.controller.name} returned a non-finite torque"
             reward[at] = reward[at] - np.where(ok, cost, 0.0) - np.where(ended, self.weights.fall_penalty, 0.0)
+            terms[at, :REWARD_FALL] = terms[at, :REWARD_FALL] - np.where(ok[:, None], parts, 0.0)
+            terms[at, REWARD_FALL] = terms[at, REWARD_FALL] - np.where(ended, self.weights.fall_penalty, 0.0)
             terminated[at] = ended
             truncated[at] = ~ended & (self.k[ix] >= self.n_periods)
             still = ~(ended | truncated[at])
@@ -188,6 +228,7 @@ class RobotBatch:
             ix = _index(robots)
         else:
             self._measure_traction(robots, ix)
+        self.reward_terms[_index(rows)] = terms
         return reward, terminated, truncated
 
     # ----------------------------------------------------------------------------------------
@@ -208,9 +249,11 @@ class RobotBatch:
             "f_push": self.f_push[i].copy(),
             "pos_xy": self.pos_xy[i].copy(),
             "traction": self.traction[i].copy() if self.has_traction else None,
+            "wheel_load": self.wheel_load[i].copy() if self.has_traction else None,
             "slip": float(self.slip[i]),
             "fell": bool(self.fell[i]),
             "diverged": bool(self.diverged[i]),
+            **{name: float(v) for name, v in zip(REWARD_TERMS, self.reward_terms[i].tolist())},
         }
 
     def infos(self, rows: Rows) -> dict[str, Array]:
@@ -226,9 +269,11 @@ class RobotBatch:
             "f_push": self.f_push[rows],
             "pos_xy": self.pos_xy[rows],
             "traction": self.traction[rows] if self.has_traction else np.full(len(rows), None, dtype=object),
+            "wheel_load": self.wheel_load[rows] if self.has_traction else np.full(len(rows), None, dtype=object),
             "slip": self.slip[rows],
             "fell": self.fell[rows],
             "diverged": self.diverged[rows],
+            **{name: self.reward_terms[rows, j] for j, name in enumerate(REWARD_TERMS)},
         }
 
     def close(self) -> None:
@@ -259,6 +304,7 @@ class RobotBatch:
         if self.has_traction:
             forces = np.array([self._contact_forces[i]() for i in robots])  # (m, 2 wheels, normal/tangential)
             self.traction[ix] = traction_ratio(forces)
+            self.wheel_load[ix] = forces[..., NORMAL]
 
     def _advance(self, robots: Rows, ix: Index, u_applied: Array) -> None:
         envs = self.envs
@@ -302,28 +348,45 @@ class Robot:
     Arguments as RobotBatch's (without n and threads)."""
 
     def __init__(
-        self, scenario: Scenario, plant: str, *, residual: bool, scale: float, weights: RewardWeights, action_repeat: int = 1
+        self,
+        scenario: Scenario,
+        plant: str,
+        *,
+        residual: bool,
+        scale: float,
+        weights: RewardWeights,
+        action_repeat: int = 1,
+        init_noise: InitNoise | None = None,
     ) -> None:
         _check_arguments(plant, scale, action_repeat)
         self.scenario, self.plant_name = scenario, plant
         self.residual, self.scale, self.weights, self.action_repeat = residual, float(scale), weights, action_repeat
         self.env = Environment(scenario, plant)
+        self.init_noise = init_noise
         self.Ts = scenario.control_period
         self.n_periods = scenario.steps
         self.controller = build_controller(scenario.controller, self.Ts)
         self._contact_forces = self.env.plant.contact_forces if self.env.plant.measures_contact else None
         self.has_traction = self._contact_forces is not None
         self.slip_tracker = SlipTracker(1)
-        self.traction = np.full(NU, np.nan)
+        self.traction = np.zeros(NU)
+        self.wheel_load = np.zeros(NU)  # normal force per wheel [N]
         self.u_base, self.u_applied, self.d_hat = np.zeros(NU), np.zeros(NU), np.zeros(NU)
         self.slip, self.fell, self.diverged, self.reason = 0.0, False, False, ""
+        self.reward_terms = np.zeros(len(REWARD_TERMS))
+        """The reward of the last step, term by term (spaces.REWARD_TERMS)."""
         self.obs: Observation | None = None
         self._shown: tuple[Array, Array] = (np.zeros(NX), np.zeros(NX))  # last finite x and x_d
 
-    def reset(self, seed: int | None) -> None:
+    def reset(self, seed: int | None, init_noise: InitNoise | None = None) -> None:
+        """Start anew: sensor noise from default_rng(seed) (None: the scenario's seed), the start
+        from init_rng(seed) (`envs.initial`, with `init_noise`, else the robot's own)."""
+        noise = self.init_noise if init_noise is None else init_noise
+        self.env.scenario = episode_scenario(self.scenario, noise, seed)
         obs = self.obs = self.env.reset(seed)
         self._shown = (obs.x, obs.ref.x)
         self.u_applied = np.zeros(NU)
+        self.reward_terms = np.zeros(len(REWARD_TERMS))
         self.slip, self.fell, self.reason = 0.0, False, ""
         self.diverged = not np.isfinite(obs.x_true).all()
         self.slip_tracker.reset(_ONE, obs.x_true[None], obs.pos_xy[None])
@@ -338,6 +401,7 @@ class Robot:
             raise ValueError(f"actions must be finite (got {a.tolist()})")
         env, controller = self.env, self.controller
         reward, terminated, truncated = 0.0, False, False
+        terms = np.zeros(len(REWARD_TERMS))
         for _ in range(self.action_repeat):
             u = torques(a, self.residual, self.scale, self.u_base[None])[0]
             u_applied = self.u_applied = env.actuate(u)
@@ -351,16 +415,22 @@ class Robot:
             if why is not None:
                 self.reason, self.diverged, self.fell = why.reason, why.status == "diverged", why.status == "fell"
             ok = not self.diverged
-            cost = period_cost((obs.x_true - obs.ref.x)[None], np.asarray(u_applied, dtype=np.float64)[None], self.weights, self.Ts)[0]
+            e, u_held = (obs.x_true - obs.ref.x)[None], np.asarray(u_applied, dtype=np.float64)[None]
+            cost = period_cost(e, u_held, self.weights, self.Ts)[0]
             if ok and not self._command():  # a non-finite torque: diverged, as in `simulate`
                 ended = self.diverged = True
                 self.reason = f"{controller.name} returned a non-finite torque"
             reward = reward - (cost if ok else 0.0) - (self.weights.fall_penalty if ended else 0.0)
+            if ok:
+                terms[:REWARD_FALL] = terms[:REWARD_FALL] - period_cost_terms(e, u_held, self.weights, self.Ts)[0]
+            if ended:
+                terms[REWARD_FALL] = terms[REWARD_FALL] - self.weights.fall_penalty
             terminated = ended
             truncated = not ended and obs.k >= self.n_periods
             if terminated or truncated:
                 break
         self._measure_traction()
+        self.reward_terms = terms
         return float(reward), terminated, truncated
 
     def observation(self) -> Array:
@@ -381,9 +451,11 @@ class Robot:
             "f_push": obs.f_push.copy(),
             "pos_xy": obs.pos_xy.copy(),
             "traction": self.traction.copy() if self.has_traction else None,
+            "wheel_load": self.wheel_load.copy() if self.has_traction else None,
             "slip": self.slip,
             "fell": self.fell,
             "diverged": self.diverged,
+            **{name: float(v) for name, v in zip(REWARD_TERMS, self.reward_terms.tolist())},
         }
 
     def close(self) -> None:
@@ -398,7 +470,9 @@ class Robot:
 
     def _measure_traction(self) -> None:
         if self._contact_forces is not None:
-            self.traction = traction_ratio(self._contact_forces())
+            forces = self._contact_forces()
+            self.traction = traction_ratio(forces)
+            self.wheel_load = forces[..., NORMAL].copy()
 
 def _index(rows: Rows) -> Index:
     """Sorted distinct rows as an index: a slice when they are one run (basic indexing, no copies)."""
@@ -406,3 +480,33 @@ def _index(rows: Rows) -> Index:
     if n and int(rows[-1]) - int(rows[0]) == n - 1:
         return slice(int(rows[0]), int(rows[-1]) + 1)
     return rows
+
+
+# --------------------------------------------------------------------------------------------
+# Pickling. `Environment` and `AnalyticPlant` cache a d(t) sampler, a closure of
+# `disturbances.pair_sampler` that pickle cannot take (deepcopy shares it). Until those classes
+# drop it themselves (a __getstate__ as MujocoPlant's), this reducer does: the copy rebuilds it
+# from its own disturbance on first use (`_d_src` None; the same function of t, the same bits).
+
+
+def _no_disturbance(t: float) -> tuple[float, float]:
+    """d(t) = 0 [N·m]: the placeholder sampler of a copy until it rebuilds its own."""
+    return 0.0, 0.0
+
+
+def _restore(cls: type, state: dict[str, Any]) -> Any:
+    obj = cls.__new__(cls)
+    obj.__dict__.update(state)
+    return obj
+
+
+def _reduce_without_sampler(obj: Any) -> tuple[Any, tuple[type, dict[str, Any]]]:
+    state = obj.__dict__.copy()
+    if "_d_pair" in state:
+        state["_d_src"], state["_d_pair"] = None, _no_disturbance
+    return _restore, (type(obj), state)
+
+
+for _cls in (Environment, AnalyticPlant):
+    if not hasattr(_cls, "__getstate__") or _cls.__getstate__ is object.__getstate__:
+        copyreg.pickle(_cls, _reduce_without_sampler)

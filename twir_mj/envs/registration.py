@@ -19,13 +19,23 @@ This module imports nothing at module level but the standard library (the hook r
 
 from __future__ import annotations
 
-__all__ = ["ENV_IDS", "ENTRY_POINT", "VECTOR_ENTRY_POINT", "PTH_NAME", "HOOK_MODULE", "register_envs", "pth_line"]
+__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "ENTRY_POINT", "VECTOR_ENTRY_POINT", "PTH_NAME", "HOOK_MODULE", "register_envs", "pth_line"]
 
 ENV_IDS = {
     "twir_mj/Balance-v0": "paper_case3",
     "twir_mj/TrackCircle-v0": "paper_case4_tracking",
 }
 """The registered ids and the shipped scenario each plays by default."""
+
+MAX_EPISODE_STEPS = {
+    "twir_mj/Balance-v0": 2000,  # paper_case3: 20 s / (10 periods × 1 ms)
+    "twir_mj/TrackCircle-v0": 2000,  # paper_case4_tracking: 20 s / (10 periods × 1 ms)
+}
+"""Each id's `max_episode_steps`: its default scenario's duration over the default policy period
+(balance.DEFAULT_POLICY_RATE: action_repeat 10 at T_s = 1 ms), the steps at which the environment
+truncates by itself; written out because this module imports nothing of twir_mj (tests check them
+against the scenarios). gym.make's TimeLimit and gym.make_vec's max_episode_steps use it: give
+max_episode_steps= to them when action_repeat or duration makes an episode longer."""
 
 ENTRY_POINT = "twir_mj.envs.balance:BalanceEnv"
 VECTOR_ENTRY_POINT = "twir_mj.envs.vector:BalanceVectorEnv"
@@ -46,6 +56,7 @@ def register_envs() -> list[str]:
                 entry_point=ENTRY_POINT,
                 vector_entry_point=VECTOR_ENTRY_POINT,
                 kwargs={"scenario": scenario},
+                max_episode_steps=MAX_EPISODE_STEPS[env_id],
                 disable_env_checker=False,
             )
             added.append(env_id)

@@ -53,7 +53,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from twir_mj.control import PAPER_QC, PAPER_RC
-from twir_mj.state import NU, NX, STATE_NAMES
+from twir_mj.state import INPUT_NAMES, NU, NX, STATE_NAMES
 
 __all__ = [
     "OBS_NAMES",
@@ -70,6 +70,9 @@ __all__ = [
     "action_space",
     "observations",
     "period_cost",
+    "period_cost_terms",
+    "REWARD_TERMS",
+    "REWARD_FALL",
     "torques",
 ]
 
@@ -86,6 +89,17 @@ OBS_X = slice(0, NX)
 OBS_ERROR = slice(NX, 2 * NX)
 OBS_D_HAT = slice(2 * NX, 2 * NX + NU)
 OBS_DIM = len(OBS_NAMES)
+
+REWARD_TERMS: tuple[str, ...] = (
+    *(f"reward_{n}" for n in STATE_NAMES),
+    *(f"reward_{n}" for n in INPUT_NAMES),
+    "reward_fall",
+)
+"""The reward's terms, each in `info` under its name (summing to the reward, up to rounding):
+reward_x … reward_dpsi = −½ T_s Q_j e_j² and reward_tau_L, reward_tau_R = −½ T_s R_j u_j², summed
+over the step's periods, and reward_fall = −fall_penalty in the period of a fall or divergence."""
+REWARD_FALL = len(REWARD_TERMS) - 1
+"""Position of reward_fall in REWARD_TERMS (the others are period_cost_terms' columns)."""
 
 DEFAULT_MAX_TORQUE = 5.0
 """[N·m] full-scale torque of an action in torque mode when the scenario sets no torque limit
@@ -155,6 +169,11 @@ def observations(x: Array, x_ref: Array, d_hat: Array) -> Array:
 def period_cost(e: Array, u: Array, weights: RewardWeights, Ts: float) -> Array:
     """(n,) ½ T_s (eᵀQe + uᵀRu) for errors e (n, 6) and held torques u (n, 2)."""
     return 0.5 * Ts * ((weights.q * e * e).sum(axis=1) + (weights.r * u * u).sum(axis=1))
+
+
+def period_cost_terms(e: Array, u: Array, weights: RewardWeights, Ts: float) -> Array:
+    """(n, 8) the terms of period_cost: ½ T_s Q_j e_j² (6 columns), then ½ T_s R_j u_j² (2)."""
+    return 0.5 * Ts * np.concatenate((weights.q * e * e, weights.r * u * u), axis=1)
 
 
 def torques(action: Array, residual: bool, scale: float, u_base: Array) -> Array:

@@ -2,7 +2,7 @@
 
     import gymnasium, twir_mj.envs
     envs = gymnasium.make_vec("twir_mj/Balance-v0", num_envs=16, residual=True)  # this class
-    obs, info = envs.reset(seed=0)             # robot i seeded with 0 + i
+    obs, info = envs.reset(seed=0)             # robot i seeded with 0 + i (its start and its noise)
     obs, rewards, terminations, truncations, info = envs.step(actions)   # actions (16, 2)
 
 Each robot is what `BalanceEnv` is (same observation, action, reward, info, seeding): the N
@@ -14,8 +14,11 @@ observation, bit for bit (tests/test_envs.py), and is faster per step
 
 Resets are per robot: Gymnasium's autoreset modes (`autoreset_mode`, default NEXT_STEP: a robot
 whose episode ended is reset by the next `step`, which returns its first observation with a zero
-reward), and `reset(options={"reset_mask": mask})` to reset some robots only. `info` is
-Gymnasium's vector form: each key an (N, …) array and "_key" a mask of the robots it is for.
+reward), and `reset(options={"reset_mask": mask})` to reset some robots only (with
+"init_noise": that reset's start noise). `info` is Gymnasium's vector form: each key an (N, …)
+array and "_key" a mask of the robots it is for. `max_episode_steps` (which gymnasium.make_vec
+passes from the registration) truncates each robot's episode after that many steps, as the
+TimeLimit of gymnasium.make does for the single environment.
 
 `threads=T` advances the robots' plants on T threads. It does not pay here: MuJoCo's step
 releases the GIL, but most of a period's time is the plant's and the environment's Python (the
@@ -35,7 +38,16 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from twir_mj.envs.balance import RENDER_MODES, load_task_scenario, task_settings
+from twir_mj.envs.balance import (
+    DEFAULT_POLICY_RATE,
+    RENDER_MODES,
+    default_action_repeat,
+    episode_steps,
+    load_task_scenario,
+    reset_init_noise,
+    task_settings,
+)
+from twir_mj.envs.initial import InitNoiseArg, init_noise as make_init_noise
 from twir_mj.envs.core import RobotBatch
 from twir_mj.envs.spaces import (
     DEFAULT_FALL_PENALTY,
@@ -59,10 +71,16 @@ class BalanceVectorEnv(VectorEnv):
         num_envs: N.
         autoreset_mode: NEXT_STEP (default), SAME_STEP or DISABLED (gymnasium.vector.AutoresetMode).
         threads: advance the plants on this many threads (0: none).
+        max_episode_steps: truncate each robot's episode after this many steps (None: at the
+            scenario's duration only).
         (the others: as BalanceEnv)
     """
 
-    metadata = {"render_modes": list(RENDER_MODES), "autoreset_mode": AutoresetMode.NEXT_STEP, "render_fps": 30}
+    metadata = {
+        "render_modes": list(RENDER_MODES),
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_fps": DEFAULT_POLICY_RATE,
+    }
 
     def __init__(
         self,
@@ -72,13 +90,16 @@ class BalanceVectorEnv(VectorEnv):
         *,
         residual: bool = False,
         duration: float | None = None,
-        action_repeat: int = 1,
+        action_repeat: int | None = None,
+        init_noise: InitNoiseArg = None,
+        init_distribution: str = "uniform",
         max_torque: float | None = None,
         residual_scale: float = DEFAULT_RESIDUAL_SCALE,
         reward_weights: RewardWeights | tuple[Any, Any] | None = None,
         fall_penalty: float = DEFAULT_FALL_PENALTY,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         threads: int = 0,
+        max_episode_steps: int | None = None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
@@ -96,6 +117,9 @@ class BalanceVectorEnv(VectorEnv):
         self.scale, self.weights = task_settings(
             self.scenario, self.residual, max_torque, residual_scale, reward_weights, fall_penalty
         )
+        if action_repeat is None:
+            action_repeat = default_action_repeat(self.scenario.control_period)
+        self.init_noise = make_init_noise(init_noise, init_distribution)
         self._batch = RobotBatch(
             self.scenario,
             plant,
@@ -105,7 +129,23 @@ class BalanceVectorEnv(VectorEnv):
             weights=self.weights,
             action_repeat=action_repeat,
             threads=threads,
+            init_noise=self.init_noise,
         )
+        self.action_repeat = action_repeat
+        self.episode_steps = episode_steps(self.scenario.steps, action_repeat)
+        """Policy steps of a whole episode (the scenario's duration / (action_repeat T_s), rounded up)."""
+        if max_episode_steps is not None and not (
+            isinstance(max_episode_steps, (int, np.integer)) and not isinstance(max_episode_steps, bool) and max_episode_steps >= 1
+        ):
+            raise UsageError(f"max_episode_steps: expected None or a positive integer (got {max_episode_steps!r})")
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        if self.max_episode_steps is not None and self.max_episode_steps < self.episode_steps:
+            from gymnasium import logger
+
+            logger.warn(
+                f"BalanceVectorEnv: max_episode_steps={self.max_episode_steps} ends episodes before the scenario's "
+                f"{self.episode_steps} steps (action_repeat={action_repeat}, {self.scenario.duration:g} s)"
+            )
         self.num_envs = num_envs
         self.plant = plant
         self.render_mode = render_mode
@@ -123,7 +163,14 @@ class BalanceVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._was_reset = np.zeros(num_envs, dtype=bool)
         self._ended = np.zeros(num_envs, dtype=bool)
+        self._elapsed = np.zeros(num_envs, dtype=np.intp)  # steps of each robot's episode
         self._all = np.arange(num_envs, dtype=np.intp)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """For pickle and deepcopy: all but the renderers (made anew by the copy's first render)."""
+        state = self.__dict__.copy()
+        state["_views"] = [None] * self.num_envs
+        return state
 
     @property
     def batch(self) -> RobotBatch:
@@ -177,6 +224,7 @@ class BalanceVectorEnv(VectorEnv):
         if len(seeds) != self.num_envs:
             raise ValueError(f"reset: expected {self.num_envs} seeds (got {len(seeds)})")
         rows = self._all
+        noise = reset_init_noise(options, ("reset_mask", "init_noise"), self.init_noise.distribution)
         if options is not None and "reset_mask" in options:
             mask = options["reset_mask"]
             if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)):
@@ -184,8 +232,9 @@ class BalanceVectorEnv(VectorEnv):
             if not mask.any():
                 raise ValueError("options['reset_mask']: expected at least one True")
             rows = np.flatnonzero(mask).astype(np.intp)
-        self._batch.reset(rows, self._noise_seeds(rows, [seeds[i] for i in rows]))
+        self._batch.reset(rows, self._noise_seeds(rows, [seeds[i] for i in rows]), noise)
         self._ended[rows] = False
+        self._elapsed[rows] = 0
         return self._batch.observation(self._all), self._infos(rows)
 
     def step(self, actions: Array) -> tuple[Array, Array, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
@@ -202,6 +251,7 @@ class BalanceVectorEnv(VectorEnv):
             run = np.flatnonzero(~self._ended).astype(np.intp)
             if len(restart):
                 self._batch.reset(restart, self._noise_seeds(restart, [None] * len(restart)))
+                self._elapsed[restart] = 0
         else:
             if mode == AutoresetMode.DISABLED and self._ended.any():
                 raise RuntimeError(f"step: robots {np.flatnonzero(self._ended).tolist()} ended: reset them first (autoreset disabled)")
@@ -209,6 +259,9 @@ class BalanceVectorEnv(VectorEnv):
         if len(run):
             r, te, tr = self._batch.step(run, actions[run])
             rewards[run], terminations[run], truncations[run] = r, te, tr
+            self._elapsed[run] += 1
+            if self.max_episode_steps is not None:
+                truncations[run] |= self._elapsed[run] >= self.max_episode_steps
         self._ended = terminations | truncations
         infos = self._infos(self._all)
         if mode == AutoresetMode.SAME_STEP and self._ended.any():
@@ -217,6 +270,7 @@ class BalanceVectorEnv(VectorEnv):
             for j, i in enumerate(done):
                 infos = self._add_info(infos, {"final_obs": final_obs[j], "final_info": self._batch.info(i)}, i)
             self._batch.reset(done, self._noise_seeds(done, [None] * len(done)))
+            self._elapsed[done] = 0
             fresh = self._batch.infos(done)
             for key, value in fresh.items():
                 infos[key][done] = value
