@@ -245,6 +245,16 @@ class ImuConfig:
     gyro_calibration_time: float = 1.0
 
 
+def _sum(values: deque[float]) -> float:
+    """math.fsum(values) (exactly rounded); ±inf or nan where the exact sum leaves the float range,
+    where fsum raises OverflowError (a gyro bias of 1e308 on a window of readings): the estimate
+    then stops being finite and the run ends `diverged`, as the loop reports a non-finite torque."""
+    try:
+        return math.fsum(values)
+    except OverflowError:
+        return sum(values)
+
+
 class ImuSensor:
     """The paper state as firmware estimates it from an IMU and wheel encoders (sensor.model: imu).
 
@@ -355,7 +365,8 @@ class ImuSensor:
             self._f += self.b_acc * (f - self._f)  # the accelerometer low-passed (vibration)
             theta_acc = math.atan2(self._accel_fwd, self.g) - math.atan2(float(self._f[0]), float(self._f[2]))
             self.theta = self.a_theta * (self.theta + T * dtheta) + (1 - self.a_theta) * theta_acc
-        ct, st = math.cos(self.theta), math.sin(self.theta)
+        th = self.theta  # math.cos raises on ±inf: an estimate that left the float range is nan
+        ct, st = (math.cos(th), math.sin(th)) if math.isfinite(th) else (math.nan, math.nan)
         dpsi = ct * float(w[2]) - st * float(w[0])
         # odometry heading, integrated increment by increment; while its rate (over the speed
         # window) and the gyro's disagree by more than slip_rate a wheel slips, and the gyro's
@@ -373,7 +384,7 @@ class ImuSensor:
         dphi = (self._phi_hist[-1] - self._phi_hist[0]) / (n * T) if n > 0 else 0.0
         self._w_hist.append(dtheta)
         wh = self._w_hist  # Δθ / (W T) by the trapezoid rule over the same W periods as Δφ̄
-        v = self.r * (dphi + (math.fsum(wh) - 0.5 * (wh[0] + wh[-1])) / (len(wh) - 1))
+        v = self.r * (dphi + (_sum(wh) - 0.5 * (wh[0] + wh[-1])) / (len(wh) - 1))
         self._v_hist.append(v)
         m = len(self._v_hist) - 1
         self._accel_fwd = (self._v_hist[-1] - self._v_hist[0]) / (m * T) if m > 0 else 0.0

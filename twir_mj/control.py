@@ -114,13 +114,16 @@ def check_design(A: Matrix, B: Matrix, Q: Matrix, K: Matrix | None, solver_error
     3. a gain at all (`K` None: the solver failed, `solver_error` says how) and a finite one;
     4. the nominal closed loop A − BK has every eigenvalue at Re λ < −CLOSED_LOOP_MARGIN [1/s].
 
-    1 and 2 hold or fail before any solver runs, so their outcome does not depend on whether a
-    LAPACK build raises; 3–4 check what the solver returned, so a gain that does not stabilise is
-    refused whether or not it raised. Costs well under a millisecond for n = 6.
+    Ranks are numerical (SVD, numpy's matrix_rank tolerance): a weight below ~1e-12 of the
+    largest entry of [A − λI; Q^½] counts as none (Q = 1e-300 I is refused as undetectable; so
+    would its design be, by 4, where a solver returns one). 1 and 2 hold or fail before any
+    solver runs, so their outcome does not depend on whether a LAPACK build raises; 3–4 check what
+    the solver returned, so a gain that does not stabilise is refused whether or not it raised.
+    Costs about 1 ms for n = 6 (measured: 1.06 ms on a shared 2-core AMD EPYC).
     """
     A, B, Q = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, Q))
     n = A.shape[0]
-    w, V = np.linalg.eigh((Q + Q.T) / 2)
+    w, V = np.linalg.eigh(Q / 2 + Q.T / 2)  # halves first: Q + Qᵀ overflows for weights near 1.8e308
     q_half = (V * np.sqrt(np.clip(w, 0.0, None))) @ V.T  # the symmetric square root of Q ≥ 0
     for lam in np.linalg.eigvals(A):
         if lam.real < -CLOSED_LOOP_MARGIN:

@@ -187,10 +187,14 @@ def run_loop(
 
     Returns the log, the index of its last row, the status and the reason (see module docstring).
     """
-    stepper = LoopStepper(env, controller, seed=seed, progress=progress)
-    period = stepper.period
-    while not period():
-        pass
+    # A run that diverges overflows on the way (a torque −K x of a huge sensed x, noise of 1e308
+    # times a normal sample): the loop finds the non-finite value and ends the run `diverged`,
+    # which summary.json says; numpy's RuntimeWarnings would only say it again, on stderr.
+    with np.errstate(over="ignore", invalid="ignore"):
+        stepper = LoopStepper(env, controller, seed=seed, progress=progress)
+        period = stepper.period
+        while not period():
+            pass
     return stepper.log, stepper.k, stepper.status, stepper.reason
 
 
