@@ -29,8 +29,9 @@ from gymnasium.envs.registration import registry
 ids = sorted(i for i in registry if i.startswith("twir_mj/"))
 loaded = sorted(m for m in ("twir_mj", "twir_mj.envs", "mujoco") if m in sys.modules)
 spec = registry["twir_mj/Balance-v0"]
+steps = {i: registry[i].max_episode_steps for i in ids}
 print(json.dumps({"before": before, "ids": ids, "loaded": loaded, "entry_point": spec.entry_point,
-                  "vector_entry_point": spec.vector_entry_point, "kwargs": spec.kwargs}))
+                  "vector_entry_point": spec.vector_entry_point, "kwargs": spec.kwargs, "max_episode_steps": steps}))
 """
 
 
@@ -67,6 +68,7 @@ def test_hook_registers_on_import_of_gymnasium_only(tmp_path: Path) -> None:
     assert out["loaded"] == []  # registering loads neither twir_mj nor MuJoCo
     assert out["entry_point"] == registration.ENTRY_POINT and out["kwargs"] == {"scenario": "paper_case3"}
     assert out["vector_entry_point"] == registration.VECTOR_ENTRY_POINT
+    assert out["max_episode_steps"] == registration.MAX_EPISODE_STEPS == {i: 2000 for i in registration.ENV_IDS}
     assert "Warning" not in done.stderr, done.stderr
 
 
@@ -204,5 +206,6 @@ def test_gymnasium_make_works_in_a_fresh_interpreter_of_the_installed_wheel(
         assert plain.returncode == 0, plain.stderr[-3000:]
         out = json.loads(plain.stdout.strip().splitlines()[-1])
         assert out["before"] == [] and out["loaded"] == [] and out["ids"] == sorted(registration.ENV_IDS)
+        assert out["max_episode_steps"] == registration.MAX_EPISODE_STEPS
     finally:
         (purelib / "deps.pth").unlink()
