@@ -10,6 +10,7 @@ mapping, `null` removes nothing but sets null), within the same bounds as a file
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -83,6 +84,8 @@ def load_with_overrides(path: str | Path, sets: Sequence[str] = (), *, duration:
     data = read_yaml(path)
     overrides = [parse_override(s) for s in sets]
     if duration is not None:
+        if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+            raise ScenarioError("--duration", "(value)", f"expected a positive number of seconds (got {duration!r})")
         overrides.append(("duration", duration, f"--duration {duration:g}"))
     if not overrides:
         return parse_scenario(data, source, default_name=path.stem)

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from twir_mj.commands.options import add_plant, add_scenario
+from twir_mj.commands.options import load_scenario_arg
 from twir_mj.controller_specs import CONTROLLER_KINDS
 from twir_mj.errors import EXIT_OK, UsageError
 
@@ -14,7 +15,7 @@ __all__ = ["add_parser", "parse_kinds"]
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("compare", help="run one scenario with several controllers; table, compare.json, plots")
-    add_scenario(p)
+    add_scenario(p, duration_help="set the scenario's duration [s] (the same as --set duration=S)")
     p.add_argument("--controllers", required=True, help=f"comma-separated, of: {', '.join(CONTROLLER_KINDS)}")
     p.add_argument("--out", help="output directory for compare.json and compare.png")
     add_plant(p)
@@ -37,11 +38,9 @@ def _run(args: argparse.Namespace) -> int:
 
     from twir_mj.compare import COMPARE_JSON, COMPARE_PNG, compare, plot_compare, table
     from twir_mj.outputs import RunDirectory, write_json
-    from twir_mj.resources import resolve_scenario
-    from twir_mj.scenario import load_scenario
 
     kinds = parse_kinds(args.controllers)
-    scenario = load_scenario(resolve_scenario(args.scenario))
+    scenario = load_scenario_arg(args)  # the file or shipped name, with --set (and --duration) applied
     staged = None
     if args.out:  # checked before any run; the two files are moved in together at the end
         staged = RunDirectory(Path(args.out), (COMPARE_JSON, COMPARE_PNG), what="a twir compare", whole=False)

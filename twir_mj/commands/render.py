@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from twir_mj.commands.options import add_plant, add_scenario, add_video_options, video_options
+from twir_mj.commands.options import load_scenario_arg
 from twir_mj.errors import EXIT_OK
 
 __all__ = ["add_parser"]
@@ -26,15 +27,14 @@ def _run(args: argparse.Namespace) -> int:
     from twir_mj.outputs import check_output_file
     from twir_mj.progress import progress_bar
     from twir_mj.render import check_video, render_result, select_backend
-    from twir_mj.resources import resolve_scenario
-    from twir_mj.scenario import load_scenario, shortened
+    from twir_mj.scenario import shortened
     from twir_mj.sim import simulate
 
     out = Path(args.output)
     check_output_file(out, (".mp4",), option="-o")  # before the run: a bad name, a folder, an unwritable place
     options = video_options(args)
     check_video(options)
-    scenario = load_scenario(resolve_scenario(args.scenario))
+    scenario = load_scenario_arg(args)  # the file or shipped name, with --set (and --duration) applied
     if args.duration is not None:
         scenario = shortened(scenario, args.duration, "--duration")
     update, close = progress_bar(f"{scenario.name} [{args.plant}]")

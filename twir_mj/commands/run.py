@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from twir_mj.commands.options import add_plant, add_scenario, add_video_options, video_options
+from twir_mj.commands.options import load_scenario_arg
 from twir_mj.errors import EXIT_OK
 
 __all__ = ["add_parser", "print_summary"]
@@ -21,7 +22,7 @@ __all__ = ["add_parser", "print_summary"]
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     run = sub.add_parser("run", help="run one scenario headless, write log.npz and summary.json")
-    add_scenario(run)
+    add_scenario(run, duration_help="set the scenario's duration [s] (the same as --set duration=S)")
     run.add_argument("--out", required=True, help="output directory")
     add_plant(run)
     g = run.add_argument_group("video (--video)")
@@ -35,11 +36,9 @@ def _run(args: argparse.Namespace) -> int:
     from twir_mj.metrics import summarize
     from twir_mj.outputs import RunDirectory, write_json, write_log
     from twir_mj.progress import progress_bar
-    from twir_mj.resources import resolve_scenario
-    from twir_mj.scenario import load_scenario
     from twir_mj.sim import simulate
 
-    scenario = load_scenario(resolve_scenario(args.scenario))
+    scenario = load_scenario_arg(args)  # the file or shipped name, with --set (and --duration) applied
     options = None
     if args.video:
         from twir_mj.render import check_video

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 
 from twir_mj.commands.options import add_scenario
+from twir_mj.commands.options import load_scenario_arg
 from twir_mj.errors import EXIT_OK
 
 __all__ = ["add_parser"]
@@ -27,12 +28,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from twir_mj.resources import resolve_scenario
-    from twir_mj.scenario import load_scenario, shortened
+    from twir_mj.scenario import shortened
     from twir_mj.viewer import check_speed, require_display, run_viewer
 
     check_speed(args.speed)
-    scenario = load_scenario(resolve_scenario(args.scenario))
+    scenario = load_scenario_arg(args)  # the file or shipped name, with --set (and --duration) applied
     if args.duration is not None:
         scenario = shortened(scenario, args.duration, "--duration")
     require_display(args.scenario)  # before MuJoCo's viewer is loaded
