@@ -14,8 +14,10 @@ the reference the learner is compared against.
 
 The last layer of the policy's mean is zeroed at the start, so the untrained policy (mean action)
 *is* the base law. One step holds the action for 10 control periods (a 100 Hz policy over the
-1 kHz law); episodes are the first 3 s. The reward is −(cost of eq. 40) with the paper's weights
-Q_c, R_c (§4), the same for every row printed.
+1 kHz law; the environment's default, given here explicitly); episodes are the first 3 s. The
+reward is −(cost of eq. 40) with the paper's weights Q_c, R_c (§4), the same for every row printed.
+Every episode starts at case 3's own x0 (`init_noise=0`, the setting of the run docs/gymnasium.md
+records); `--init-noise default` draws the start from the seed as the environment does by default.
 
 Printed: the mean return over the same evaluation seeds (deterministic: mean actions) of the base
 law (zero residual), the untrained policy, the trained one, and the paper's law. Not run in CI;
@@ -58,8 +60,9 @@ def task_scenario(name: str, sensor_noise: bool = True) -> dict[str, Any]:
 
 
 def task_kwargs(name: str, *, plant: str, duration: float, action_repeat: int, residual_scale: float,
-                sensor_noise: bool = True) -> dict[str, Any]:
-    """BalanceEnv's keywords for the residual task on scenario `name`."""
+                sensor_noise: bool = True, init_noise: float | None = 0.0) -> dict[str, Any]:
+    """BalanceEnv's keywords for the residual task on scenario `name`; init_noise: the start's
+    scale (BalanceEnv's init_noise; 0: case 3's x0 in every episode, None: the environment's default)."""
     return dict(
         scenario=task_scenario(name, sensor_noise),
         plant=plant,
@@ -67,7 +70,18 @@ def task_kwargs(name: str, *, plant: str, duration: float, action_repeat: int, r
         residual_scale=residual_scale,
         duration=duration,
         action_repeat=action_repeat,
+        init_noise=init_noise,
     )
+
+
+def init_noise_arg(text: str) -> float | None:
+    """--init-noise: a number ≥ 0 (one scale for all six states), or "default"."""
+    if text == "default":
+        return None
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"expected a number ≥ 0 or 'default' (got {text!r})")
+    return value
 
 
 def episode_return(env: BalanceEnv, seed: int, policy: Policy | None = None) -> tuple[float, str]:
@@ -107,6 +121,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--plant", choices=("mujoco", "analytic"), default="mujoco")
     ap.add_argument("--residual-scale", type=float, default=0.5, help="[N·m] torque of a full residual action")
     ap.add_argument("--no-sensor-noise", action="store_true", help="case 3's exact sensor (every episode the same)")
+    ap.add_argument("--init-noise", type=init_noise_arg, default=0.0,
+                    help="the start's offset scale (BalanceEnv's init_noise), or 'default' (its default); 0: case 3's x0")
     ap.add_argument("--n-envs", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
@@ -119,7 +135,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     torch.set_num_threads(1)  # small networks: threads only cost (and the machine may be shared)
     common = dict(plant=args.plant, duration=args.duration, action_repeat=args.action_repeat,
-                  residual_scale=args.residual_scale, sensor_noise=not args.no_sensor_noise)
+                  residual_scale=args.residual_scale, sensor_noise=not args.no_sensor_noise, init_noise=args.init_noise)
     base_kwargs = task_kwargs(BASE, **common)
     evaluation = BalanceEnv(**base_kwargs)
     seeds = EVAL_SEEDS

@@ -411,6 +411,8 @@ def test_residual_example_task_and_evaluation() -> None:
     kwargs = ex.task_kwargs(ex.BASE, plant="analytic", duration=1.0, action_repeat=10, residual_scale=0.5)
     env = BalanceEnv(**kwargs)
     assert env.scenario.controller.kind == "lqr" and env.residual and env.scale == 0.5
+    assert not env.init_noise.active and ex.init_noise_arg("default") is None  # case 3's x0, as the recorded run
+    assert BalanceEnv(**(kwargs | {"init_noise": ex.init_noise_arg("0.01")})).init_noise.scales == (0.01,) * 6
     base = ex.evaluate(env, (1, 2, 3))
     assert base[2] == 0 and base[1] > 0  # all upright; the sensor noise makes the seeds differ
     assert ex.evaluate(env, (1, 2, 3), lambda obs: np.zeros(2)) == base  # zero residual = the base law
