@@ -1,18 +1,21 @@
 #!/usr/bin/env bash
 # Set up twir_mj on a fresh machine: the system libraries off-screen rendering needs (Mesa's EGL
 # and OSMesa, when apt-get is available and we may use it) and a virtual environment in .venv
-# with the project installed. `--dev` adds the test tools. Safe to run again.
+# with the project installed. `--dev` adds the test tools (and Debian's chromium). Safe to run again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 extra=""
-[ "${1:-}" = "--dev" ] && extra="[dev,cluster]"
+dev=""
+[ "${1:-}" = "--dev" ] && extra="[dev,cluster]" && dev=1
 
 if command -v apt-get >/dev/null 2>&1; then
   sudo=""
   [ "$(id -u)" -ne 0 ] && command -v sudo >/dev/null 2>&1 && sudo="sudo"
   if [ "$(id -u)" -eq 0 ] || [ -n "$sudo" ]; then
     pkgs="libegl1 libegl-mesa0 libgl1 libgles2 libosmesa6"
+    # --dev: a headless browser for tests/test_report_html.py's real-browser check of index.html
+    [ -n "$dev" ] && pkgs="$pkgs chromium"
     missing=""
     for p in $pkgs; do dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"; done
     if [ -n "$missing" ]; then
