@@ -16,6 +16,7 @@ import pytest
 import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from twir_mj.errors import UsageError
 from twir_mj.outputs import PARTIAL_MARK
 from twir_mj.params import PAPER
 from twir_mj.plant_api import no_disturbance
@@ -190,3 +191,41 @@ def test_a_signal_at_any_moment_leaves_the_old_run_or_the_new_one(tmp_path: Path
         old = summary
         assert not [p for p in tmp_path.iterdir() if PARTIAL_MARK in p.name or ".old-" in p.name]
     assert "old" in outcomes  # at least one signal arrived mid-run (0.05 s: during imports/simulation)
+
+
+# simulate_batch's arguments: a wrong type is named, not an AttributeError deep inside ------------
+@pytest.mark.parametrize(
+    "call, error, text",
+    [
+        (lambda sc: ([sc, {"duration": 1.0}], {}), TypeError, "scenarios[1]: expected a twir_mj.scenario.Scenario (got dict)"),
+        (lambda sc: (["paper_case1"], {}), TypeError, "scenarios[0]: expected a twir_mj.scenario.Scenario (got str)"),
+        (lambda sc: (sc, {}), TypeError, "scenarios: expected a sequence of twir_mj.scenario.Scenario (got Scenario)"),
+        (lambda sc: ("paper_case1", {}), TypeError, "scenarios: expected a sequence of twir_mj.scenario.Scenario (got str)"),
+        (lambda sc: (3, {}), TypeError, "scenarios: expected a sequence of twir_mj.scenario.Scenario (got int)"),
+        (lambda sc: ([sc], {"plant": None}), TypeError, "plant: expected a str (got NoneType)"),
+        (lambda sc: ([sc], {"threads": 2.0}), TypeError, "threads: expected an int (got float)"),
+        (lambda sc: ([sc], {"threads": True}), TypeError, "threads: expected an int (got bool)"),
+        (lambda sc: ([sc], {"progress": "yes"}), TypeError, "progress: expected a callable progress(done, total) or None (got str)"),
+        (lambda sc: ([sc], {"mujoco_engine": 1}), TypeError, "mujoco_engine: expected a str (got int)"),
+        (lambda sc: ([sc], {"threads": 0}), UsageError, "threads: expected at least 1 (got 0)"),
+        (lambda sc: ([sc], {"plant": "gazebo"}), UsageError, "plant: expected one of"),
+    ],
+    ids=["dict-element", "str-element", "one-scenario", "str", "int", "plant", "threads-float", "threads-bool", "progress",
+         "engine", "threads-0", "plant-unknown"],
+)
+def test_simulate_batch_names_a_wrong_argument(call, error: type, text: str) -> None:
+    from twir_mj.batch import simulate_batch
+
+    sc = parse_scenario(BALANCE | {"duration": 0.01}, "s.yaml")
+    args, kwargs = call(sc)
+    with pytest.raises(error) as info:
+        simulate_batch(args, **({"plant": "analytic"} | kwargs))
+    assert str(info.value).startswith(text), str(info.value)
+
+
+def test_simulate_batch_takes_any_iterable_of_scenarios_and_a_numpy_int() -> None:
+    from twir_mj.batch import simulate_batch
+
+    sc = parse_scenario(BALANCE | {"duration": 0.01}, "s.yaml")
+    results = simulate_batch((s for s in [sc, sc]), "analytic", threads=np.int64(1))
+    assert [r.status for r in results] == ["completed", "completed"]

@@ -34,9 +34,10 @@ robots, and `compute_per_step_*` the controller time of the robot's group per ro
 
 from __future__ import annotations
 
+import numbers
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -489,6 +490,37 @@ class _Fast:
         return run_result(r.scenario, self.plant, times, arrays, self.compute[rows, i], r.last, r.status, r.reason, wall, traction)
 
 
+def _type_name(value: object) -> str:
+    return type(value).__qualname__
+
+
+def _checked_arguments(
+    scenarios: object, plant: object, threads: object, progress: object, mujoco_engine: object
+) -> list[Scenario]:
+    """simulate_batch's arguments checked, types first (TypeError naming the argument, and for a
+    scenario its index and type), then values (UsageError); the scenarios as a list."""
+    if isinstance(scenarios, (Scenario, str, bytes)) or not isinstance(scenarios, Iterable):
+        raise TypeError(f"scenarios: expected a sequence of twir_mj.scenario.Scenario (got {_type_name(scenarios)})")
+    listed = list(scenarios)
+    for i, sc in enumerate(listed):
+        if not isinstance(sc, Scenario):
+            raise TypeError(f"scenarios[{i}]: expected a twir_mj.scenario.Scenario (got {_type_name(sc)})")
+    for name, value in (("plant", plant), ("mujoco_engine", mujoco_engine)):
+        if not isinstance(value, str):
+            raise TypeError(f"{name}: expected a str (got {_type_name(value)})")
+    if isinstance(threads, bool) or not isinstance(threads, numbers.Integral):
+        raise TypeError(f"threads: expected an int (got {_type_name(threads)})")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress: expected a callable progress(done, total) or None (got {_type_name(progress)})")
+    if plant not in PLANTS:
+        raise UsageError(f"plant: expected one of {', '.join(PLANTS)} (got {plant!r})")
+    if mujoco_engine not in MUJOCO_ENGINES:
+        raise UsageError(f"mujoco_engine: expected one of {', '.join(MUJOCO_ENGINES)} (got {mujoco_engine!r})")
+    if threads < 1:
+        raise UsageError(f"threads: expected at least 1 (got {threads})")
+    return listed
+
+
 def simulate_batch(
     scenarios: Sequence[Scenario],
     plant: str = "mujoco",
@@ -509,14 +541,12 @@ def simulate_batch(
             per robot on a Python thread pool); the same results bit for bit.
 
     Raises:
-        UsageError: an unknown plant or engine.
+        TypeError: an argument of the wrong type (a scenario that is not a `Scenario`: its index
+            and type are named), before anything is built.
+        UsageError: an unknown plant or engine, or threads < 1.
         ScenarioError: a condition the plant cannot represent (before anything runs), as simulate.
     """
-    if plant not in PLANTS:
-        raise UsageError(f"plant: expected one of {', '.join(PLANTS)} (got {plant!r})")
-    if mujoco_engine not in MUJOCO_ENGINES:
-        raise UsageError(f"mujoco_engine: expected one of {', '.join(MUJOCO_ENGINES)} (got {mujoco_engine!r})")
-    scenarios = list(scenarios)
+    scenarios = _checked_arguments(scenarios, plant, threads, progress, mujoco_engine)
     if not scenarios:
         return []
     slow = [i for i, sc in enumerate(scenarios) if fast_path_reason(sc)]
