@@ -135,6 +135,20 @@ def test_video_embedded_under_the_limit_else_linked(tmp_path: Path) -> None:
     _assert_offline(linked)
 
 
+def test_page_written_in_a_runs_temporary_folder(run_folder: Path, tmp_path: Path) -> None:
+    """Written before outputs.RunDirectory moves the folder into place: the page names the final folder."""
+    from twir_mj.outputs import RunDirectory
+
+    directory = RunDirectory(tmp_path / "final_run")
+    with directory as partial:
+        shutil.copy(run_folder / "summary.json", partial)
+        shutil.copy(run_folder / "log.npz", partial)
+        report_html.write_index(partial, kind="run")
+    text = (tmp_path / "final_run" / "index.html").read_text(encoding="utf-8")
+    assert "· folder final_run ·" in text and "partial" not in text
+    assert '<a href="log.npz">log.npz</a>' in text
+
+
 def test_compare_folder_table(tmp_path: Path) -> None:
     metrics = {
         "lqr": {"status": "completed", "rms_error": {"x": 0.3560550706, "psi": 0.33}, "time_to_fall": None},

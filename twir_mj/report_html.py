@@ -40,7 +40,7 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 from urllib.parse import quote
 
-from twir_mj.outputs import write_atomic
+from twir_mj.outputs import PARTIAL_MARK, write_atomic
 
 __all__ = [
     "write_index", "render_index", "detect_kind", "INDEX_HTML", "VIDEO_EMBED_LIMIT", "IMAGE_EMBED_LIMIT",
@@ -402,7 +402,16 @@ def _default_title(folder: Path, summary: Any, markdown: list[Path]) -> str:
                         return line[2:].strip()
         except OSError:
             pass
-    return folder.resolve().name
+    return _folder_name(folder)
+
+
+def _folder_name(folder: Path) -> str:
+    """The folder's name; for a run's hidden temporary folder (outputs.RunDirectory: .NAME.partial-…),
+    the NAME it is about to be moved to."""
+    name = folder.resolve().name
+    if name.startswith(".") and PARTIAL_MARK in name:
+        return name[1:].split(PARTIAL_MARK, 1)[0]
+    return name
 
 
 def _files_list(page: _Page) -> str:
@@ -477,7 +486,7 @@ def render_index(folder: Path, *, title: str | None = None, kind: str | None = N
 </head>
 <body data-kind="{_e(kind)}">
 <h1>{_e(title)}</h1>
-<p class="meta">twir {_e(kind)} · folder {_e(folder.resolve().name)} · page written {_e(now)}</p>
+<p class="meta">twir {_e(kind)} · folder {_e(_folder_name(folder))} · page written {_e(now)}</p>
 {intro_html}
 <nav>{nav}</nav>
 {body}
