@@ -142,10 +142,18 @@ def test_bad_input_found_in_the_run_leaves_no_folder_behind(tmp_path: Path) -> N
     assert not (tmp_path / "a").exists()
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT at its default. A test run from a non-interactive
+    background job (`cmd &` in a script, nohup, some CI runners) inherits SIGINT *ignored*; Python
+    then installs no KeyboardInterrupt handler and every child ignores the test's Ctrl-C, which
+    the test would read as "every run finished first" (found reproducing the flaky failure)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _twir(args: list[str], cwd: Path) -> subprocess.Popen[str]:
     code = "import sys; from twir_mj.cli import main; sys.exit(main(sys.argv[1:]))"
     return subprocess.Popen([sys.executable, "-c", code, *args], cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
 
 
 def _complete_run(out: Path) -> dict:
@@ -191,6 +199,44 @@ def test_a_signal_at_any_moment_leaves_the_old_run_or_the_new_one(tmp_path: Path
         old = summary
         assert not [p for p in tmp_path.iterdir() if PARTIAL_MARK in p.name or ".old-" in p.name]
     assert "old" in outcomes  # at least one signal arrived mid-run (0.05 s: during imports/simulation)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="outputs.RunDirectory.commit: a signal between setting the old run aside and renaming the new one in "
+    "leaves no run at --out (fix pending in outputs.py, not this test's file: block SIGINT/SIGTERM over that section)",
+)
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_inside_commit_leaves_the_old_run_or_the_new_one(tmp_path: Path, monkeypatch, signum: int) -> None:
+    """The moment the random signals of the test above hit about once in a hundred (a few ms of a
+    2 s run, longer under load): the signal lands while commit removes the old run it set aside,
+    after `--out` was emptied and before the new run is renamed in."""
+    import os
+    import shutil
+
+    from twir_mj import outputs
+
+    case = write(tmp_path / "c.yaml", BALANCE | {"duration": 0.05})
+    out = tmp_path / "o"
+    assert main(["run", str(case), "--out", str(out), "--plant", "analytic"]) == EXIT_OK
+    real = shutil.rmtree
+
+    def rmtree_signalled(path, *args, **kwargs):  # the signal arrives here, as it may in a real run
+        if ".old-" in str(path):
+            os.kill(os.getpid(), signum)
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(outputs.shutil, "rmtree", rmtree_signalled)
+    old_sigint = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        rc = main(["run", str(case), "--out", str(out), "--plant", "analytic"])
+    finally:
+        signal.signal(signal.SIGINT, old_sigint)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    assert rc in (EXIT_OK, 1)
+    assert out.is_dir(), sorted(p.name for p in tmp_path.iterdir())  # the old run or the new one, not none
+    _complete_run(out)
+    assert not [p for p in tmp_path.iterdir() if PARTIAL_MARK in p.name or ".old-" in p.name]
 
 
 # simulate_batch's arguments: a wrong type is named, not an AttributeError deep inside ------------
