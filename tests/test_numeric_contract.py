@@ -157,3 +157,23 @@ def test_absurd_weights_are_refused_without_a_runtime_warning(q: float, r: float
         with pytest.raises(ScenarioError) as info:
             parse_scenario(doc, "f.yaml")
     assert info.value.key == "controller.gain.lqr", str(info.value)
+
+
+@pytest.mark.parametrize("key", ["mass", "height"])
+def test_a_payload_beyond_its_bound_is_refused_in_one_line(tmp_path: Path, capsys, key: str) -> None:
+    """A payload is not a free value: its inertia (m h², the body's I2) must stay finite. 1e308 m
+    overflowed l² in the parameters (exit 1); past MAX_PAYLOAD it is bad input, at it a result."""
+    from twir_mj.scenario import MAX_PAYLOAD
+
+    for value, code in ((BIG, 2), (MAX_PAYLOAD, 0)):
+        payload = {"mass": 1.0, "height": 0.1} | {key: value}
+        doc = BASE | {"environment": {"payload": payload}}
+        path = tmp_path / f"{key}{value:g}.yaml"
+        path.write_text(yaml.safe_dump(doc), encoding="utf-8")
+        out = tmp_path / f"out{value:g}"
+        assert main(["run", str(path), "--plant", "analytic", "--out", str(out), "--quiet"]) == code
+        err = capsys.readouterr().err
+        if code == 2:
+            assert err.count("\n") == 1 and f"environment.payload.{key}" in err and not out.exists()
+        else:
+            assert json.loads((out / "summary.json").read_text())["status"] in ("completed", "fell", "diverged")

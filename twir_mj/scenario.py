@@ -75,6 +75,10 @@ MAX_FREQUENCY = 1e6
 SCALE_MIN, SCALE_MAX = 1e-6, 1e6
 """Bounds of the reference shapes' scales that are divided by or squared (a figure-eight's
 period, a speed profile's distance, speed and acceleration): inside, ω², t_a² stay finite."""
+MAX_PAYLOAD = 1e6
+"""Largest payload mass [kg] and height above the axle [m]: the payload body's inertia (m h², and
+the body's new I2 = M l²/2) must stay finite; 10⁶ is far beyond any robot (a 1e308 m height
+overflowed l² in the parameters, exit 1)."""
 MAX_DISTURBANCES = 100
 """Most entries of `disturbances`: each is evaluated at every physics step."""
 MAX_LATENCY = 100_000
@@ -351,8 +355,8 @@ class PayloadSpec(_Strict):
     """A payload of `mass` [kg] fixed at `height` [m] above the axle at the first t_k ≥ t [s]."""
 
     t: Time = 0.0
-    mass: PositiveFloat
-    height: PositiveFloat
+    mass: Annotated[PositiveFloat, Field(le=MAX_PAYLOAD)]
+    height: Annotated[PositiveFloat, Field(le=MAX_PAYLOAD)]
 
 
 class EnvironmentSpec(_Strict):
