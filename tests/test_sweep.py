@@ -71,11 +71,13 @@ def test_a_killed_sweep_resumes_with_every_run_exactly_once_and_workers_agree(tm
     assert strip(parallel) == strip(rows)
 
 
-def test_an_invalid_run_is_recorded_as_failed_and_the_sweep_goes_on(tmp_path: Path) -> None:
-    path = sweep_file(tmp_path, controllers=["lqr"], grid={"initial_state.theta": [0.1, 2.0]})  # 2 rad: fallen
+def test_a_run_invalid_only_in_combination_is_recorded_as_failed_and_the_sweep_goes_on(tmp_path: Path) -> None:
+    """Each value is valid in some run; two combinations are not a whole number of periods."""
+    path = sweep_file(tmp_path, controllers=["lqr"], set={},
+                      grid={"duration": [0.01, 0.0105], "control_period": [0.001, 0.0015]})
     rows = run_sweep(path, tmp_path / "o", plant="analytic")
-    assert [r["status"] for r in rows] == ["completed", "failed"]
-    assert "initial_state.theta" in rows[1]["reason"]
+    assert [r["status"] for r in rows] == ["completed", "failed", "failed", "completed"]
+    assert all("duration: expected a whole number of control periods" in r["reason"] for r in rows[1:3])
 
 
 def test_twir_sweep_writes_results_summary_and_maps_and_rejects_bad_input(tmp_path: Path, capsys) -> None:

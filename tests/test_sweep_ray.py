@@ -39,9 +39,9 @@ def local_ray():
 def sweep_file(tmp_path: Path) -> Path:
     data = {
         "base": str(ROOT / "scenarios" / "paper_case3.yaml"),
-        "set": {"duration": 0.3},
         "controllers": ["lqr_dob", "lqr"],
-        "grid": {"plant.perturbation_scale.l": [0.0, 1.0], "initial_state.theta": [0.2, 2.0]},  # 2 rad: failed
+        # 10.5 ms is no whole number of 1 ms periods (7 of 1.5 ms): that combination is a failed run
+        "grid": {"duration": [0.3, 0.0105], "control_period": [0.001, 0.0015]},
     }
     path = tmp_path / "sweep.yaml"
     path.write_text(yaml.safe_dump(data))
@@ -57,8 +57,8 @@ def test_ray_and_local_executors_give_the_same_results_and_resume_alike(tmp_path
     local = run_sweep(path, tmp_path / "local", plant="mujoco", workers=1)
     on_ray = run_sweep(path, tmp_path / "ray", plant="mujoco", executor="ray")
     assert len(local) == 8 and strip(on_ray) == strip(local)
-    assert sum(r["status"] == "failed" for r in on_ray) == 4 and {r["status"] for r in on_ray} >= {"completed"}
-    assert all("initial_state.theta" in r["reason"] for r in on_ray if r["status"] == "failed")
+    assert sum(r["status"] == "failed" for r in on_ray) == 2 and {r["status"] for r in on_ray} >= {"completed"}
+    assert all("whole number of control periods" in r["reason"] for r in on_ray if r["status"] == "failed")
     lines = (tmp_path / "ray" / RESULTS_FILE).read_text().splitlines()
     assert len(lines) == 8 and all(json.loads(line)["plant"] == "mujoco" for line in lines)
     # a kill mid-write: a torn last line and two runs lost; the resume on Ray redoes just those

@@ -14,11 +14,15 @@ A sweep file (YAML) names a base scenario and how to vary it:
       method: latin_hypercube          # or uniform
       ranges: {plant.friction: [0.6, 1.0], sensor.noise_std.theta: [0.0, 0.002]}
 
-Every run is the base scenario with its keys set, validated like a file (an invalid combination
-is reported as failed, the sweep goes on). Each finished run appends one JSON line to
-DIR/results.jsonl at once (a stable id from its values, the values, the controller, status,
-reason and summary figures); rerunning the same sweep into DIR skips the ids already there, so a
-killed sweep loses only the runs in flight. Runs execute in this process, in a local pool of worker
+Every run is the base scenario with its controller kind, then the sweep's `set`, then its
+values applied, and every run is validated like a file before any runs (`validate_runs`): a key
+or value that makes every run holding it invalid is bad input (one line, nothing written); a
+value invalid only in some combinations is that run's result, recorded as failed. Each
+finished run appends one JSON line to DIR/results.jsonl at once (a stable id from its values,
+the values, the controller, status, reason and summary figures); rerunning the same sweep into
+DIR skips the ids already there, so a killed sweep loses only the runs in flight. What a sweep
+may expand to is bounded (runs, characters of the values, of a run's scenario, of a result line
+and of the results file: the MAX_* constants below), and so is what is read back. Runs execute in this process, in a local pool of worker
 processes (`workers`) or on a Ray cluster (`executor="ray"`): see `twir_mj.sweep_exec`.
 """
 
@@ -26,30 +30,52 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import sys
 import itertools
 import json
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Callable, Literal, Mapping, Sequence
+from typing import Annotated, Any, Callable, Iterator, Literal, Mapping, Sequence, overload
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator
 
 from twir_mj.controller_specs import CONTROLLER_KINDS, KIND_OPTIONS
-from twir_mj.errors import ScenarioError
+from twir_mj.errors import BadInput, ScenarioError
+from twir_mj.readers import read_bounded
 from twir_mj.resources import resolve_scenario
-from twir_mj.sweep_exec import EXECUTORS, RayExecutor, Task, execute, run_local
-from twir_mj.yaml_input import read_yaml
+from twir_mj.sweep_exec import EXECUTORS, STATUSES, RayExecutor, Task, execute, run_local, task_duration
+from twir_mj.yaml_input import one_line, read_yaml
 
-__all__ = ["SweepSpec", "Run", "load_sweep", "expand", "run_sweep", "read_results", "execute", "RESULTS_FILE"]
+__all__ = ["SweepSpec", "Run", "load_sweep", "expand", "validate_runs", "run_sweep", "read_results", "execute",
+           "RESULTS_FILE"]
 
 RESULTS_FILE = "results.jsonl"
 MAX_RUNS = 100_000
 """Most runs one sweep may expand to (each is a whole simulation)."""
+MAX_AXIS_CHARS = 100_000
+"""Most characters of all the axes' keys and values together, as JSON (a grid of 10⁵ short values)."""
+MAX_VALUES_CHARS = 4096
+"""Most characters of one run's values as JSON (what each result line repeats): ~100 short axes."""
+MAX_SCENARIO_CHARS = 64 * 1024
+"""Most characters of one run's scenario as JSON, aliases expanded (the base with the sweep's
+`set`): each run's copy is built, validated and sent to a worker; shipped scenarios are < 2 KB."""
+LINE_OVERHEAD = 2048
+"""Bytes of a result line besides its values: id, controller, plant, status, reason (≤ 400
+characters), the summary figures (~600 bytes)."""
+MAX_LINE_BYTES = MAX_VALUES_CHARS + LINE_OVERHEAD
+"""Most bytes of one line of results.jsonl: longer lines are not a sweep's (skipped on reading)."""
+MAX_RESULTS_BYTES = 256 * 1024**2
+"""Most bytes of results.jsonl, read back whole on a resume (~100,000 runs of ~2.6 KB; a sweep that
+could write more is refused up front)."""
+VALIDATION_CACHE_SIZE = 256
+"""Validated controller specs kept while validating the runs (a gain design costs up to ~12 ms)."""
 
 Value = float | int | str | bool
+FiniteValue = Annotated[float, Field(allow_inf_nan=False)] | int | str | bool
 
 
 class _Strict(BaseModel):
@@ -67,9 +93,12 @@ class RandomSpec(_Strict):
     @field_validator("ranges")
     @classmethod
     def _ordered(cls, v: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+        if not v:
+            raise ValueError("expected at least one key with its range (n draws of nothing are n identical runs)")
         for key, (lo, hi) in v.items():
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-                raise ValueError(f"{key}: expected a finite range [low, high] with low ≤ high (got [{lo}, {hi}])")
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise ValueError(f"{one_line(key, 80)}: expected a finite range [low, high] with low < high "
+                                 f"(got [{lo}, {hi}]; a constant belongs in set)")
         return v
 
 
@@ -80,7 +109,7 @@ class SweepSpec(_Strict):
     description: str = ""
     set: dict[str, Any] = {}
     controllers: tuple[str, ...] = ()
-    grid: dict[str, tuple[Value, ...]] = {}
+    grid: dict[str, tuple[FiniteValue, ...]] = {}
     random: RandomSpec | None = None
 
     @field_validator("controllers")
@@ -96,7 +125,13 @@ class SweepSpec(_Strict):
     def _nonempty(cls, v: dict[str, tuple[Value, ...]]) -> dict[str, tuple[Value, ...]]:
         for key, values in v.items():
             if not values:
-                raise ValueError(f"{key}: expected at least one value")
+                raise ValueError(f"{one_line(key, 80)}: expected at least one value")
+            seen: dict[Value, int] = {}
+            for i, value in enumerate(values):  # 1, 1.0 and true are one value: one run, not two
+                if value in seen:
+                    raise ValueError(f"{one_line(key, 80)}: expected distinct values (item {i}, {_short(value)}, "
+                                     f"repeats item {seen[value]}: the same run twice)")
+                seen[value] = i
         return v
 
 
@@ -120,8 +155,96 @@ class Run:
 
 def context_digest(base: Mapping[str, Any], spec: "SweepSpec", plant: str) -> str:
     """What every run of a sweep shares, as a short digest (part of each run's id)."""
-    text = json.dumps({"base": base, "set": spec.set, "plant": plant}, sort_keys=True, default=str)
+    data = {"base": base, "set": spec.set, "plant": plant}
+    try:
+        text = json.dumps(data, sort_keys=True, default=str)
+    except TypeError:  # keys of mixed types (YAML allows `1:` beside `name:`): not sortable
+        text = json.dumps(data, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _short(value: Any, limit: int = 40) -> str:
+    from twir_mj.scenario import _short as short
+
+    return short(value, limit)
+
+
+def _json_chars(value: Any, budget: int) -> int:
+    """About how many characters `value` takes as JSON, aliases expanded; stops counting once past
+    `budget` (so a shared 10,000-character string under 20,000 keys costs a few steps, not 200 MB)."""
+    total = 0
+    stack = [value]
+    while stack and total <= budget:
+        v = stack.pop()
+        if isinstance(v, str):
+            total += len(v) + 2
+        elif isinstance(v, dict):
+            total += 2 + 4 * len(v)
+            stack.extend(v.keys())
+            stack.extend(v.values())
+        elif isinstance(v, (list, tuple)):
+            total += 2 + 2 * len(v)
+            stack.extend(v)
+        elif isinstance(v, int) and not isinstance(v, bool):
+            total += 1 + v.bit_length() * 3 // 10  # digits of |v|, without printing it
+        else:
+            total += 24  # a float, a bool, null, a date
+    return total
+
+
+def _related(a: str, b: str) -> bool:
+    """Whether dotted keys a and b name the same value or one lies inside the other."""
+    return a == b or a.startswith(b + ".") or b.startswith(a + ".")
+
+
+def _check_keys(spec: SweepSpec, source: str) -> None:
+    """Each value recorded as applied is applied: no axis key equal to another key of the sweep or
+    lying inside or around one (one of them would overwrite the other), and no controller kind
+    set in `set` or an axis when `controllers` names the kinds. ScenarioError otherwise."""
+    axes = [(f"grid.{k}", k) for k in spec.grid] + [(f"random.ranges.{k}", k) for k in (spec.random.ranges if spec.random else {})]
+    sets = [(f"set.{k}", k) for k in spec.set]
+    for i, (name, key) in enumerate(axes):
+        for other_name, other in axes[i + 1:] + sets:
+            if _related(key, other) and not (other_name.startswith("set.") and key.startswith(other + ".")):
+                raise ScenarioError(source, one_line(name, 80), f"expected each scenario key set by one entry of the "
+                                    f"sweep (it overlaps {one_line(other_name, 60)})")
+    for i, (name, key) in enumerate(sets):
+        for other_name, other in sets[i + 1:]:
+            if _related(key, other):
+                raise ScenarioError(source, one_line(name, 80), f"expected each scenario key set once (it overlaps "
+                                    f"{one_line(other_name, 60)})")
+    if spec.controllers:
+        for name, key in axes + sets:
+            if key in ("controller", "controller.kind"):
+                raise ScenarioError(source, one_line(name, 80), "expected no controller kind here: controllers: "
+                                    "names the kinds (set the controller's options as controller.<option>)")
+
+
+def _check_sizes(spec: SweepSpec, base: Mapping[str, Any], source: str) -> None:
+    """The bounds on what the sweep expands to (MAX_AXIS_CHARS, MAX_VALUES_CHARS,
+    MAX_SCENARIO_CHARS, MAX_RESULTS_BYTES), before anything is built. ScenarioError otherwise."""
+    per_run = 2
+    total = 0
+    for key, values in spec.grid.items():
+        sizes = [_json_chars(v, MAX_AXIS_CHARS) for v in values]
+        total += sum(sizes) + _json_chars(key, MAX_AXIS_CHARS)
+        per_run += _json_chars(key, MAX_AXIS_CHARS) + 2 + max(sizes)
+        if total > MAX_AXIS_CHARS:
+            raise ScenarioError(source, f"grid.{one_line(key, 60)}", f"expected at most {MAX_AXIS_CHARS} characters "
+                                "of axis keys and values in all")
+    for key in spec.random.ranges if spec.random else {}:
+        per_run += _json_chars(key, MAX_AXIS_CHARS) + 2 + 24
+    if per_run > MAX_VALUES_CHARS:
+        raise ScenarioError(source, "grid", f"expected at most {MAX_VALUES_CHARS} characters of one run's values as "
+                            f"JSON, each result line repeats them (got about {per_run})")
+    scenario = _json_chars(base, MAX_SCENARIO_CHARS) + _json_chars(spec.set, MAX_SCENARIO_CHARS) + per_run
+    if scenario > MAX_SCENARIO_CHARS:
+        raise ScenarioError(source, "set" if spec.set else "base", f"expected a run's scenario of at most "
+                            f"{MAX_SCENARIO_CHARS // 1024} KiB as JSON, aliases expanded (the base with set)")
+    n_runs = count_runs(spec)
+    if n_runs * (per_run + LINE_OVERHEAD) > MAX_RESULTS_BYTES:
+        raise ScenarioError(source, "grid", f"expected results of at most {MAX_RESULTS_BYTES >> 20} MiB ({n_runs} "
+                            f"runs × about {per_run + LINE_OVERHEAD} bytes a line)")
 
 
 def load_sweep(path: str | Path) -> tuple[SweepSpec, dict[str, Any], str]:
@@ -134,17 +257,29 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, dict[str, Any], str]:
         spec = SweepSpec.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
-        key = ".".join(str(p) for p in err["loc"]) or "(top level)"
-        raise ScenarioError(str(path), key, err["msg"].removeprefix("Value error, ")[:160]) from None
+        loc = list(err["loc"])
+        msg = err["msg"].removeprefix("Value error, ")
+        if len(loc) == 4 and loc[0] == "grid" and isinstance(loc[2], int):  # the value union's member: dropped
+            loc, msg = loc[:3], "expected a finite number, a string or a boolean"
+        key = ".".join(one_line(str(p), 40) for p in loc) or "(top level)"
+        if err["type"] == "value_error" and (named := re.match(r"(\S+): (.*)", msg)):  # a validator naming its key
+            key, msg = f"{key}.{named[1]}", named[2]
+        elif err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif "input" in err and err["type"] != "missing":
+            msg = f"{msg} (got {_short(err['input'])})"
+        raise ScenarioError(str(path), one_line(key, 80), one_line(msg)) from None
+    n_runs = count_runs(spec)
+    if n_runs > MAX_RUNS:
+        raise ScenarioError(str(path), "grid", f"expected at most {MAX_RUNS} runs in all (got {n_runs})")
+    _check_keys(spec, str(path))
     base = Path(spec.base)
     base_path = resolve_scenario(spec.base) if len(base.parts) == 1 and not base.suffix else path.parent / base
     base_data = read_yaml(base_path)
     if not isinstance(base_data, dict):
         raise ScenarioError(str(base_path), "(top level)", "expected a mapping of keys to values")
     base_data.setdefault("name", base_path.stem)
-    n_runs = count_runs(spec)
-    if n_runs > MAX_RUNS:
-        raise ScenarioError(str(path), "grid", f"expected at most {MAX_RUNS} runs in all (got {n_runs})")
+    _check_sizes(spec, base_data, str(path))
     return spec, base_data, str(base_path)
 
 
@@ -154,8 +289,9 @@ def count_runs(spec: SweepSpec) -> int:
     return n * (spec.random.n if spec.random is not None else 1) * max(1, len(spec.controllers))
 
 
-def expand(spec: SweepSpec, context: str = "") -> list[Run]:
-    """Every run of the sweep: grid × random draws × controllers, in a fixed order."""
+def expand(spec: SweepSpec, context: str = "", source: str = "<sweep>") -> list[Run]:
+    """Every run of the sweep: grid × random draws × controllers, in a fixed order; each distinct
+    (two draws that coincide would be one run counted twice: ScenarioError)."""
     keys = list(spec.grid)
     grid = [dict(zip(keys, combo)) for combo in itertools.product(*(spec.grid[k] for k in keys))] or [{}]
     draws: list[dict[str, Value]] = [{}]
@@ -171,7 +307,21 @@ def expand(spec: SweepSpec, context: str = "") -> list[Run]:
             {k: float(lo + (hi - lo) * u[i, j]) for j, (k, (lo, hi)) in enumerate(r.ranges.items())} for i in range(r.n)
         ]
     controllers: Sequence[str | None] = spec.controllers or (None,)
-    return [Run(g | d, c, context) for g in grid for d in draws for c in controllers]
+    runs = [Run(g | d, c, context) for g in grid for d in draws for c in controllers]
+    if len({r.id for r in runs}) != len(runs):
+        raise ScenarioError(source, "random", "expected distinct draws (a range too narrow for n draws gives the same "
+                            "run twice)")
+    return runs
+
+
+def _plain_copy(value: Any) -> Any:
+    """A copy of plain YAML data with nothing shared (an aliased mapping set in one place must not
+    change the other), leaves as they are."""
+    if isinstance(value, dict):
+        return {k: _plain_copy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain_copy(v) for v in value]
+    return value
 
 
 def _set_key(data: dict[str, Any], dotted: str, value: Any, source: str) -> None:
@@ -182,17 +332,19 @@ def _set_key(data: dict[str, Any], dotted: str, value: Any, source: str) -> None
         if not isinstance(child, dict):
             child = {} if child is None else child
             if not isinstance(child, dict):
-                raise ScenarioError(source, dotted, f"expected {part} to be a mapping in the base scenario")
+                raise ScenarioError(source, one_line(dotted, 80), f"expected {one_line(part, 40)} to be a mapping in "
+                                    "the base scenario")
             node[part] = child
         node = child
-    node[parts[-1]] = value
+    node[parts[-1]] = _plain_copy(value)
 
 
 def scenario_data(base: Mapping[str, Any], spec: SweepSpec, run: Run, source: str = "<sweep>") -> dict[str, Any]:
-    """The raw scenario mapping of `run`: the base with the sweep's `set`, the run's values and controller."""
-    data = json.loads(json.dumps(base))  # a deep copy of plain YAML data
-    for key, value in {**spec.set, **run.values}.items():
-        _set_key(data, key, value, source)
+    """The raw scenario mapping of `run`: the base, its controller replaced by the run's kind (the
+    base's `gain` kept when both are of the paper's gain family), then the sweep's `set` and the
+    run's values applied, in that order, so that a `controller.<option>` of `set` or an axis is
+    applied to the run's kind (and is that run's error when the kind lacks it)."""
+    data = _plain_copy(dict(base))
     if run.controller is not None:
         own = data.get("controller", {})
         kind = own.get("kind") if isinstance(own, dict) else None
@@ -200,22 +352,188 @@ def scenario_data(base: Mapping[str, Any], spec: SweepSpec, run: Run, source: st
         if kind != run.controller:
             keep = {"gain": own["gain"]} if kind in gain_family and run.controller in gain_family and "gain" in own else {}
             data["controller"] = {"kind": run.controller, **keep}
+    for key, value in {**spec.set, **run.values}.items():
+        _set_key(data, key, value, source)
     return data
 
 
-def read_results(out: Path) -> dict[str, dict[str, Any]]:
-    """The finished runs of DIR/results.jsonl by id (a torn last line from a kill is ignored)."""
-    path = Path(out) / RESULTS_FILE
+def _sweep_key(spec: SweepSpec, key: str) -> str:
+    """The entry of the sweep file that set the scenario key `key` (grid.…, random.ranges.…,
+    set.…, controllers), else "base". An error's key may hold a union's tag the file does not
+    write (reference.setpoint.x for reference.x): each key with one part dropped is tried too."""
+    parts = key.split(".")
+    keys = [key] + [".".join(parts[:i] + parts[i + 1:]) for i in range(1, len(parts) - 1)]
+    for k in spec.grid:
+        if any(_related(k, e) for e in keys):
+            return f"grid.{k}"
+    for k in spec.random.ranges if spec.random else {}:
+        if any(_related(k, e) for e in keys):
+            return f"random.ranges.{k}"
+    for k in spec.set:
+        if any(_related(k, e) for e in keys):
+            return f"set.{k}"
+    if spec.controllers and _related("controller", key):
+        return "controllers"
+    return "base"
+
+
+def _refusal(spec: SweepSpec, source: str, err: ScenarioError, where: str, base_source: str) -> ScenarioError:
+    """The one-line error of a key or value that makes every run holding it invalid."""
+    entry = _sweep_key(spec, err.key)
+    own = entry.split(".", 1)[-1] if entry.startswith(("grid.", "set.")) else entry.removeprefix("random.ranges.")
+    text = err.expected if own == err.key else f"{err.key}: {err.expected}"
+    if entry == "base":
+        text = f"{Path(base_source).name}: {text}"
+    return ScenarioError(source, one_line(entry, 80), one_line(f"{text} (in every run{where})", 240))
+
+
+def validate_runs(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run], source: str,
+                  base_source: str = "<base>") -> list[float]:
+    """Validate the scenario of every run before any runs; return each run's duration [s] (0 for an
+    invalid one). ScenarioError (bad input: refuse the sweep) when a key cannot be set, when a
+    value of a grid axis or a controller kind makes every run holding it invalid (a typo'd key, a
+    value out of range), or when every run is invalid; an invalid run otherwise is a combination,
+    recorded as that run's failed result. Costs ~0.1 ms a run (controller designs cached)."""
+    from twir_mj.scenario import parse_scenario
+
+    cache: dict[str, Any] = {}
+    n_valid = 0
+    any_valid: dict[tuple[str, Value | None], bool] = {}
+    first_error: dict[tuple[str, Value | None], ScenarioError] = {}
+    first_any: ScenarioError | None = None
+    durations: list[float] = []
+    for run in runs:
+        try:
+            data = scenario_data(base, spec, run, source)
+        except ScenarioError as exc:
+            raise ScenarioError(source, one_line(_sweep_key(spec, exc.key), 80), exc.expected) from None
+        error = None
+        controller = data.get("controller")
+        cache_key = repr(controller)
+        known = cache.get(cache_key)
+        try:
+            scenario = parse_scenario(data if known is None else data | {"controller": known}, base_source,
+                                      default_name="run")
+        except ScenarioError as exc:
+            error = exc
+        else:
+            n_valid += 1
+            if known is None:
+                cache[cache_key] = scenario.controller
+                while len(cache) > VALIDATION_CACHE_SIZE:
+                    cache.pop(next(iter(cache)))
+        durations.append(task_duration(data))
+        groups = [(k, run.values[k]) for k in spec.grid] + ([("controllers", run.controller)] if spec.controllers else [])
+        for group in groups:
+            any_valid[group] = any_valid.get(group, False) or error is None
+            if error is not None:
+                first_error.setdefault(group, error)
+        if error is not None and first_any is None:
+            first_any = error
+    if n_valid == 0 and first_any is not None:
+        raise _refusal(spec, source, first_any, "", base_source)
+    failing = [g for g, ok in any_valid.items() if not ok]
+    own = [g for g in failing if _sweep_key(spec, first_error[g].key) == f"grid.{g[0]}"]  # the axis at fault first
+    for group in (own + failing)[:1]:
+        what = f" of {group[1]}" if group[0] == "controllers" else f" with {one_line(group[0], 60)} = {_short(group[1])}"
+        raise _refusal(spec, source, first_error[group], what, base_source)
+    return durations
+
+
+class _Bad:
+    """Bad lines of a results file: how many, and the first (its line number and why)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.first = ""
+
+    def add(self, number: int, why: str) -> None:
+        self.count += 1
+        self.first = self.first or f"line {number}: {why}"
+
+
+def _row_problem(row: Any, runs: Mapping[str, Run] | None) -> str | None:
+    """Why a parsed line is not a result of this sweep's (None: it is one, or another sweep's)."""
+    if not isinstance(row, dict):
+        return "not a JSON object"
+    rid = row.get("id")
+    if not isinstance(rid, str):
+        return "no id string"
+    if row.get("status") not in STATUSES:
+        return f"no status of {', '.join(STATUSES)}"
+    if not isinstance(row.get("values"), dict):
+        return "values is not a mapping"
+    controller = row.get("controller")
+    if controller is not None and not isinstance(controller, str):
+        return "controller is not a string"
+    run = runs.get(rid) if runs is not None else None
+    if run is not None and (row["values"] != dict(run.values) or controller != run.controller):
+        return "its values or controller are not those of its id"
+    return None
+
+
+def _parse_results(data: bytes, runs: Mapping[str, Run] | None) -> tuple[dict[str, dict[str, Any]], _Bad, int]:
+    """(the rows by id, the bad lines, the length of the whole lines): the rows of `runs` only when
+    given. A torn last line (no newline) is not counted bad: it is what a kill leaves."""
     done: dict[str, dict[str, Any]] = {}
-    if path.is_file():
-        for line in path.read_text(encoding="utf-8").splitlines():
+    bad = _Bad()
+    whole = data.rfind(b"\n") + 1
+    lines = data.split(b"\n")
+    for number, raw in enumerate(lines, 1):
+        torn = number == len(lines)
+        if not raw.strip():
+            continue
+        why = None
+        row: Any = None
+        if len(raw) > MAX_LINE_BYTES:
+            why = f"longer than {MAX_LINE_BYTES} bytes"
+        else:
             try:
-                row = json.loads(line)
-            except ValueError:
-                continue
-            if isinstance(row, dict) and "id" in row:
+                row = json.loads(raw.decode("utf-8"))
+            except (UnicodeDecodeError, ValueError, RecursionError):
+                why = "not JSON text"
+        why = why or _row_problem(row, runs)
+        if why is None:
+            if runs is None or row["id"] in runs:
                 done[row["id"]] = row
-    return done
+            if torn:
+                whole = len(data)  # a complete line that only lacks its newline
+        elif not torn:
+            bad.add(number, why)
+    return done, bad, whole
+
+
+def _results_fail(path: Path) -> Callable[[str, str], BadInput]:
+    return lambda key, expected: ScenarioError(str(path), key, expected)
+
+
+def _read_results_file(path: Path) -> bytes:
+    """The bytes of results.jsonl (b"" when absent), bounded; ScenarioError when it is unusable."""
+    if not os.path.lexists(path):
+        return b""
+    return read_bounded(path, MAX_RESULTS_BYTES, _results_fail(path),
+                        limit_text=f"expected at most {MAX_RESULTS_BYTES >> 20} MiB (one sweep's results); "
+                                   "choose a new --out")
+
+
+def read_results(out: Path, runs: Sequence[Run] | None = None) -> dict[str, dict[str, Any]]:
+    """The finished runs of DIR/results.jsonl by id (of `runs` only, when given); bad lines and a
+    torn last line are skipped. ScenarioError when the file is not a regular file or too large."""
+    by_id = {r.id: r for r in runs} if runs is not None else None
+    return _parse_results(_read_results_file(Path(out) / RESULTS_FILE), by_id)[0]
+
+
+def first_valid_scenario(spec: SweepSpec, base: Mapping[str, Any], source: str = "<sweep>") -> Any | None:
+    """The first run's Scenario that is valid (the plant and period the report's theory is drawn
+    for), or None."""
+    from twir_mj.scenario import parse_scenario
+
+    for run in expand(spec, source=source):
+        try:
+            return parse_scenario(scenario_data(base, spec, run, source), source)
+        except ScenarioError:
+            continue
+    return None
 
 
 def run_sweep(
@@ -227,31 +545,75 @@ def run_sweep(
     executor: str = "local",
     address: str | None = None,
     progress: Callable[[dict[str, int], int], None] | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run every unfinished run of the sweep file `path` into `out`; returns all result lines.
 
-    executor "local": `workers` processes (≤ 1: in this process); "ray": Ray tasks on the cluster
-    at `address` (None: a local Ray), at most `workers` in flight (None: two per cluster CPU).
+    executor "local": `workers` processes (≤ 1: in this process; at most the CPUs this process may
+    use); "ray": Ray tasks on the cluster at `address` (None: a local Ray), at most `workers` in
+    flight (None: two per cluster CPU). Everything that can be refused is refused before anything
+    is written (BadInput): the options, `out` (a folder of the user's), the sweep and every run's
+    scenario (`validate_runs`), an unusable results.jsonl. Bad lines of results.jsonl are skipped,
+    and said in one line to `warn` (default: stderr); their runs run again.
     """
     from twir_mj.errors import UsageError
+    from twir_mj.outputs import check_output_folder
 
     if executor not in EXECUTORS:
         raise UsageError(f"--executor: expected one of {', '.join(EXECUTORS)} (got {executor!r})")
     if address is not None and executor != "ray":
         raise UsageError("--address: only with --executor ray")
+    out = Path(out)
+    check_output_folder(out, (RESULTS_FILE,), what="a twir sweep")
     spec, base, source = load_sweep(path)
-    runs = expand(spec, context_digest(base, spec, plant))
-    for r in runs[:1]:
-        scenario_data(base, spec, r, str(path))  # a key that cannot be set is bad input, before any run
+    runs = expand(spec, context_digest(base, spec, plant), str(path))
+    durations = validate_runs(spec, base, runs, str(path), source)
+    by_id = {r.id: r for r in runs}
+    results = out / RESULTS_FILE
+    data = _read_results_file(results)
+    done, bad, whole = _parse_results(data, by_id)
+    if bad.count:
+        say = warn or (lambda text: print(text, file=sys.stderr))
+        say(f"twir: warning: {results}: {bad.count} bad line{'s' * (bad.count > 1)} skipped ({bad.first}); "
+            "their runs run again")
     with contextlib.ExitStack() as stack:  # Ray is reached (or refused) before anything is written
         ray = stack.enter_context(RayExecutor(address)) if executor == "ray" else None
-        return _run(spec, base, runs, source, str(path), Path(out), plant, workers, ray, progress)
+        return _run(spec, base, runs, durations, done, whole if len(data) != whole else None, source, str(path), out,
+                    plant, workers, ray, progress)
+
+
+class _Tasks(Sequence[Task]):
+    """The tasks of `runs`, built one at a time as they are submitted (a sweep's scenarios are
+    never all held at once)."""
+
+    def __init__(self, build: Callable[[Run], Task], runs: list[Run]) -> None:
+        self._build, self._runs = build, runs
+
+    def __len__(self) -> int:
+        return len(self._runs)
+
+    @overload
+    def __getitem__(self, i: int) -> Task: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[Task]: ...
+
+    def __getitem__(self, i: int | slice) -> Task | list[Task]:
+        if isinstance(i, slice):
+            return [self._build(r) for r in self._runs[i]]
+        return self._build(self._runs[i])
+
+    def __iter__(self) -> Iterator[Task]:
+        return (self._build(r) for r in self._runs)
 
 
 def _run(
     spec: SweepSpec,
     base: dict[str, Any],
     runs: list[Run],
+    durations: list[float],
+    done: dict[str, dict[str, Any]],
+    torn_at: int | None,
     source: str,
     path: str,
     out: Path,
@@ -260,24 +622,30 @@ def _run(
     ray: RayExecutor | None,
     progress: Callable[[dict[str, int], int], None] | None,
 ) -> list[dict[str, Any]]:
-    """run_sweep's work once the sweep is loaded and the executor open."""
+    """run_sweep's work once the sweep is loaded and validated, results read and the executor open."""
     from twir_mj.errors import UsageError
 
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"--out: cannot write {out} ({exc.strerror or exc})") from None
-    done = read_results(out)
-    todo = [r for r in runs if r.id not in done]
+    order = sorted(range(len(runs)), key=lambda i: -durations[i])  # longest first, ties in sweep order
+    todo = [runs[i] for i in order if runs[i].id not in done]
     counts = {"done": len(runs) - len(todo), "fell": 0, "failed": 0}
     for row in done.values():
-        counts[row.get("status", "")] = counts.get(row.get("status", ""), 0) + 1
-    tasks: list[Task] = [(scenario_data(base, spec, r, path), f"{source} [{r.id}]", plant, r.id) for r in todo]
+        counts[row["status"]] = counts.get(row["status"], 0) + 1
+    tasks = _Tasks(lambda r: (scenario_data(base, spec, r, path), f"{source} [{r.id}]", plant, r.id), todo)
     by_id = {r.id: r for r in runs}
     results = out / RESULTS_FILE
-    if results.is_file() and results.stat().st_size and not results.read_bytes().endswith(b"\n"):
-        with open(results, "a", encoding="utf-8") as fh:  # a line torn by a kill: end it, so the
-            fh.write("\n")  # next result starts a line of its own (the torn one is skipped)
+    if torn_at is not None:  # the line a kill tore: cut off, so no later resume meets it again
+        os.truncate(results, torn_at)
+    if results.is_file() and results.stat().st_size:
+        with open(results, "rb") as fh:
+            fh.seek(-1, os.SEEK_END)
+            ended = fh.read(1) == b"\n"
+        if not ended:  # a whole last line without its newline: end it
+            with open(results, "a", encoding="utf-8") as fh:
+                fh.write("\n")
     with open(results, "a", encoding="utf-8") as fh:
 
         def record(row: dict[str, Any]) -> None:
@@ -293,9 +661,9 @@ def _run(
                 progress(counts, len(runs))
 
         if ray is not None:
-            ray.run(tasks, record, max_in_flight=workers)
+            ray.run(tasks, record, max_in_flight=workers, ordered=True)
         else:
-            run_local(tasks, record, workers or 1)
+            run_local(tasks, record, workers or 1, ordered=True)
     return [done[r.id] for r in runs]
 
 

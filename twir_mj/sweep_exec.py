@@ -25,6 +25,7 @@ run), so a pool's tail and a run's fixed cost stay short.
 from __future__ import annotations
 
 import copy
+import math
 import os
 import signal
 import sys
@@ -36,13 +37,18 @@ from typing import Any, Callable, Iterator, Sequence
 
 from twir_mj.errors import ScenarioError, UsageError
 
-__all__ = ["EXECUTORS", "RayExecutor", "Task", "execute", "longest_first", "run_local", "runtime_env"]
+__all__ = ["EXECUTORS", "STATUSES", "RayExecutor", "Task", "execute", "longest_first", "run_local", "runtime_env",
+           "task_duration", "usable_cpus"]
 
 Task = tuple[dict[str, Any], str, str, str]
 """(scenario data, source named in errors, plant, run id)."""
 Record = Callable[[dict[str, Any]], None]
 
 EXECUTORS = ("local", "ray")
+STATUSES = ("completed", "fell", "diverged", "failed")
+"""The status of a result line: a run's (sim.Status) or failed (invalid, raised, its worker died)."""
+MAX_REASON_CHARS = 400
+"""A failed run's reason is cut to this (an error names the base's path, which may be long)."""
 SUMMARY_KEYS = ("status", "reason", "t_end", "rms_error", "final_error", "max_abs_error", "max_abs_torque",
                 "settling_time_5pct", "d_hat_rms_error_after_2s", "wall_time_s")
 """The summary figures a result line keeps."""
@@ -84,20 +90,29 @@ def execute(task: Task) -> dict[str, Any]:
         scenario = parse_scenario(data, source, default_name=str(data.get("name", "run")))
         s = summarize(simulate(scenario, _plant(scenario, plant)))
     except ScenarioError as exc:
-        return {"id": run_id, "status": "failed", "reason": f"invalid: {exc}"}
+        return {"id": run_id, "status": "failed", "reason": f"invalid: {exc}"[:MAX_REASON_CHARS]}
     except Exception as exc:  # noqa: BLE001 - a run that raises is a result of the sweep
-        return {"id": run_id, "status": "failed", "reason": f"{type(exc).__name__}: {exc}"[:300]}
+        return {"id": run_id, "status": "failed", "reason": f"{type(exc).__name__}: {exc}"[:MAX_REASON_CHARS]}
     return {"id": run_id} | {k: s[k] for k in SUMMARY_KEYS if k in s}
+
+
+def task_duration(data: dict[str, Any]) -> float:
+    """The simulated duration [s] a run's scenario data asks for (0 when it names none usable)."""
+    d = data.get("duration")
+    return float(d) if isinstance(d, (int, float)) and not isinstance(d, bool) and math.isfinite(d) else 0.0
 
 
 def longest_first(tasks: Sequence[Task]) -> list[Task]:
     """The tasks by simulated duration, longest first (a stable sort: ties keep sweep order)."""
+    return sorted(tasks, key=lambda task: task_duration(task[0]), reverse=True)
 
-    def duration(task: Task) -> float:
-        d = task[0].get("duration")
-        return float(d) if isinstance(d, (int, float)) and not isinstance(d, bool) else 0.0
 
-    return sorted(tasks, key=duration, reverse=True)
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity where the OS has one, else the CPU count)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
 
 
 def _preload(plants: set[str]) -> None:
@@ -139,15 +154,18 @@ def _context(plants: set[str]) -> Any:
     return mp.get_context("spawn")
 
 
-def run_local(tasks: Sequence[Task], record: Record, workers: int = 1) -> None:
-    """Run `tasks` here (workers ≤ 1) or in a pool of `workers` processes; `record` each result."""
-    order = longest_first(tasks)
-    if workers <= 1 or len(order) <= 1:
+def run_local(tasks: Sequence[Task], record: Record, workers: int = 1, *, ordered: bool = False) -> None:
+    """Run `tasks` here (workers ≤ 1) or in a pool of `workers` processes, at most `usable_cpus()`
+    (more only share the same cores, each with its own memory); `record` each result. `ordered`:
+    the tasks are already longest first (they may be built one at a time as they are taken)."""
+    order = tasks if ordered else longest_first(tasks)
+    workers = min(workers, usable_cpus(), len(order))
+    if workers <= 1:
         for task in order:
             record(execute(task))
         return
-    workers = min(workers, len(order))
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context({t[2] for t in order}),
+    plants = {order[0][2]} if ordered else {t[2] for t in order}  # one sweep, one plant: its first task's
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context(plants),
                                initializer=_init_worker)
     queue: Iterator[Task] = iter(order)
     try:
@@ -238,14 +256,15 @@ class RayExecutor:
             self._ray.shutdown()
             self._started = False
 
-    def run(self, tasks: Sequence[Task], record: Record, max_in_flight: int | None = None) -> None:
-        """Run `tasks` as Ray tasks (one CPU each), longest first, at most `max_in_flight` at a time
-        (None: two per CPU of the cluster); `record` each result as it arrives."""
+    def run(self, tasks: Sequence[Task], record: Record, max_in_flight: int | None = None, *,
+            ordered: bool = False) -> None:
+        """Run `tasks` as Ray tasks (one CPU each), longest first (`ordered`: they already are), at
+        most `max_in_flight` at a time (None: two per CPU of the cluster); `record` each result."""
         ray = self._ray
         remote = ray.remote(num_cpus=1)(execute)
         if max_in_flight is None:
             max_in_flight = 2 * max(1, int(ray.cluster_resources().get("CPU", 1)))
-        queue: Iterator[Task] = iter(longest_first(tasks))
+        queue: Iterator[Task] = iter(tasks if ordered else longest_first(tasks))
         pending: dict[Any, str] = {}  # object ref → run id
         try:
             for task in queue:

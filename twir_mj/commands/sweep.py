@@ -4,7 +4,6 @@ many runs, resumable, with maps."""
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -34,9 +33,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from twir_mj.errors import ScenarioError
-    from twir_mj.scenario import parse_scenario
-    from twir_mj.sweep import RESULTS_FILE, count_runs, expand, load_sweep, run_sweep, scenario_data
+    from twir_mj.outputs import check_output_folder
+    from twir_mj.sweep import RESULTS_FILE, count_runs, first_valid_scenario, load_sweep, run_sweep
+    from twir_mj.sweep_exec import usable_cpus
     from twir_mj.sweep_report import write_report
 
     if args.workers is not None and args.workers < 1:
@@ -44,11 +43,15 @@ def _run(args: argparse.Namespace) -> int:
     if args.address is not None and args.executor != "ray":
         raise UsageError("--address: only with --executor ray")
     workers = args.workers
-    if workers is None and args.executor == "local":
-        workers = max(1, min(4, os.cpu_count() or 1))
+    if args.executor == "local":
+        cpus = usable_cpus()
+        if workers is None:
+            workers = min(4, cpus)
+        elif workers > cpus:  # more processes than cores only share them, each with its own memory
+            print(f"twir: note: --workers {workers}: capped at {cpus}, the CPUs this process may use", file=sys.stderr)
+            workers = cpus
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out: {out} exists and is not a directory")
+    check_output_folder(out, (RESULTS_FILE,), what="a twir sweep")  # before anything reads or runs
     spec, base, _ = load_sweep(args.sweep)
     tqdm.monitor_interval = 0  # no monitor thread: the local pool forks its workers from this process
     bar = tqdm(total=count_runs(spec), desc="sweep", unit="run", disable=not sys.stderr.isatty(), leave=False)
@@ -63,11 +66,9 @@ def _run(args: argparse.Namespace) -> int:
                          address=args.address, progress=progress)
     finally:
         bar.close()
-    try:  # the plant and period the theory is drawn for: the first run's
-        first = parse_scenario(scenario_data(base, spec, expand(spec)[0], args.sweep), args.sweep)
-        plant, period = first.plant.model_dump(exclude_unset=True), first.control_period
-    except ScenarioError:  # an invalid first run (recorded as failed): no theory on the map
-        plant, period = None, 1e-3
+    first = first_valid_scenario(spec, base, args.sweep)  # the plant and period the theory is drawn for
+    plant = first.plant.model_dump(exclude_unset=True) if first is not None else None
+    period = first.control_period if first is not None else 1e-3
     paths = write_report(rows, list(spec.grid), out, title=spec.description or Path(args.sweep).stem,
                          base_plant=plant, control_period=period)
     counts = {s: sum(r["status"] == s for r in rows) for s in ("completed", "fell", "diverged", "failed")}

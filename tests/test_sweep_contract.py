@@ -1,0 +1,262 @@
+"""The contract of `twir sweep` (docs/reliability.md, "Sweeps"): every value recorded as applied is
+applied; a folder of the user's is never written into; what a sweep expands to and what is read
+back are bounded; the report copes with any recorded rows; a damaged results.jsonl is resumed
+with every run exactly once; a key or value that makes every run invalid is bad input (exit 2,
+one line, nothing written), a combination that is invalid is that run's result."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from twir_mj.sweep import MAX_LINE_BYTES, RESULTS_FILE, expand, load_sweep, read_results, run_sweep, validate_runs
+
+ROOT = Path(__file__).resolve().parent.parent
+CASE1 = str(ROOT / "scenarios" / "paper_case1.yaml")
+
+
+def sweep_file(tmp_path: Path, name: str = "sweep.yaml", **over) -> Path:
+    data = {"base": CASE1, "set": {"duration": 0.02}, "controllers": ["lqr_dob", "lqr"],
+            "grid": {"initial_state.theta": [0.1, 0.2]}} | over
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def sweep(path: Path, out: Path, *extra: str) -> int:
+    return main(["sweep", str(path), "--out", str(out), "--plant", "analytic", "--workers", "1", *extra])
+
+
+def refused(capsys, rc: int, *words: str) -> str:
+    """Assert exit 2 with one line `twir: error: …` holding `words`; return it."""
+    err = capsys.readouterr().err
+    assert rc == EXIT_BAD_INPUT, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("twir: error: "), err
+    for w in words:
+        assert w in lines[0], lines[0]
+    return lines[0]
+
+
+def result_ids(out: Path) -> list[str]:
+    """The ids of the whole result lines of out/results.jsonl, in file order (bad lines left out)."""
+    ids = []
+    for raw in (out / RESULTS_FILE).read_bytes().split(b"\n"):
+        try:
+            row = json.loads(raw.decode("utf-8"))
+        except ValueError:
+            continue
+        if isinstance(row, dict) and isinstance(row.get("id"), str) and "status" in row:
+            ids.append(row["id"])
+    return ids
+
+
+# 1. every value recorded as applied is applied ------------------------------------------------
+def test_a_controller_option_axis_is_applied_to_the_kind_that_controllers_names(tmp_path: Path) -> None:
+    path = sweep_file(tmp_path, set={"duration": 0.3}, controllers=["lqr_dob_robust"],
+                      grid={"controller.q_bandwidth": [0.001, 1000.0]})
+    rows = run_sweep(path, tmp_path / "o", plant="analytic")
+    assert [r["values"]["controller.q_bandwidth"] for r in rows] == [0.001, 1000.0]
+    assert all(r["status"] == "completed" for r in rows)
+    assert rows[0]["rms_error"] != rows[1]["rms_error"]  # the two bandwidths made two different runs
+
+
+def test_an_option_that_a_named_kind_lacks_or_a_kind_set_beside_controllers_is_refused(tmp_path: Path, capsys) -> None:
+    path = sweep_file(tmp_path, controllers=["lqr_dob", "lqr_dob_robust"], grid={"controller.q_bandwidth": [1.0, 10.0]})
+    refused(capsys, sweep(path, tmp_path / "o"), "sweep.yaml: grid.controller.q_bandwidth:",
+            "not an option of controller kind 'lqr_dob'")
+    path = sweep_file(tmp_path, set={"duration": 0.02, "controller.kind": "lqr"})
+    refused(capsys, sweep(path, tmp_path / "o"), "set.controller.kind:", "controllers")
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("over", [
+    {"grid": {"initial_state.theta": [0.1]}, "random": {"n": 2, "ranges": {"initial_state.theta": [0.1, 0.2]}}},
+    {"grid": {"initial_state": [0.1], "initial_state.theta": [0.1]}},
+    {"set": {"duration": 0.02, "initial_state.theta": 0.1}},
+])
+def test_a_key_set_twice_is_refused_so_no_recorded_value_is_overwritten(tmp_path: Path, capsys, over: dict) -> None:
+    refused(capsys, sweep(sweep_file(tmp_path, **over), tmp_path / "o"), "expected each scenario key set")
+    assert not (tmp_path / "o").exists()
+
+
+# 2. a folder of the user's is never written into ----------------------------------------------
+def test_a_folder_of_the_users_is_refused_and_an_earlier_sweeps_is_resumed(tmp_path: Path, capsys) -> None:
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "summary.md").write_text("my notes\n")
+    refused(capsys, sweep(sweep_file(tmp_path), mine), "--out:", "not a twir sweep")
+    assert (mine / "summary.md").read_text() == "my notes\n" and sorted(os.listdir(mine)) == ["summary.md"]
+    out = tmp_path / "o"
+    assert sweep(sweep_file(tmp_path), out) == EXIT_OK
+    before = (out / RESULTS_FILE).read_bytes()
+    assert sweep(sweep_file(tmp_path), out) == EXIT_OK  # an earlier sweep's folder: resumed, nothing to run
+    assert (out / RESULTS_FILE).read_bytes() == before
+
+
+# 3. bounds --------------------------------------------------------------------------------------
+def test_an_aliased_string_under_many_axes_is_refused_in_milliseconds(tmp_path: Path, capsys) -> None:
+    """The audit's file: one 10,000-character string aliased as the value of 1,000 unknown axes,
+    100 draws: 1 GB of results.jsonl before; refused now before anything is built."""
+    axes = "\n".join(f"  k{i}.v: [*s]" for i in range(1, 1000))
+    text = (f"base: {CASE1}\nset: {{duration: 0.02}}\ngrid:\n  k0.v: [&s {'x' * 10_000}]\n{axes}\n"
+            "random: {n: 100, ranges: {initial_state.theta: [0.1, 0.2]}}\n")
+    path = tmp_path / "bomb.yaml"
+    path.write_text(text)
+    assert len(text) < 40_000
+    t = time.perf_counter()
+    refused(capsys, sweep(path, tmp_path / "o"), "bomb.yaml: grid", "characters")
+    assert time.perf_counter() - t < 5 and not (tmp_path / "o").exists()
+
+
+def test_workers_are_capped_at_the_usable_cpus_and_the_cap_is_said(tmp_path: Path, capsys, monkeypatch) -> None:
+    import twir_mj.sweep_exec as sx
+
+    sizes: list[int] = []
+
+    class Pool(sx.ProcessPoolExecutor):
+        def __init__(self, max_workers: int, **kw) -> None:
+            sizes.append(max_workers)
+            super().__init__(max_workers=max_workers, **kw)
+
+    monkeypatch.setattr(sx, "ProcessPoolExecutor", Pool)
+    monkeypatch.setattr(sx, "usable_cpus", lambda: 2)
+    path = sweep_file(tmp_path, grid={"initial_state.theta": [0.05, 0.1, 0.15, 0.2]})
+    rc = main(["sweep", str(path), "--out", str(tmp_path / "o"), "--plant", "analytic", "--workers", "16"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == EXIT_OK and err == ["twir: note: --workers 16: capped at 2, the CPUs this process may use"]
+    assert sizes == [2]
+
+
+@pytest.mark.parametrize("kind", ["directory", "fifo"])
+def test_a_results_file_that_is_not_a_regular_file_is_refused_without_blocking(tmp_path: Path, capsys, kind: str) -> None:
+    out = tmp_path / "o"
+    out.mkdir()
+    if kind == "directory":
+        (out / RESULTS_FILE).mkdir()
+    else:
+        os.mkfifo(out / RESULTS_FILE)
+    t = time.perf_counter()
+    refused(capsys, sweep(sweep_file(tmp_path), out), f"{RESULTS_FILE}: (file): expected a regular file")
+    assert time.perf_counter() - t < 10 and os.listdir(out) == [RESULTS_FILE]
+
+
+# 4. the report copes; a damaged results.jsonl is resumed ---------------------------------------
+def test_a_value_out_of_range_for_every_run_is_refused_and_the_report_copes_with_any_rows(tmp_path: Path, capsys) -> None:
+    path = sweep_file(tmp_path, controllers=["lqr_dob"],
+                      grid={"plant.perturbation_scale.M": [0.0, 20.0], "plant.perturbation_scale.l": [0.0, 1.0]})
+    refused(capsys, sweep(path, tmp_path / "o"), "grid.plant.perturbation_scale.M:", "less than or equal to 10")
+    from twir_mj.sweep_report import write_report
+
+    kx, ky = "plant.perturbation_scale.M", "plant.perturbation_scale.l"
+    rows = [
+        {"id": "a", "values": {kx: 0.0, ky: 0.0}, "controller": "lqr_dob", "status": "completed",
+         "final_error": {"x": 0.1, "psi": "oops"}},
+        {"id": "b", "values": {kx: 20.0, ky: "high"}, "controller": "lqr_dob", "status": "failed"},  # no figures
+        {"id": "c", "values": {kx: "x", ky: 1.0}, "controller": None, "status": "fell", "final_error": None},
+        {"id": "d", "values": {kx: 1, ky: True}, "controller": "lqr_dob", "status": "diverged", "reason": ["?"]},
+    ]
+    out = tmp_path / "r"
+    paths = write_report(rows, [kx, ky], out, title="t", base_plant={"perturbation": "case3"})
+    text = (out / "summary.md").read_text()
+    assert "4 runs: 1 completed, 1 fell, 1 diverged, 1 failed" in text and "Not computed" in text
+    assert [p.name for p in paths] == ["summary.md", "map_None.png", "map_lqr_dob.png"]
+
+
+DAMAGE = {
+    "no status": lambda line: json.dumps({k: v for k, v in json.loads(line).items() if k != "status"}).encode(),
+    "id a list": lambda line: json.dumps(json.loads(line) | {"id": [json.loads(line)["id"]]}).encode(),
+    "values not a mapping": lambda line: json.dumps(json.loads(line) | {"values": [1, 2]}).encode(),
+    "values not its id's": lambda line: json.dumps(json.loads(line) | {"values": {"initial_state.theta": 9}}).encode(),
+    "torn in θ": lambda line: json.dumps(json.loads(line) | {"reason": "θ π"}, ensure_ascii=False).encode()[:-6],
+    "too long": lambda line: line[:-1] + b', "pad": "' + b"x" * MAX_LINE_BYTES + b'"}',
+}
+
+
+@pytest.mark.parametrize("damage", list(DAMAGE))
+def test_a_damaged_line_is_skipped_with_one_warning_and_its_run_is_run_again(tmp_path: Path, capsys, damage: str) -> None:
+    path, out = sweep_file(tmp_path), tmp_path / "o"
+    assert sweep(path, out) == EXIT_OK
+    lines = (out / RESULTS_FILE).read_bytes().splitlines()
+    damaged = json.loads(lines[1])["id"]
+    lines[1] = DAMAGE[damage](lines[1])
+    (out / RESULTS_FILE).write_bytes(b"\n".join(lines) + b"\n")
+    capsys.readouterr()
+    assert sweep(path, out) == EXIT_OK
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("twir: warning: ") and "1 bad line skipped (line 2:" in err[0], err
+    after = (out / RESULTS_FILE).read_bytes().splitlines()
+    assert after[:4] == lines and len(after) == 5 and json.loads(after[4])["id"] == damaged  # that run, once more
+    assert sorted(read_results(out)) == sorted(r.id for r in expand_of(path))
+
+
+def expand_of(path: Path, plant: str = "analytic"):
+    from twir_mj.sweep import context_digest
+
+    spec, base, _ = load_sweep(path)
+    return expand(spec, context_digest(base, spec, plant))
+
+
+def test_a_torn_last_line_is_cut_off_once_and_later_resumes_are_quiet(tmp_path: Path, capsys) -> None:
+    path, out = sweep_file(tmp_path), tmp_path / "o"
+    assert sweep(path, out) == EXIT_OK
+    data = (out / RESULTS_FILE).read_bytes()
+    last = data[:-1].rfind(b"\n") + 1
+    (out / RESULTS_FILE).write_bytes(data[:last] + "{\"id\": \"θ".encode()[:-1])  # torn inside θ, no newline
+    capsys.readouterr()
+    for _ in range(2):
+        assert sweep(path, out) == EXIT_OK
+        assert capsys.readouterr().err == ""
+        assert (out / RESULTS_FILE).read_bytes().endswith(b"\n")
+    ids = result_ids(out)
+    assert len(ids) == len(set(ids)) == 4 and len(read_results(out)) == 4
+
+
+# 5. a key or value that makes every run invalid is bad input; duplicates are refused ------------
+def test_a_typo_axis_is_refused_up_front_naming_the_sweep_file_and_the_axis(tmp_path: Path, capsys) -> None:
+    path = sweep_file(tmp_path, grid={"plant.fricton": [0.5, 1.0]})
+    refused(capsys, sweep(path, tmp_path / "o"), "sweep.yaml: grid.plant.fricton: unknown key")
+    path = sweep_file(tmp_path, random={"n": 3, "ranges": {"actuator.latency_periods": [0.0, 2.0]}}, grid={})
+    refused(capsys, sweep(path, tmp_path / "o"), "random.ranges.actuator.latency_periods:", "integer")
+    path = sweep_file(tmp_path, set={"duration": 0.02, "sensor.noise": 1})
+    refused(capsys, sweep(path, tmp_path / "o"), "set.sensor.noise: unknown key")
+    path = sweep_file(tmp_path, grid={"initial_state.theta": [0.1, 2.0]})
+    refused(capsys, sweep(path, tmp_path / "o"), "grid.initial_state.theta:", "initial_state.theta = 2.0")
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("over", [
+    {"grid": {"initial_state.theta": [0.1, 0.1]}},
+    {"grid": {"actuator.latency_periods": [1, 1.0]}},
+    {"random": {"n": 3, "ranges": {"initial_state.theta": [0.1, 0.1]}}},
+    {"random": {"n": 3, "ranges": {}}},
+])
+def test_identical_runs_are_refused(tmp_path: Path, capsys, over: dict) -> None:
+    refused(capsys, sweep(sweep_file(tmp_path, **over), tmp_path / "o"), "sweep.yaml: ")
+    assert not (tmp_path / "o").exists()
+
+
+def test_every_run_is_validated_with_each_controller_design_solved_once(tmp_path: Path, monkeypatch) -> None:
+    """A random sweep of 2,000 runs on an LQR-designed gain: every run's scenario validated, the
+    design (~12 ms) solved once, not per run."""
+    import twir_mj.control as control
+
+    calls = []
+    lqr_gain = control.lqr_gain
+    monkeypatch.setattr(control, "lqr_gain", lambda *a: calls.append(1) or lqr_gain(*a))
+    path = sweep_file(tmp_path, controllers=["lqr"], grid={},
+                      set={"duration": 0.02, "controller.gain": {"lqr": {"Q": [1, 1, 1, 1, 1, 1], "R": [1, 1]}}},
+                      random={"n": 2000, "ranges": {"initial_state.theta": [0.0, 0.3], "plant.friction": [0.5, 1.0]}})
+    spec, base, source = load_sweep(path)
+    runs = expand(spec)
+    t = time.perf_counter()
+    durations = validate_runs(spec, base, runs, str(path), source)
+    elapsed = time.perf_counter() - t
+    assert len(durations) == 2000 and set(durations) == {0.02} and len(calls) == 1
+    print(f"validated 2000 runs in {elapsed:.2f} s")
