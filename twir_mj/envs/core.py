@@ -34,7 +34,7 @@ from twir_mj.batch_control import batch_controller
 from twir_mj.analytic_plant import AnalyticPlant
 from twir_mj.envs.contact import SlipTracker, traction_ratio
 from twir_mj.envs.initial import InitNoise, episode_scenario
-from twir_mj.envs.spaces import REWARD_FALL, REWARD_TERMS, RewardWeights, observations, period_cost, period_cost_terms, torques
+from twir_mj.envs.spaces import REWARD_FALL, REWARD_TERMS, RewardWeights, observations, period_cost_and_terms, torques
 from twir_mj.errors import UsageError
 from twir_mj.scenario import Scenario
 from twir_mj.state import NU, NX, S
@@ -203,8 +203,7 @@ class RobotBatch:
                 self.fell[i] = why.status == "fell"
             ok = ~self.diverged[ix]
             e = x_true - self.x_ref[ix]
-            cost = period_cost(e, u_applied, self.weights, self.Ts)
-            parts = period_cost_terms(e, u_applied, self.weights, self.Ts)
+            cost, parts = period_cost_and_terms(e, u_applied, self.weights, self.Ts)
             every = ok.all()
             bad = self._command(robots if every else robots[ok], ix if every else _index(robots[ok]))
             if len(bad):  # the controller returned a non-finite torque: diverged, as in `simulate`
@@ -416,13 +415,14 @@ class Robot:
                 self.reason, self.diverged, self.fell = why.reason, why.status == "diverged", why.status == "fell"
             ok = not self.diverged
             e, u_held = (obs.x_true - obs.ref.x)[None], np.asarray(u_applied, dtype=np.float64)[None]
-            cost = period_cost(e, u_held, self.weights, self.Ts)[0]
+            costs, parts = period_cost_and_terms(e, u_held, self.weights, self.Ts)
+            cost = costs[0]
             if ok and not self._command():  # a non-finite torque: diverged, as in `simulate`
                 ended = self.diverged = True
                 self.reason = f"{controller.name} returned a non-finite torque"
             reward = reward - (cost if ok else 0.0) - (self.weights.fall_penalty if ended else 0.0)
             if ok:
-                terms[:REWARD_FALL] = terms[:REWARD_FALL] - period_cost_terms(e, u_held, self.weights, self.Ts)[0]
+                terms[:REWARD_FALL] = terms[:REWARD_FALL] - parts[0]
             if ended:
                 terms[REWARD_FALL] = terms[REWARD_FALL] - self.weights.fall_penalty
             terminated = ended

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from gymnasium import spaces
@@ -71,6 +72,7 @@ __all__ = [
     "observations",
     "period_cost",
     "period_cost_terms",
+    "period_cost_and_terms",
     "REWARD_TERMS",
     "REWARD_FALL",
     "torques",
@@ -130,12 +132,14 @@ class RewardWeights:
         object.__setattr__(self, "Q", tuple(float(v) for v in q))
         object.__setattr__(self, "R", tuple(float(v) for v in r))
 
-    @property
+    @cached_property
     def q(self) -> Array:
+        """Q's diagonal as an array (made once; do not write to it)."""
         return np.array(self.Q)
 
-    @property
+    @cached_property
     def r(self) -> Array:
+        """R's diagonal as an array (made once; do not write to it)."""
         return np.array(self.R)
 
 
@@ -173,7 +177,14 @@ def period_cost(e: Array, u: Array, weights: RewardWeights, Ts: float) -> Array:
 
 def period_cost_terms(e: Array, u: Array, weights: RewardWeights, Ts: float) -> Array:
     """(n, 8) the terms of period_cost: ½ T_s Q_j e_j² (6 columns), then ½ T_s R_j u_j² (2)."""
-    return 0.5 * Ts * np.concatenate((weights.q * e * e, weights.r * u * u), axis=1)
+    return period_cost_and_terms(e, u, weights, Ts)[1]
+
+
+def period_cost_and_terms(e: Array, u: Array, weights: RewardWeights, Ts: float) -> tuple[Array, Array]:
+    """period_cost (n,), bit for bit, and period_cost_terms (n, 8), from one set of products."""
+    qe, ru = weights.q * e * e, weights.r * u * u
+    half = 0.5 * Ts
+    return half * (qe.sum(axis=1) + ru.sum(axis=1)), half * np.concatenate((qe, ru), axis=1)
 
 
 def torques(action: Array, residual: bool, scale: float, u_base: Array) -> Array:
