@@ -63,14 +63,16 @@ MAX_VALUES_CHARS = 4096
 MAX_SCENARIO_CHARS = 64 * 1024
 """Most characters of one run's scenario as JSON, aliases expanded (the base with the sweep's
 `set`): each run's copy is built, validated and sent to a worker; shipped scenarios are < 2 KB."""
-LINE_OVERHEAD = 2048
-"""Bytes of a result line besides its values: id, controller, plant, status, reason (≤ 400
-characters), the summary figures (~600 bytes)."""
-MAX_LINE_BYTES = MAX_VALUES_CHARS + LINE_OVERHEAD
-"""Most bytes of one line of results.jsonl: longer lines are not a sweep's (skipped on reading)."""
-MAX_RESULTS_BYTES = 256 * 1024**2
-"""Most bytes of results.jsonl, read back whole on a resume (~100,000 runs of ~2.6 KB; a sweep that
-could write more is refused up front)."""
+LINE_OVERHEAD = 1200
+"""Bytes of a result line besides its values, at most about: id, controller, plant, status, the
+summary figures (~600 bytes), a reason (a failed run's is cut to 400 characters)."""
+MAX_LINE_BYTES = 8192
+"""Most bytes of one line of results.jsonl read back (a line is its values, ≤ MAX_VALUES_CHARS, and
+LINE_OVERHEAD): a longer line is not a sweep's, and is skipped."""
+MAX_RESULTS_BYTES = 128 * 1024**2
+"""Most bytes of results.jsonl, read back whole on a resume: 100,000 runs of ~1.3 KB (a line of
+the shipped sweeps is ~700 bytes; 100,000 such rows take ~0.5 GB of memory as Python objects).
+A sweep whose lines could add up to more (runs × (its values + LINE_OVERHEAD)) is refused."""
 VALIDATION_CACHE_SIZE = 256
 """Validated controller specs kept while validating the runs (a gain design costs up to ~12 ms)."""
 
