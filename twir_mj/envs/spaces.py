@@ -41,6 +41,8 @@ when it has them ({lqr: {Q, R}} gains, hinf_relin's Q and R), else the weights t
 in §4, Q_c = diag(4, 3, 20, 3.5, 0.001, 0.9), R_c = I (control.PAPER_QC, PAPER_RC); either can
 be replaced by the `reward_weights` argument. The fall penalty (default 100, against about 8 for
 the paper's law over the whole of case 3) keeps "fall early" from being the cheapest episode.
+A step's reward is the sum over its `action_repeat` periods; its terms (REWARD_TERMS: one per
+weighted state error and torque, and the fall) are in `info`, and add up to it.
 """
 
 from __future__ import annotations
