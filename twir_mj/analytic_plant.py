@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj import disturbances
-from twir_mj.disturbances import pair_sampler
+from twir_mj.disturbances import no_disturbance, pair_sampler
 from twir_mj.model import coefficients
 from twir_mj.params import Params
 from twir_mj.plant_api import ConditionError, DisturbanceFn, PushFn, payload_params
@@ -57,7 +57,7 @@ class AnalyticPlant:
         self._p_eff = params  # params with g → g cos(slope)
         self._coef = coefficients(params)  # eq. (5)'s coefficients of _p_eff
         self._d_src: object = None  # the disturbance whose sampler _d_pair is
-        self._d_pair: Callable[[float], tuple[float, float]] = lambda t: (0.0, 0.0)
+        self._d_pair: Callable[[float], tuple[float, float]] = no_disturbance
         self._d_numpy = False
         self._refresh_constants()
         self.failure_reason = ""
@@ -126,6 +126,13 @@ class AnalyticPlant:
         psi = float(x0[S.PSI])
         xy = float(x0[S.X]) * np.array([math.cos(psi), math.sin(psi)])
         self._y = x.tolist() + xy.tolist()
+
+    def __getstate__(self) -> dict[str, object]:
+        """For pickle and deepcopy: everything but the cached d(t) sampler (a closure of
+        `disturbances.pair_sampler`), rebuilt from its disturbance on the next advance()."""
+        state = self.__dict__.copy()
+        state["_d_src"], state["_d_pair"] = None, no_disturbance
+        return state
 
     def sense(self) -> Vector:
         return np.array(self._y[:NX])

@@ -15,7 +15,7 @@ from typing import Protocol, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Disturbance", "Sinusoid", "Constant", "Step", "Ramp", "Sum", "Push", "PushSum", "PAPER_EQ46"]
+__all__ = ["Disturbance", "Sinusoid", "Constant", "Step", "Ramp", "Sum", "Push", "PushSum", "PAPER_EQ46", "pair_sampler", "no_disturbance"]
 
 Vector = NDArray[np.float64]
 
@@ -126,6 +126,13 @@ PAPER_EQ46 = Sinusoid(
     amplitude=(0.3, 0.4), frequency=(1.0, 2.0), phase=(math.pi / 6, math.pi / 4), offset=(0.2, -0.2)
 )
 """Eq. (46): d = [0.3 sin(t + π/6) + 0.2, 0.4 sin(2t + π/4) − 0.2] N·m."""
+
+
+def no_disturbance(t: float) -> tuple[float, float]:
+    """d(t) = 0 [N·m]: a plant's sampler before its first advance (a module function, so that a
+    plant holding it pickles; `pair_sampler`'s closures do not, and are dropped by the plants'
+    __getstate__ and rebuilt on the next advance — the same function of t, the same bits)."""
+    return 0.0, 0.0
 
 
 def pair_sampler(disturbance: Disturbance) -> Callable[[float], tuple[float, float]]:

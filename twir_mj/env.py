@@ -31,7 +31,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.disturbances import pair_sampler
+from twir_mj.disturbances import no_disturbance, pair_sampler
 from twir_mj.conditions import (
     Actuator,
     FrictionChange,
@@ -147,6 +147,13 @@ class Environment:
         self._k = 0
         self._d_src: object = None  # the disturbance that _d_pair samples (rebuilt if it is replaced)
         self._d_pair = pair_sampler(self.disturbance)
+
+    def __getstate__(self) -> dict[str, object]:
+        """For pickle and deepcopy: everything but the cached d(t) sampler (a closure of
+        `disturbances.pair_sampler`), rebuilt from the disturbance on its next use."""
+        state = self.__dict__.copy()
+        state["_d_src"], state["_d_pair"] = None, no_disturbance
+        return state
 
     def time(self, k: int) -> float:
         """t_k [s]."""

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from twir_mj.mjcf import DEFAULT_FRICTION, NAMES, build_model
 from twir_mj.params import Params
-from twir_mj.disturbances import pair_sampler
+from twir_mj.disturbances import no_disturbance, pair_sampler
 from twir_mj.plant_api import DisturbanceFn, PushFn, payload_params
 
 SET_CONST_FIELDS = (
@@ -94,7 +94,7 @@ class MujocoPlant:
         self._nominal_timestep = float(self.model.opt.timestep)
         self._period, self._steps = math.nan, 0
         self._d_src: object = None  # the disturbance that _d_pair samples
-        self._d_pair: Callable[[float], tuple[float, float]] = _no_disturbance
+        self._d_pair: Callable[[float], tuple[float, float]] = no_disturbance
         self._params0 = params
         self._as_built = {  # what conditions change, restored by reset()
             name: getattr(self.model, name).copy()
@@ -110,7 +110,7 @@ class MujocoPlant:
         d(t) sampler, a closure of `disturbances.pair_sampler` that pickle cannot take; the next
         advance() rebuilds it from its disturbance (the same function of t, so the same bits)."""
         state = self.__dict__.copy()
-        state["_d_src"], state["_d_pair"] = None, _no_disturbance
+        state["_d_src"], state["_d_pair"] = None, no_disturbance
         return state
     measures_contact = True
     """contact_forces() reads MuJoCo's contact forces."""
@@ -271,11 +271,6 @@ class MujocoPlant:
 
     def _after_period(self) -> None:
         """Hook called at the end of every advance(), with the sensors of the new state (none here)."""
-
-
-def _no_disturbance(t: float) -> tuple[float, float]:
-    """d(t) = 0 [N·m] (the sampler before the first advance; a module function so that it pickles)."""
-    return 0.0, 0.0
 
 
 def contact_sensor_addresses(model: mujoco.MjModel) -> tuple[int, int]:

@@ -20,7 +20,6 @@ into the applied torque, the controller is told (`note_applied`) and the plant h
 
 from __future__ import annotations
 
-import copyreg
 import math
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence, Union
@@ -31,7 +30,6 @@ from numpy.typing import NDArray
 from twir_mj.env import FALL_PITCH, Environment, Observation
 from twir_mj.controller_specs import build_controller
 from twir_mj.batch_control import batch_controller
-from twir_mj.analytic_plant import AnalyticPlant
 from twir_mj.envs.contact import SlipTracker, traction_ratio
 from twir_mj.envs.initial import InitNoise, episode_scenario
 from twir_mj.envs.spaces import REWARD_FALL, REWARD_TERMS, RewardWeights, observations, period_cost_and_terms, torques
@@ -480,33 +478,3 @@ def _index(rows: Rows) -> Index:
     if n and int(rows[-1]) - int(rows[0]) == n - 1:
         return slice(int(rows[0]), int(rows[-1]) + 1)
     return rows
-
-
-# --------------------------------------------------------------------------------------------
-# Pickling. `Environment` and `AnalyticPlant` cache a d(t) sampler, a closure of
-# `disturbances.pair_sampler` that pickle cannot take (deepcopy shares it). Until those classes
-# drop it themselves (a __getstate__ as MujocoPlant's), this reducer does: the copy rebuilds it
-# from its own disturbance on first use (`_d_src` None; the same function of t, the same bits).
-
-
-def _no_disturbance(t: float) -> tuple[float, float]:
-    """d(t) = 0 [N·m]: the placeholder sampler of a copy until it rebuilds its own."""
-    return 0.0, 0.0
-
-
-def _restore(cls: type, state: dict[str, Any]) -> Any:
-    obj = cls.__new__(cls)
-    obj.__dict__.update(state)
-    return obj
-
-
-def _reduce_without_sampler(obj: Any) -> tuple[Any, tuple[type, dict[str, Any]]]:
-    state = obj.__dict__.copy()
-    if "_d_pair" in state:
-        state["_d_src"], state["_d_pair"] = None, _no_disturbance
-    return _restore, (type(obj), state)
-
-
-for _cls in (Environment, AnalyticPlant):
-    if not hasattr(_cls, "__getstate__") or _cls.__getstate__ is object.__getstate__:
-        copyreg.pickle(_cls, _reduce_without_sampler)
