@@ -201,11 +201,6 @@ def test_a_signal_at_any_moment_leaves_the_old_run_or_the_new_one(tmp_path: Path
     assert "old" in outcomes  # at least one signal arrived mid-run (0.05 s: during imports/simulation)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="outputs.RunDirectory.commit: a signal between setting the old run aside and renaming the new one in "
-    "leaves no run at --out (fix pending in outputs.py, not this test's file: block SIGINT/SIGTERM over that section)",
-)
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_inside_commit_leaves_the_old_run_or_the_new_one(tmp_path: Path, monkeypatch, signum: int) -> None:
     """The moment the random signals of the test above hit about once in a hundred (a few ms of a

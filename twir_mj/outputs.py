@@ -6,7 +6,9 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -90,6 +92,23 @@ def _remove_stale_partials(out: Path) -> None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+_INTERRUPTS = {signal.SIGINT, signal.SIGTERM}
+
+
+def _block_interrupts() -> bool:
+    """Hold SIGINT/SIGTERM back (main thread, POSIX); whether they were blocked here."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        return False
+    signal.pthread_sigmask(signal.SIG_BLOCK, _INTERRUPTS)
+    return True
+
+
+def _unblock_interrupts(blocked: bool) -> None:
+    """Let a held-back SIGINT/SIGTERM arrive (its handler runs at the next bytecode)."""
+    if blocked:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _INTERRUPTS)
+
+
 class RunDirectory:
     """A command's output folder, written whole or not at all.
 
@@ -148,6 +167,8 @@ class RunDirectory:
                 raise
             self.discard()
             return
+        blocked = _block_interrupts()  # a signal between the renames would leave `out` missing
+        olds: list[Path] = []
         try:
             while True:
                 try:
@@ -157,14 +178,18 @@ class RunDirectory:
                     if not is_replaceable(self.out, self.marker_files):  # another program filled it meanwhile
                         raise
                     old = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.old-", dir=self.out.parent))
+                    olds.append(old)
                     try:
                         os.rename(self.out, old / self.out.name)
                     except FileNotFoundError:  # another run moved it first
                         pass
-                    shutil.rmtree(old, ignore_errors=True)
+            for old in olds:  # the earlier run, set aside (removed before a held-back signal can stop it)
+                shutil.rmtree(old, ignore_errors=True)
         except BaseException:
             self.discard()
             raise
+        finally:
+            _unblock_interrupts(blocked)  # a signal held back arrives now, with the outputs in place
         self.path = None
         self._made = []
 
