@@ -100,3 +100,11 @@ def test_set_key_makes_the_mappings_on_the_way():
     set_key(data, "a.b.c", 1, "--set a.b.c=1")
     assert data == {"a": {"b": {"c": 1}}}
     assert parse_scenario(apply({"duration": 1.0, "reference": {"kind": "setpoint"}, "controller": {"kind": "lqr"}}, [parse_override("actuator.torque_limit=0.5")])).actuator.torque_limit == 0.5
+
+
+def test_seed_is_an_override_with_its_own_name():
+    assert load_with_overrides(CASE3, seed=7).seed == 7
+    assert load_with_overrides(CASE3, ["seed=3"], seed=7).seed == 7  # the flag after the --set texts
+    with pytest.raises(ScenarioError) as err:
+        load_with_overrides(CASE3, seed=-1)
+    assert (err.value.source, err.value.key) == ("--seed -1", "seed")

@@ -71,8 +71,9 @@ def _related(a: str, b: str) -> bool:
     return a == b or a.startswith(b + ".") or b.startswith(a + ".")
 
 
-def load_with_overrides(path: str | Path, sets: Sequence[str] = (), *, duration: float | None = None):
-    """The Scenario of the file at `path` with `--set` texts (KEY=VALUE) and `--duration` applied.
+def load_with_overrides(path: str | Path, sets: Sequence[str] = (), *, duration: float | None = None,
+                        seed: int | None = None):
+    """The Scenario of the file at `path` with `--set` texts (KEY=VALUE), `--seed` and `--duration` applied.
 
     Raises ScenarioError: the file's (naming the file), an override's (naming the option)."""
     from twir_mj.scenario import parse_scenario
@@ -87,6 +88,8 @@ def load_with_overrides(path: str | Path, sets: Sequence[str] = (), *, duration:
         if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
             raise ScenarioError("--duration", "(value)", f"expected a positive number of seconds (got {duration!r})")
         overrides.append(("duration", duration, f"--duration {duration:g}"))
+    if seed is not None:
+        overrides.append(("seed", seed, f"--seed {seed}"))
     if not overrides:
         return parse_scenario(data, source, default_name=path.stem)
     if not isinstance(data, dict):

@@ -26,22 +26,24 @@ def add_plant(parser: argparse.ArgumentParser, default: str | None = "mujoco") -
 
 def add_scenario(parser: argparse.ArgumentParser, *, duration_help: str | None = None) -> None:
     """The positional scenario (a YAML file, or a shipped scenario's name such as paper_case3 or
-    realistic/case1) and its overrides: --set KEY=VALUE (repeatable) and, with `duration_help`
-    (e.g. "set the scenario's duration [s]"), --duration S."""
+    realistic/case1) and its overrides: --set KEY=VALUE (repeatable), --seed N and, with
+    `duration_help` (e.g. "set the scenario's duration [s]"), --duration S."""
     parser.add_argument("scenario", help="scenario YAML file, or a shipped scenario's name (e.g. paper_case3, realistic/case1; `twir list`)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="change one key of the scenario (dotted, a YAML value), e.g. --set plant.friction=1.0; repeatable")
     if duration_help:
         parser.add_argument("--duration", type=float, default=None, metavar="S", help=duration_help)
+    add_seed(parser)
 
 
 def load_scenario_arg(args: argparse.Namespace):
-    """The Scenario that `add_scenario`'s arguments name: the file or shipped name, with --set and
-    --duration applied and validated like the file (ScenarioError: exit 2, one line)."""
+    """The Scenario that `add_scenario`'s arguments name: the file or shipped name, with --set,
+    --seed and --duration applied and validated like the file (ScenarioError: exit 2, one line)."""
     from twir_mj.overrides import load_with_overrides
     from twir_mj.resources import resolve_scenario
 
-    return load_with_overrides(resolve_scenario(args.scenario), args.overrides, duration=getattr(args, "duration", None))
+    return load_with_overrides(resolve_scenario(args.scenario), args.overrides, duration=getattr(args, "duration", None),
+                               seed=getattr(args, "seed", None))
 
 
 def add_out(parser: argparse.ArgumentParser, *, required: bool = True, help: str = "output directory") -> None:
