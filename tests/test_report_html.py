@@ -20,6 +20,7 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
+from conftest import chromium_binary, open_in_chromium
 
 from twir_mj import provenance, report_html
 from twir_mj.cli import main
@@ -213,27 +214,11 @@ def test_markdown_is_escaped_and_links_stay_local(tmp_path: Path) -> None:
 
 
 def _chromium() -> str:
-    found = shutil.which("chromium") or shutil.which("chromium-browser")
-    if found is None:
-        if os.environ.get("CI"):
-            pytest.fail("chromium not found on PATH (neither chromium nor chromium-browser): CI installs it with scripts/setup.sh --dev")
-        pytest.skip("chromium not on PATH (scripts/setup.sh --dev installs it; in CI this test fails instead)")
-    return found
+    return chromium_binary()
 
 
 def _open(browser: str, page: Path, tmp_path: Path) -> tuple[str, list[str], Path]:
-    """Load `page` in headless Chromium: (the DOM after load, the console lines logged, the screenshot)."""
-    shot = tmp_path / "shot.png"
-    cmd = [
-        browser, "--headless", "--disable-gpu", "--no-sandbox", "--no-first-run", "--disable-extensions",
-        f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr", "--v=0",
-        "--virtual-time-budget=5000", "--window-size=1200,2000", f"--screenshot={shot}", "--dump-dom",
-        page.resolve().as_uri(),
-    ]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=90, stdin=subprocess.DEVNULL)
-    assert done.returncode == 0, done.stderr[-2000:]
-    console = [line for line in done.stderr.splitlines() if ":CONSOLE" in line]
-    return done.stdout, console, shot
+    return open_in_chromium(page, tmp_path)
 
 
 def test_chromium_opens_the_run_page(run_folder: Path, tmp_path: Path) -> None:
