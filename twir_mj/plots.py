@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from twir_mj.errors import UsageError
 from twir_mj.state import S
 
-__all__ = ["plot_run", "load_run", "read_run_log", "read_run_summary", "save_figure", "new_figure", "reference_path_xy", "is_trajectory", "PLOT_FILES", "DPI", "ZOOM_S"]
+__all__ = ["plot_run", "load_run", "read_run_log", "read_run_summary", "save_figure", "new_figure", "drawable", "DRAW_LIMIT", "reference_path_xy", "is_trajectory", "PLOT_FILES", "DPI", "ZOOM_S"]
 
 Array = NDArray[np.float64]
 
@@ -67,8 +67,30 @@ def save_figure(fig, path: Path) -> Path:
     from twir_mj.outputs import write_atomic
 
     FigureCanvasAgg(fig)
-    write_atomic(Path(path), lambda fh: fig.savefig(fh, format="png", dpi=DPI), ".png")
+
+    def write(fh) -> None:
+        import warnings
+
+        # Matplotlib's own arithmetic and limit expansion on extreme (yet drawable) ranges: not the user's business.
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            fig.savefig(fh, format="png", dpi=DPI)
+
+    write_atomic(Path(path), write, ".png")
     return Path(path)
+
+
+DRAW_LIMIT = 1e150
+"""Largest magnitude drawn; beyond it (a diverged run's last rows: 1e300 from sensor noise) a value
+is a gap, like NaN and ±inf. Matplotlib cannot place ticks on a range that overflows float64
+(1e308 − (−1e308)), and sums over a run's rows (the reference path) must stay finite."""
+
+
+def drawable(a: Array) -> Array:
+    """`a` as float64 with what cannot be drawn (non-finite, beyond ±DRAW_LIMIT) as NaN."""
+    with np.errstate(all="ignore"):
+        a = np.asarray(a, dtype=np.float64)
+        return np.where(np.abs(a) <= DRAW_LIMIT, a, np.nan)
 
 
 TITLE_CHARS = 60
@@ -88,6 +110,7 @@ def plot_run(log: Mapping[str, Array], summary: Mapping, out: Path) -> list[Path
     """Write the run's PNGs (PLOT_FILES, path.png for trajectories, traction.png where the log has
     the wheels' contact forces) into `out`; returns paths."""
     out = Path(out)
+    log = {k: drawable(v) for k, v in log.items()}
     t, x, x_ref, u = log["t"], log["x"], log["x_ref"], log["u"]
     name, plant, controller = (_title_part(summary.get(k, "?")) for k in ("scenario", "plant", "controller"))
     title = f"{name} on {plant} ({controller})"
@@ -172,7 +195,7 @@ def _traction(t: Array, contact: Array, title: str, path: Path) -> Path:
     for wheel, name in ((0, "left"), (1, "right")):
         normal, tangential = contact[:, wheel, 0], contact[:, wheel, 1]
         ax[0, 0].plot(t, normal, label=f"{name} wheel")
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(all="ignore"):
             ratio = np.where(normal > 1e-9, tangential / normal, np.nan)
         ax[1, 0].plot(t, ratio, label=f"{name} wheel")
     ax[0, 0].set_ylabel("normal force [N]")
@@ -251,7 +274,7 @@ def _check_header(zf, member: str, key: str, row: tuple[int, ...], fail) -> None
 
 def read_run_log(path: Path, shown: str | None = None) -> dict[str, Array]:
     """The arrays `plot_run` needs from a log.npz (LOG_SHAPES, and OPTIONAL_SHAPES when present),
-    as float64 (±inf as NaN: the plots draw what is finite), read within bounds and validated.
+    as float64 (`drawable`: the plots draw what is finite), read within bounds and validated.
 
     The file is read with `readers.read_bounded` (a regular file of at most MAX_LOG_BYTES); each
     array's header (shape, dtype) is checked against what the plots need and against its declared
@@ -294,9 +317,7 @@ def read_run_log(path: Path, shown: str | None = None) -> dict[str, Array]:
                     a = npz[key]
                 except Exception as exc:  # noqa: BLE001 - a bad CRC, truncated data, a bad stream
                     raise fail(key, f"expected a readable array ({type(exc).__name__})") from None
-                with np.errstate(all="ignore"):
-                    a = np.asarray(a, dtype=np.float64)
-                log[key] = np.where(np.isfinite(a), a, np.nan)
+                log[key] = drawable(a)
     except UsageError:
         raise
     except Exception as exc:  # noqa: BLE001 - np.load's own refusal
