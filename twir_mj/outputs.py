@@ -165,7 +165,8 @@ class RunDirectory:
             except BaseException:
                 self.discard()
                 raise
-            self.discard()
+            self._made = []  # `out` existed, so did its parents: nothing of prepare()'s to remove
+            self.discard()  # the emptied temporary folder
             return
         blocked = _block_interrupts()  # a signal between the renames would leave `out` missing
         olds: list[Path] = []
