@@ -143,7 +143,7 @@ PRINTED_B2 = [[107.159, 107.159], [-801.536, -801.536], [-191.648, 191.648]]
 def test_linearize_json(source: str, capsys) -> None:
     """`twir linearize --json`: the analytic A, B are eq. (43)–(44) to the printed digit (and the
     kinematic rows of eq. 7); MuJoCo's B within 2 % of eq. (44) (contact softness, docs/validation.md)."""
-    assert main(["linearize", "--source", source, "--json"]) == 0
+    assert main(["linearize", "--plant", source, "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     A, B = np.array(data["A"]), np.array(data["B"])
     assert A.shape == (6, 6) and B.shape == (6, 2)
