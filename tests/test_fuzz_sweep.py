@@ -135,7 +135,7 @@ def test_twir_sweep_on_generated_sweep_files_is_0_or_2_never_1(workdir: Path, do
     out = workdir / "out"
     shutil.rmtree(out, ignore_errors=True)
     capsys.readouterr()
-    rc = main(["sweep", str(path), "--out", str(out), "--plant", "analytic", "--workers", "1"])
+    rc = main(["sweep", str(path), "--out", str(out), "--plant", "analytic", "--workers", "1", "--quiet"])
     captured = capsys.readouterr()
     assert rc in (EXIT_OK, EXIT_BAD_INPUT), captured.err
     if rc == EXIT_BAD_INPUT:

@@ -86,7 +86,8 @@ def test_twir_sweep_writes_results_summary_and_maps_and_rejects_bad_input(tmp_pa
     data = yaml.safe_load(path.read_text())
     data["set"] |= {"plant.perturbation": "case3"}
     path.write_text(yaml.safe_dump(data))
-    assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--plant", "analytic", "--workers", "1"]) == EXIT_OK
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--plant", "analytic", "--workers", "1",
+                 "--quiet"]) == EXIT_OK
     summary = (tmp_path / "o" / "summary.md").read_text()
     assert "predicted unstable" in summary and (tmp_path / "o" / "map_lqr_dob.png").stat().st_size > 0
     bad = sweep_file(tmp_path, controllers=["pid"])
@@ -124,17 +125,26 @@ def test_shipped_sweeps_load_and_expand(name: str) -> None:
     assert len(expand(spec)) >= 40 and base["name"] == "paper_case3"
 
 
-def test_a_resume_with_another_plant_or_set_runs_again_instead_of_reusing(tmp_path: Path) -> None:
+def test_another_plant_or_set_into_the_same_out_is_refused_and_force_starts_afresh(tmp_path: Path) -> None:
+    """A resume never reuses another sweep's runs: another plant or `set` into the same --out is
+    refused (it once appended to results.jsonl); with force the folder starts afresh."""
+    from twir_mj.errors import UsageError
+
     path = sweep_file(tmp_path, controllers=["lqr"], grid={"initial_state.theta": [0.1]})
     out = tmp_path / "o"
     first = run_sweep(path, out, plant="analytic")
-    again = run_sweep(path, out, plant="mujoco")
+    with pytest.raises(UsageError, match="holds another sweep .on analytic, not mujoco"):
+        run_sweep(path, out, plant="mujoco")
+    again = run_sweep(path, out, plant="mujoco", force=True)
     assert first[0]["id"] != again[0]["id"] and again[0]["plant"] == "mujoco"
+    assert list(read_results(out)) == [again[0]["id"]]  # the analytic run's line is gone
     data = yaml.safe_load(path.read_text())
     data["set"]["duration"] = 0.06
     path.write_text(yaml.safe_dump(data))
-    third = run_sweep(path, out, plant="analytic")
-    assert third[0]["id"] not in (first[0]["id"], again[0]["id"]) and len(read_results(out)) == 3
+    with pytest.raises(UsageError, match="another sweep file"):
+        run_sweep(path, out, plant="mujoco")
+    third = run_sweep(path, out, plant="mujoco", force=True)
+    assert third[0]["id"] not in (first[0]["id"], again[0]["id"]) and list(read_results(out)) == [third[0]["id"]]
 
 
 def test_a_huge_sweep_is_refused_before_it_is_built(tmp_path: Path, capsys) -> None:

@@ -30,7 +30,9 @@ def sweep_file(tmp_path: Path, name: str = "sweep.yaml", **over) -> Path:
 
 
 def sweep(path: Path, out: Path, *extra: str) -> int:
-    return main(["sweep", str(path), "--out", str(out), "--plant", "analytic", "--workers", "1", *extra])
+    """`twir sweep` on the analytic plant in this process, without progress lines (--quiet: stderr
+    then holds only what these tests assert; tests/test_sweep_outputs.py checks the progress)."""
+    return main(["sweep", str(path), "--out", str(out), "--plant", "analytic", "--workers", "1", "--quiet", *extra])
 
 
 def refused(capsys, rc: int, *words: str) -> str:
@@ -128,7 +130,7 @@ def test_workers_are_capped_at_the_usable_cpus_and_the_cap_is_said(tmp_path: Pat
     monkeypatch.setattr(sx, "ProcessPoolExecutor", Pool)
     monkeypatch.setattr(sx, "usable_cpus", lambda: 2)
     path = sweep_file(tmp_path, grid={"initial_state.theta": [0.05, 0.1, 0.15, 0.2]})
-    rc = main(["sweep", str(path), "--out", str(tmp_path / "o"), "--plant", "analytic", "--workers", "16"])
+    rc = main(["sweep", str(path), "--out", str(tmp_path / "o"), "--plant", "analytic", "--workers", "16", "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == EXIT_OK and err == ["twir: note: --workers 16: capped at 2, the CPUs this process may use"]
     assert sizes == [2]
@@ -166,7 +168,7 @@ def test_a_value_out_of_range_for_every_run_is_refused_and_the_report_copes_with
     paths = write_report(rows, [kx, ky], out, title="t", base_plant={"perturbation": "case3"})
     text = (out / "summary.md").read_text()
     assert "4 runs: 1 completed, 1 fell, 1 diverged, 1 failed" in text and "Not computed" in text
-    assert [p.name for p in paths] == ["summary.md", "map_None.png", "map_lqr_dob.png"]
+    assert [p.name for p in paths] == ["summary.md", "map_base.png", "map_lqr_dob.png"]  # a row without its kind
 
 
 DAMAGE = {

@@ -14,13 +14,16 @@ A sweep file (YAML) names a base scenario and how to vary it:
       method: latin_hypercube          # or uniform
       ranges: {plant.friction: [0.6, 1.0], sensor.noise_std.theta: [0.0, 0.002]}
 
-Every run is the base scenario with its controller kind, then the sweep's `set`, then its
-values applied, and every run is validated like a file before any runs (`validate_runs`): a key
+Every run is the base scenario (with the command line's `--set` overrides) with its controller
+kind, then the sweep's `set`, then its values applied, and every run is validated like a file before any runs (`validate_runs`): a key
 or value that makes every run holding it invalid is bad input (one line, nothing written); a
 value invalid only in some combinations is that run's result, recorded as failed. Each
 finished run appends one JSON line to DIR/results.jsonl at once (a stable id from its values,
 the values, the controller, status, reason and summary figures); rerunning the same sweep into
-DIR skips the ids already there, so a killed sweep loses only the runs in flight. What a sweep
+DIR skips the ids already there, so a killed sweep loses only the runs in flight. DIR holds the
+sweep's fingerprint (DIR/sweep.json: the sweep file's digest, the plant, the overrides, and the
+files the sweep wrote): another sweep into it is refused unless `force`, which removes those
+files first. What a sweep
 may expand to is bounded (runs, characters of the values, of a run's scenario, of a result line
 and of the results file: the MAX_* constants below), and so is what is read back. Runs execute in this process, in a local pool of worker
 processes (`workers`) or on a Ray cluster (`executor="ray"`): see `twir_mj.sweep_exec`.
@@ -44,16 +47,26 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator
 
 from twir_mj.controller_specs import CONTROLLER_KINDS, KIND_OPTIONS
-from twir_mj.errors import BadInput, ScenarioError
+from twir_mj.errors import BadInput, ScenarioError, UsageError
+from twir_mj.overrides import MAX_OVERRIDES, Override, parse_override, set_key
 from twir_mj.readers import read_bounded
 from twir_mj.resources import resolve_scenario
 from twir_mj.sweep_exec import EXECUTORS, STATUSES, RayExecutor, Task, execute, run_local, task_duration
+from twir_mj.yaml_input import MAX_BYTES as YAML_MAX_BYTES
 from twir_mj.yaml_input import one_line, read_yaml
 
 __all__ = ["SweepSpec", "Run", "load_sweep", "expand", "validate_runs", "run_sweep", "read_results", "execute",
-           "RESULTS_FILE"]
+           "parse_overrides", "run_kinds", "first_valid_scenarios", "record_files", "RESULTS_FILE", "FINGERPRINT_FILE",
+           "SWEEP_COPY"]
 
 RESULTS_FILE = "results.jsonl"
+FINGERPRINT_FILE = "sweep.json"
+"""The sweep's fingerprint in DIR (what sweep ran there, on which plant, with which overrides) and
+the list of files it wrote there (what `force` removes)."""
+SWEEP_COPY = "sweep.yaml"
+"""DIR's copy of the sweep file, byte for byte as given."""
+MAX_FINGERPRINT_BYTES = 1024**2
+"""Most bytes of DIR/sweep.json read back (a few hundred bytes and the names of the files written)."""
 MAX_RUNS = 100_000
 """Most runs one sweep may expand to (each is a whole simulation)."""
 MAX_AXIS_CHARS = 100_000
@@ -249,8 +262,32 @@ def _check_sizes(spec: SweepSpec, base: Mapping[str, Any], source: str) -> None:
                             f"runs × about {per_run + LINE_OVERHEAD} bytes a line)")
 
 
-def load_sweep(path: str | Path) -> tuple[SweepSpec, dict[str, Any], str]:
-    """The sweep spec, the base scenario's raw mapping, and the base's source name. ScenarioError."""
+def parse_overrides(texts: Sequence[str]) -> list[Override]:
+    """`--set KEY=VALUE` texts as overrides (ScenarioError naming the option when one is malformed)."""
+    if len(texts) > MAX_OVERRIDES:
+        raise ScenarioError("--set", "(value)", f"expected at most {MAX_OVERRIDES} overrides (got {len(texts)})")
+    return [parse_override(t) for t in texts]
+
+
+def _check_overrides(spec: SweepSpec, overrides: Sequence[Override]) -> None:
+    """An override of the base must hold in every run: not a key an entry of the sweep sets (it
+    would overwrite the override), nor the controller when `controllers` replaces it. ScenarioError."""
+    entries = [(f"grid.{k}", k) for k in spec.grid] + [(f"random.ranges.{k}", k) for k in
+                                                        (spec.random.ranges if spec.random else {})]
+    entries += [(f"set.{k}", k) for k in spec.set]
+    for key, _value, label in overrides:
+        for name, other in entries:
+            if _related(key, other):
+                raise ScenarioError(label, one_line(key, 80), f"expected a key the sweep does not set (its "
+                                    f"{one_line(name, 60)} sets it in every run)")
+        if spec.controllers and _related(key, "controller"):
+            raise ScenarioError(label, one_line(key, 80), "expected no controller key: the sweep's controllers: "
+                                "replaces the base's controller (set its options in the sweep's set)")
+
+
+def load_sweep(path: str | Path, overrides: Sequence[Override] = ()) -> tuple[SweepSpec, dict[str, Any], str]:
+    """The sweep spec, the base scenario's raw mapping (with `overrides` applied, `parse_overrides`),
+    and the base's source name. ScenarioError."""
     path = Path(path)
     data = read_yaml(path)
     if not isinstance(data, dict):
@@ -281,6 +318,11 @@ def load_sweep(path: str | Path) -> tuple[SweepSpec, dict[str, Any], str]:
     if not isinstance(base_data, dict):
         raise ScenarioError(str(base_path), "(top level)", "expected a mapping of keys to values")
     base_data.setdefault("name", base_path.stem)
+    _check_overrides(spec, overrides)
+    if overrides:
+        base_data = _plain_copy(base_data)  # an aliased mapping set in one place must not change the other
+    for key, value, label in overrides:
+        set_key(base_data, key, _plain_copy(value), label)
     _check_sizes(spec, base_data, str(path))
     return spec, base_data, str(base_path)
 
@@ -326,21 +368,6 @@ def _plain_copy(value: Any) -> Any:
     return value
 
 
-def _set_key(data: dict[str, Any], dotted: str, value: Any, source: str) -> None:
-    parts = dotted.split(".")
-    node = data
-    for part in parts[:-1]:
-        child = node.get(part)
-        if not isinstance(child, dict):
-            child = {} if child is None else child
-            if not isinstance(child, dict):
-                raise ScenarioError(source, one_line(dotted, 80), f"expected {one_line(part, 40)} to be a mapping in "
-                                    "the base scenario")
-            node[part] = child
-        node = child
-    node[parts[-1]] = _plain_copy(value)
-
-
 def scenario_data(base: Mapping[str, Any], spec: SweepSpec, run: Run, source: str = "<sweep>") -> dict[str, Any]:
     """The raw scenario mapping of `run`: the base, its controller replaced by the run's kind (the
     base's `gain` kept when both are of the paper's gain family), then the sweep's `set` and the
@@ -355,7 +382,7 @@ def scenario_data(base: Mapping[str, Any], spec: SweepSpec, run: Run, source: st
             keep = {"gain": own["gain"]} if kind in gain_family and run.controller in gain_family and "gain" in own else {}
             data["controller"] = {"kind": run.controller, **keep}
     for key, value in {**spec.set, **run.values}.items():
-        _set_key(data, key, value, source)
+        set_key(data, key, _plain_copy(value), source)
     return data
 
 
@@ -379,9 +406,15 @@ def _sweep_key(spec: SweepSpec, key: str) -> str:
     return "base"
 
 
-def _refusal(spec: SweepSpec, source: str, err: ScenarioError, where: str, base_source: str) -> ScenarioError:
-    """The one-line error of a key or value that makes every run holding it invalid."""
+def _refusal(spec: SweepSpec, source: str, err: ScenarioError, where: str, base_source: str,
+             overrides: Sequence[Override] = ()) -> ScenarioError:
+    """The one-line error of a key or value that makes every run holding it invalid (naming the
+    `--set` override where the key is one it set)."""
     entry = _sweep_key(spec, err.key)
+    if entry == "base":
+        for key, _value, label in reversed(overrides):  # the last override of a key is the one that holds
+            if _related(err.key, key):
+                return ScenarioError(label, err.key, one_line(f"{err.expected} (in every run{where})", 240))
     own = entry.split(".", 1)[-1] if entry.startswith(("grid.", "set.")) else entry.removeprefix("random.ranges.")
     text = err.expected if own == err.key else f"{err.key}: {err.expected}"
     if entry == "base":
@@ -390,7 +423,7 @@ def _refusal(spec: SweepSpec, source: str, err: ScenarioError, where: str, base_
 
 
 def validate_runs(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run], source: str,
-                  base_source: str = "<base>") -> list[float]:
+                  base_source: str = "<base>", overrides: Sequence[Override] = ()) -> list[float]:
     """Validate the scenario of every run before any runs; return each run's duration [s] (0 for an
     invalid one). ScenarioError (bad input: refuse the sweep) when a key cannot be set, when a
     value of a grid axis or a controller kind makes every run holding it invalid (a typo'd key, a
@@ -433,12 +466,12 @@ def validate_runs(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run],
         if error is not None and first_any is None:
             first_any = error
     if n_valid == 0 and first_any is not None:
-        raise _refusal(spec, source, first_any, "", base_source)
+        raise _refusal(spec, source, first_any, "", base_source, overrides)
     failing = [g for g, ok in any_valid.items() if not ok]
     own = [g for g in failing if _sweep_key(spec, first_error[g].key) == f"grid.{g[0]}"]  # the axis at fault first
     for group in (own + failing)[:1]:
         what = f" of {group[1]}" if group[0] == "controllers" else f" with {one_line(group[0], 60)} = {_short(group[1])}"
-        raise _refusal(spec, source, first_error[group], what, base_source)
+        raise _refusal(spec, source, first_error[group], what, base_source, overrides)
     return durations
 
 
@@ -538,6 +571,137 @@ def first_valid_scenario(spec: SweepSpec, base: Mapping[str, Any], source: str =
     return None
 
 
+def first_valid_scenarios(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run], kinds: Mapping[str, str],
+                          source: str = "<sweep>") -> dict[str, Any]:
+    """Each controller kind's first valid run's Scenario (kinds: run id → kind, `run_kinds`): the
+    plant, period and controller the report's theory is drawn for. A kind without one is left out."""
+    from twir_mj.scenario import parse_scenario
+
+    found: dict[str, Any] = {}
+    wanted = set(kinds.values())
+    for run in runs:
+        kind = kinds.get(run.id)
+        if kind is None or kind in found:
+            continue
+        try:
+            found[kind] = parse_scenario(scenario_data(base, spec, run, source), source)
+        except ScenarioError:
+            continue
+        if len(found) == len(wanted):
+            break
+    return found
+
+
+def run_kinds(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run], source: str = "<sweep>") -> dict[str, str]:
+    """The controller kind each run (by id) runs: its `controllers` entry, else its scenario's own
+    (the base's, or a `set` or an axis of controller.kind); "base" where the scenario names none."""
+    if spec.controllers:
+        return {r.id: str(r.controller) for r in runs}
+    kinds = {}
+    for run in runs:
+        controller = scenario_data(base, spec, run, source).get("controller")
+        kind = controller.get("kind") if isinstance(controller, dict) else None
+        kinds[run.id] = kind if isinstance(kind, str) and kind in CONTROLLER_KINDS else "base"
+    return kinds
+
+
+# --- the folder's fingerprint ------------------------------------------------------------------------
+
+
+def fingerprint(sweep_bytes: bytes, context: str, plant: str, overrides: Sequence[Override]) -> dict[str, Any]:
+    """What identifies a sweep in DIR: the sweep file's content digest, the context every run
+    shares (`context_digest`: the base with the overrides, `set`, the plant), the plant and the
+    overrides as given; `digest` over all of them."""
+    data = {"sweep_sha256": hashlib.sha256(sweep_bytes).hexdigest(), "context": context, "plant": plant,
+            "overrides": [label.removeprefix("--set ") for _k, _v, label in overrides]}
+    data["digest"] = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+    return data
+
+
+def _read_fingerprint(out: Path) -> dict[str, Any] | None:
+    """DIR/sweep.json as written by a sweep (None when absent); UsageError when it is not one."""
+    path = out / FINGERPRINT_FILE
+    if not os.path.lexists(path):
+        return None
+    fail = lambda key, expected: UsageError(f"--out: {path}: {expected}; choose a new --out, or --force to start "  # noqa: E731
+                                            "it afresh")
+    data = read_bounded(path, MAX_FINGERPRINT_BYTES, fail)
+    try:
+        stored = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError):
+        stored = None
+    if not (isinstance(stored, dict) and isinstance(stored.get("digest"), str) and isinstance(stored.get("files"), list)
+            and all(isinstance(f, str) for f in stored["files"])):
+        raise fail("(file)", "expected a sweep's fingerprint (JSON with digest and files)")
+    return stored
+
+
+def _differs(stored: Mapping[str, Any], mine: Mapping[str, Any]) -> str:
+    """What tells the stored sweep from this one, in a few words."""
+    parts = []
+    if stored.get("sweep_sha256") != mine["sweep_sha256"]:
+        parts.append(f"another sweep file ({one_line(str(stored.get('sweep_file', '?')), 60)})")
+    if stored.get("plant") != mine["plant"]:
+        parts.append(f"on {one_line(str(stored.get('plant')), 20)}, not {mine['plant']}")
+    if stored.get("overrides") != mine["overrides"]:
+        parts.append("other --set overrides")
+    return ", ".join(parts) or "another base scenario"
+
+
+def _safe_name(name: str) -> bool:
+    """A plain file name directly in DIR (what a sweep writes there), nothing with a path in it."""
+    return bool(name) and Path(name).name == name and name not in (".", "..") and "/" not in name and "\\" not in name
+
+
+def _written_before(out: Path, stored: Mapping[str, Any] | None, force: bool) -> list[str]:
+    """The files an earlier sweep wrote in DIR that `force` removes: those its fingerprint lists;
+    without one (a folder of an earlier version of twir), results.jsonl, summary.md and the maps
+    of the controllers its results name."""
+    if stored is not None and "files" in stored:
+        return [f for f in stored["files"] if _safe_name(f)]
+    from twir_mj.sweep_report import SUMMARY_FILE, map_name
+
+    names = [RESULTS_FILE, SUMMARY_FILE, FINGERPRINT_FILE]
+    if force and (out / RESULTS_FILE).is_file():
+        rows = _parse_results(_read_results_file(out / RESULTS_FILE), None)[0]
+        names += sorted({map_name(str(r.get("controller"))) for r in rows.values()})
+    return names
+
+
+def check_folder(out: Path, mine: Mapping[str, Any], by_id: Mapping[str, Run], force: bool) -> list[str]:
+    """Whether `out` may receive this sweep (UsageError, one line, when it holds another one and
+    not `force`); the files to remove first (with `force`: what the earlier sweep wrote)."""
+    try:
+        stored = _read_fingerprint(out)
+    except UsageError:
+        if not force:
+            raise
+        stored = None
+    if force:
+        return _written_before(out, stored, force) if out.is_dir() else []
+    if stored is not None:
+        if stored["digest"] != mine["digest"]:
+            raise UsageError(f"--out: {out} holds another sweep ({_differs(stored, mine)}); choose a new --out, or "
+                             "--force to start it afresh (its results and maps are removed)")
+        return []
+    if (out / RESULTS_FILE).is_file():  # an earlier version's sweep, without a fingerprint: this one if
+        rows = _parse_results(_read_results_file(out / RESULTS_FILE), None)[0]  # any of its runs is (a damaged
+        if rows and not any(rid in by_id for rid in rows):  # line of another id is skipped, as ever)
+            raise UsageError(f"--out: {out} holds another sweep's results (none of its {len(rows)} runs is this "
+                             "sweep's); choose a new --out, or --force to start it afresh")
+    return []
+
+
+def record_files(out: Path, names: Sequence[str]) -> None:
+    """Add file names to those DIR/sweep.json lists as the sweep's (what `force` removes)."""
+    path = Path(out) / FINGERPRINT_FILE
+    stored = _read_fingerprint(Path(out)) or {}
+    files = list(dict.fromkeys([*stored.get("files", []), *(n for n in names if _safe_name(n))]))
+    from twir_mj.outputs import write_json
+
+    write_json(path, {**stored, "files": files})
+
+
 def run_sweep(
     path: str | Path,
     out: str | Path,
@@ -548,8 +712,19 @@ def run_sweep(
     address: str | None = None,
     progress: Callable[[dict[str, int], int], None] | None = None,
     warn: Callable[[str], None] | None = None,
+    overrides: Sequence[str] = (),
+    force: bool = False,
+    provenance: Mapping[str, Any] | None = None,
+    announce: Callable[[int, int], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run every unfinished run of the sweep file `path` into `out`; returns all result lines.
+
+    `overrides`: `--set KEY=VALUE` texts applied to the base scenario. `out` holds this sweep's
+    fingerprint (FINGERPRINT_FILE), a copy of the sweep file (SWEEP_COPY), the base scenario
+    resolved (scenario.yaml) and `provenance` (provenance.json; default: collected now); an `out`
+    holding another sweep is refused unless `force`, which removes the files that sweep wrote
+    first. `announce(done, to_run)` is called once before any run; `progress(counts, total)` after
+    each.
 
     executor "local": `workers` processes (≤ 1: in this process; at most the CPUs this process may
     use); "ray": Ray tasks on the cluster at `address` (None: a local Ray), at most `workers` in
@@ -565,23 +740,76 @@ def run_sweep(
         raise UsageError(f"--executor: expected one of {', '.join(EXECUTORS)} (got {executor!r})")
     if address is not None and executor != "ray":
         raise UsageError("--address: only with --executor ray")
+    from twir_mj import provenance as prov
+
+    info = dict(provenance) if provenance is not None else prov.collect()
     out = Path(out)
     check_output_folder(out, (RESULTS_FILE,), what="a twir sweep")
-    spec, base, source = load_sweep(path)
-    runs = expand(spec, context_digest(base, spec, plant), str(path))
-    durations = validate_runs(spec, base, runs, str(path), source)
+    parsed = parse_overrides(overrides)
+    spec, base, source = load_sweep(path, parsed)
+    sweep_bytes = read_bounded(Path(path), YAML_MAX_BYTES, _results_fail(Path(path)))
+    context = context_digest(base, spec, plant)
+    runs = expand(spec, context, str(path))
+    durations = validate_runs(spec, base, runs, str(path), source, parsed)
     by_id = {r.id: r for r in runs}
+    mine = fingerprint(sweep_bytes, context, plant, parsed) | {"sweep_file": str(path)}
+    stale = check_folder(out, mine, by_id, force)
     results = out / RESULTS_FILE
     data = _read_results_file(results)
     done, bad, whole = _parse_results(data, by_id)
+    if force:
+        done, bad, whole = {}, _Bad(), len(data)
     if bad.count:
         say = warn or (lambda text: print(text, file=sys.stderr))
         say(f"twir: warning: {results}: {bad.count} bad line{'s' * (bad.count > 1)} skipped ({bad.first}); "
             "their runs run again")
     with contextlib.ExitStack() as stack:  # Ray is reached (or refused) before anything is written
         ray = stack.enter_context(RayExecutor(address)) if executor == "ray" else None
+        described = _Described(mine, sweep_bytes, base, source, info, stale)
         return _run(spec, base, runs, durations, done, whole if len(data) != whole else None, source, str(path), out,
-                    plant, workers, ray, progress)
+                    plant, workers, ray, progress, described, announce)
+
+
+@dataclass(frozen=True)
+class _Described:
+    """What makes DIR self-describing, written once the sweep is accepted: its fingerprint, the
+    sweep file's bytes, the base (resolved), provenance; and the earlier sweep's files to remove."""
+
+    fingerprint: Mapping[str, Any]
+    sweep_bytes: bytes
+    base: Mapping[str, Any]
+    base_source: str
+    provenance: Mapping[str, Any]
+    stale: Sequence[str]
+
+    def write(self, out: Path) -> None:
+        """Remove the stale files, then write sweep.json, sweep.yaml, scenario.yaml, provenance.json."""
+        from twir_mj import provenance as prov
+        from twir_mj.outputs import write_atomic, write_json
+
+        for name in self.stale:
+            target = out / name
+            if target.is_file() or target.is_symlink():
+                target.unlink()
+        (out / RESULTS_FILE).touch()  # first: a folder with it is a sweep's, whatever a kill leaves
+        written = [RESULTS_FILE, FINGERPRINT_FILE, SWEEP_COPY, prov.SCENARIO_YAML, prov.PROVENANCE_JSON]
+        stored = {} if self.stale else (_read_fingerprint(out) or {})
+        write_json(out / FINGERPRINT_FILE, dict(self.fingerprint) | {
+            "files": list(dict.fromkeys([*stored.get("files", []), *written]))})
+        write_atomic(out / SWEEP_COPY, lambda fh: fh.write(self.sweep_bytes), ".yaml")
+        prov.write_scenario(out, _resolved(self.base, self.base_source))
+        prov.write(out, self.provenance)
+
+
+def _resolved(base: Mapping[str, Any], source: str) -> Any:
+    """The base scenario as a Scenario (every default filled in), or its mapping as it is when the
+    base alone is not a valid scenario (only the sweep's `set` or axes make it one)."""
+    from twir_mj.scenario import parse_scenario
+
+    try:
+        return parse_scenario(dict(base), source)
+    except ScenarioError:
+        return dict(base)
 
 
 class _Tasks(Sequence[Task]):
@@ -623,6 +851,8 @@ def _run(
     workers: int | None,
     ray: RayExecutor | None,
     progress: Callable[[dict[str, int], int], None] | None,
+    described: _Described,
+    announce: Callable[[int, int], None] | None,
 ) -> list[dict[str, Any]]:
     """run_sweep's work once the sweep is loaded and validated, results read and the executor open."""
     from twir_mj.errors import UsageError
@@ -639,6 +869,9 @@ def _run(
     tasks = _Tasks(lambda r: (scenario_data(base, spec, r, path), f"{source} [{r.id}]", plant, r.id), todo)
     by_id = {r.id: r for r in runs}
     results = out / RESULTS_FILE
+    described.write(out)
+    if announce is not None:
+        announce(counts["done"], len(todo))
     if torn_at is not None:  # the line a kill tore: cut off, so no later resume meets it again
         os.truncate(results, torn_at)
     if results.is_file() and results.stat().st_size:

@@ -3,9 +3,19 @@
 - per axis (and per controller): the share of runs that completed and the median final errors;
 - for the first two grid axes: a robustness map per controller (completed / fell / diverged /
   failed, and the final |x| error), and, where both axes scale the plant's perturbation
-  (plant.perturbation_scale.*), the boundary ρ(F) = 1 the linear theory predicts for the
-  observer loop under the nominal design (twir_mj.stability), so simulation and prediction can be
-  compared where they part.
+  (plant.perturbation_scale.*), the boundary ρ(F) = 1 the linear theory predicts for that
+  controller's sampled loop under the nominal design (twir_mj.stability), so simulation and
+  prediction can be compared where they part; with one grid axis, completion and the median
+  final |x| against it (axis.png); with none, no figure, and summary.md says why.
+
+The theory (`twir_mj.stability`) is the sampled loop of a static linear state feedback u = −K x,
+with or without the paper's compound observer's compensation −d̂ (eq. 16, 24), on the true model
+linearised at upright. It applies to a kind whose law near upright is exactly that
+(`theory_loop`): lqr, tracking (its feedforward is an input, not a loop: the same F), pd_cascade
+(its equivalent gain while the pitch setpoint is not limited), hinf_relin (its gain K0 at
+upright: re-linearising changes K only to second order), each with `_dob` for the observer; not
+to the *_dob_robust kinds, whose Q-filter on d̂ is a state the theory does not have (unless
+q_bandwidth is null), nor to a law it does not know.
 
 The report copes with any rows a results file can hold: failed runs without figures, an axis
 whose values mix numbers and strings, a figure missing or not a number (shown as –), an axis
@@ -15,18 +25,24 @@ value for which the theory cannot be computed (the report says so and draws no b
 from __future__ import annotations
 
 import math
+import re
 import statistics
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from twir_mj.plots import new_figure, save_figure
 from twir_mj.yaml_input import one_line
 
-__all__ = ["write_report", "map_cells", "SUMMARY_FILE", "MIXED"]
+__all__ = ["write_report", "map_cells", "map_name", "theory_loop", "SUMMARY_FILE", "AXIS_FIGURE", "MIXED",
+           "BASE_LABEL"]
 
 SUMMARY_FILE = "summary.md"
+AXIS_FIGURE = "axis.png"
+"""The figure of a one-axis sweep: completion and the median final |x| against the axis."""
+BASE_LABEL = "base"
+"""The controller label of a row that names none (a report given rows without their kind)."""
 SCALE_PREFIX = "plant.perturbation_scale."
 STATUS_CODES = {"completed": 0, "fell": 1, "diverged": 2, "failed": 3}
 MIXED = 4
@@ -66,6 +82,18 @@ def _values(row: dict[str, Any]) -> dict[str, Any]:
     return v if isinstance(v, dict) else {}
 
 
+def _controller(row: dict[str, Any]) -> str:
+    """The controller kind a row ran (BASE_LABEL when the row names none)."""
+    c = row.get("controller")
+    return one_line(c, 60) if isinstance(c, str) and c else BASE_LABEL
+
+
+def map_name(controller: str) -> str:
+    """The file name of a controller's map: map_<kind>.png (characters other than letters, digits,
+    `_`, `-` and `.` replaced by `_`)."""
+    return "map_" + re.sub(r"[^A-Za-z0-9_.-]", "_", controller).lstrip(".") + ".png"
+
+
 def _status(row: dict[str, Any]) -> str:
     s = row.get("status")
     return s if s in STATUS_CODES else "failed"
@@ -91,8 +119,8 @@ def _axis_table(rows: list[dict[str, Any]], key: str) -> list[str]:
            "|---|---|---|---|---|---|"]
     values = sorted({repr(_values(r).get(key)): _values(r).get(key) for r in rows}.values(), key=_order)
     for v in values:
-        for c in sorted({str(r.get("controller")) for r in rows}):
-            sel = [r for r in rows if repr(_values(r).get(key)) == repr(v) and str(r.get("controller")) == c]
+        for c in sorted({_controller(r) for r in rows}):
+            sel = [r for r in rows if repr(_values(r).get(key)) == repr(v) and _controller(r) == c]
             if not sel:
                 continue
             ok = sum(_status(r) == "completed" for r in sel)
@@ -103,34 +131,134 @@ def _axis_table(rows: list[dict[str, Any]], key: str) -> list[str]:
     return out + [""]
 
 
-def theory_map(base_plant: dict[str, Any], keys: tuple[str, str], ranges: tuple[tuple[float, float], tuple[float, float]],
-               Ts: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(X, Y, ρ) on a THEORY_POINTS² grid of two perturbation-scale axes (paper gain eq. 45, nominal design)."""
-    from twir_mj.control import PAPER_K
-    from twir_mj.params import PAPER
+Loop = tuple[np.ndarray, bool]
+"""(K, observer): the 2×6 gain of the law near upright, and whether the compound observer's −d̂ is added."""
+
+
+def theory_loop(controller: Any) -> Loop | str:
+    """The loop the linear theory models for a built controller (`control.WithObserver`,
+    `WithRobustObserver` or `WithoutObserver` around a law), or why it does not apply (a
+    sentence). See the module docstring for the principle."""
+    from twir_mj import baselines, control
+
+    law = getattr(controller, "law", None)
+    if isinstance(controller, control.WithRobustObserver) and controller.alpha is not None:
+        return ("not applicable: its Q-filter (a low-pass on d̂, q_bandwidth) is a state of the loop the "
+                "theory does not have")
+    if isinstance(law, control.StateFeedbackLaw):  # lqr; tracking: the feedforward is an input, F is the same
+        K = np.asarray(law.K, dtype=float)
+    elif isinstance(law, baselines.PDCascade):
+        K = law.equivalent_gain()  # while the pitch setpoint is not limited (near upright)
+    elif isinstance(law, baselines.HinfRelin):
+        K = np.asarray(law.K0, dtype=float)  # re-linearising moves K only to second order in x
+    else:
+        return f"not applicable: its law ({type(law).__name__}) is not a static linear feedback the theory knows"
+    if isinstance(controller, control.WithObserver):
+        return K, True
+    if isinstance(controller, control.WithoutObserver):
+        return K, False
+    return f"not applicable: {type(controller).__name__} is not a loop the theory knows"
+
+
+def _default_loop(kind: str, Ts: float) -> Loop | str:
+    """`theory_loop` of a kind with its default options (for rows given without their scenarios)."""
+    from twir_mj.controller_specs import CONTROLLER_KINDS, build_controller, controller_spec
+
+    if kind not in CONTROLLER_KINDS:
+        return f"not applicable: {one_line(kind, 40)} is not a controller kind"
+    return theory_loop(build_controller(controller_spec(kind=kind), Ts))
+
+
+def theory_params(base_plant: dict[str, Any], keys: tuple[str, str],
+                  ranges: tuple[tuple[float, float], tuple[float, float]]) -> tuple[np.ndarray, np.ndarray, list[list[Any]]]:
+    """(xs, ys, the true Params at each (y, x)) on a THEORY_POINTS² grid of two perturbation-scale axes."""
     from twir_mj.scenario import PlantSpec
-    from twir_mj.stability import spectral_radius
 
     xs = np.linspace(*ranges[0], THEORY_POINTS)
     ys = np.linspace(*ranges[1], THEORY_POINTS)
-    rho = np.zeros((len(ys), len(xs)))
-    for i, y in enumerate(ys):
-        for j, x in enumerate(xs):
+    grid = []
+    for y in ys:
+        row = []
+        for x in xs:
             scale = dict(base_plant.get("perturbation_scale", {}))
             scale[keys[0].removeprefix(SCALE_PREFIX)] = float(x)
             scale[keys[1].removeprefix(SCALE_PREFIX)] = float(y)
-            plant = PlantSpec.model_validate({**base_plant, "perturbation_scale": scale})
-            rho[i, j] = spectral_radius(plant.params(), PAPER, PAPER_K, Ts)
-    return xs, ys, rho
+            row.append(PlantSpec.model_validate({**base_plant, "perturbation_scale": scale}).params())
+        grid.append(row)
+    return xs, ys, grid
+
+
+def theory_map(base_plant: dict[str, Any], keys: tuple[str, str], ranges: tuple[tuple[float, float], tuple[float, float]],
+               Ts: float, loop: Loop | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(X, Y, ρ) on a THEORY_POINTS² grid of two perturbation-scale axes for `loop` (default: the
+    paper's gain eq. 45 with the observer), nominal design."""
+    from twir_mj.control import PAPER_K
+
+    xs, ys, grid = theory_params(base_plant, keys, ranges)
+    return xs, ys, _rho(grid, loop or (PAPER_K, True), Ts)
+
+
+def _rho(grid: list[list[Any]], loop: Loop, Ts: float) -> np.ndarray:
+    from twir_mj.params import PAPER
+    from twir_mj.stability import spectral_radius
+
+    K, observer = loop
+    return np.array([[spectral_radius(p, PAPER, K, Ts, observer) for p in row] for row in grid])
+
+
+def _loop_text(loop: Loop) -> str:
+    return ("with the compound observer (eq. 16, 24, 31)" if loop[1] else "without observer (Φ − ΓK)") + \
+        ", its gain near upright"
+
+
+def _theory(rows: list[dict[str, Any]], kx: str, ky: str, controllers: list[str], base_plant: dict[str, Any] | None,
+            Ts: float, loops: Mapping[str, Loop | str]) -> tuple[list[str], dict[str, Any]]:
+    """The summary's theory section and each controller's (xs, ys, ρ) to draw."""
+    lines = ["## The linear theory", ""]
+    drawn: dict[str, Any] = {}
+    if not (kx.startswith(SCALE_PREFIX) and ky.startswith(SCALE_PREFIX)) or base_plant is None or not rows:
+        return lines + [f"Not drawn: the linear theory's boundary needs both map axes to scale the plant's "
+                        f"perturbation ({SCALE_PREFIX}*).", ""], drawn
+    xs = [x for r in rows if (x := _number(_values(r).get(kx))) is not None]
+    ys = [y for r in rows if (y := _number(_values(r).get(ky))) is not None]
+    try:  # a scale the plant cannot take (beyond its bound, non-physical): no theory, said so
+        txs, tys, grid = theory_params(base_plant, (kx, ky), ((min(xs), max(xs)), (min(ys), max(ys))))
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        return lines + [f"Not computed over ({kx}, {ky}): {one_line(f'{type(exc).__name__}: {exc}', 200)}.", ""], drawn
+    lines += [f"Spectral radius ρ of the sampled loop (nominal design, true model linearised at upright) on "
+              f"{THEORY_POINTS}×{THEORY_POINTS} points of ({kx}, {ky}); the map draws ρ = 1 where the theory applies:", ""]
+    for c in controllers:
+        loop = loops[c]
+        if isinstance(loop, str):
+            lines.append(f"- {c}: {loop}.")
+            continue
+        try:
+            rho = _rho(grid, loop, Ts)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            lines.append(f"- {c}: not computed ({one_line(f'{type(exc).__name__}: {exc}', 200)}).")
+            continue
+        drawn[c] = (txs, tys, rho)
+        lines.append(f"- {c} ({_loop_text(loop)}): {100 * (rho >= 1.0).mean():.0f} % predicted unstable (ρ ≥ 1); "
+                     f"ρ from {rho.min():.5f} to {rho.max():.4f}.")
+    return lines + [""], drawn
 
 
 def write_report(rows: list[dict[str, Any]], grid_keys: Sequence[str], out: Path, *, title: str,
-                 base_plant: dict[str, Any] | None = None, control_period: float = 1e-3) -> list[Path]:
-    """DIR/summary.md and DIR/map_<controller>.png (when the sweep has two grid axes)."""
+                 base_plant: dict[str, Any] | None = None, control_period: float = 1e-3, plant: str | None = None,
+                 controllers: Mapping[str, Any] | None = None, about: Sequence[str] = ()) -> list[Path]:
+    """DIR/summary.md, DIR/map_<controller>.png (two grid axes or more) or DIR/axis.png (one).
+
+    plant: the plant the runs ran on (stated); controllers: each kind's built controller (the
+    theory's loop, `theory_loop`; default: the kind with its default options); about: lines
+    stated under the title (the base scenario, overrides)."""
     written: list[Path] = []
     n = len(rows)
     counts = {s: sum(_status(r) == s for r in rows) for s in STATUS_CODES}
-    lines = [f"# {title}", "", f"{n} runs: " + ", ".join(f"{v} {k}" for k, v in counts.items() if v), ""]
+    lines = [f"# {title}", ""]
+    if plant is not None:
+        lines += [f"Plant: {one_line(plant, 40)}.", ""]
+    lines += [one_line(a, 300) for a in about] + ([""] if about else [])
+    lines += [f"{n} runs: " + ", ".join(f"{v} {k}" for k, v in counts.items() if v), ""]
     keys = list(dict.fromkeys(k for r in rows for k in _values(r)))
     for key in keys:
         if len({repr(_values(r).get(key)) for r in rows}) <= 12:
@@ -140,31 +268,58 @@ def write_report(rows: list[dict[str, Any]], grid_keys: Sequence[str], out: Path
         lines += ["## Failed runs (first 5)", ""] + [
             f"- `{one_line(str(r.get('id')), 20)}` {one_line(repr(_values(r)), 200)}: {one_line(str(r.get('reason', '')), 300)}"
             for r in failed] + [""]
+    kinds = sorted({_controller(r) for r in rows})
     if len(grid_keys) >= 2:
         kx, ky = grid_keys[0], grid_keys[1]
-        theory = None
-        if kx.startswith(SCALE_PREFIX) and ky.startswith(SCALE_PREFIX) and base_plant is not None and rows:
-            xs = [x for r in rows if (x := _number(_values(r).get(kx))) is not None]
-            ys = [y for r in rows if (y := _number(_values(r).get(ky))) is not None]
-            try:  # a scale the plant cannot take (beyond its bound, non-physical): no theory, said so
-                theory = theory_map(base_plant, (kx, ky), ((min(xs), max(xs)), (min(ys), max(ys))), control_period)
-            except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-                lines += ["## The linear theory", "", f"Not computed over ({kx}, {ky}): "
-                          f"{one_line(f'{type(exc).__name__}: {exc}', 200)}.", ""]
-            else:
-                unstable = theory[2] >= 1.0
-                lines += ["## The linear theory", "",
-                          f"Spectral radius of the sampled observer loop (eq. 16, 24, 31; gain eq. 45, nominal design) on "
-                          f"{THEORY_POINTS}×{THEORY_POINTS} points of ({kx}, {ky}): {100 * unstable.mean():.0f} % predicted "
-                          f"unstable (ρ ≥ 1); ρ from {theory[2].min():.5f} to {theory[2].max():.4f}. The maps draw ρ = 1.", ""]
-        for c in sorted({str(r.get("controller")) for r in rows}):
-            written.append(_map(rows, c, kx, ky, theory, out / f"map_{c}.png"))
+        loops = {c: theory_loop(controllers[c]) if controllers and c in controllers else _default_loop(c, control_period)
+                 for c in kinds}
+        theory_lines, drawn = _theory(rows, kx, ky, kinds, base_plant, control_period, loops)
+        lines += theory_lines
+        for c in kinds:
+            written.append(_map(rows, c, kx, ky, drawn.get(c), out / map_name(c)))
         lines += ["## Maps", ""] + [f"![{p.stem}]({p.name})" for p in written] + [""]
+    elif len(grid_keys) == 1 and rows:
+        written.append(_axis_figure(rows, grid_keys[0], kinds, out / AXIS_FIGURE))
+        lines += ["## Against the axis", "", f"![{written[-1].stem}]({written[-1].name})", "",
+                  "No map: a map needs two grid axes (this sweep has one).", ""]
+    else:
+        lines += ["## Figures", "", "None: a map needs two grid axes and the axis figure one; this sweep has no grid "
+                  "axis (its random draws are each a line of results.jsonl).", ""]
     from twir_mj.outputs import write_atomic
 
     text = "\n".join(lines) + "\n"
     write_atomic(out / SUMMARY_FILE, lambda fh: fh.write(text.encode("utf-8")), ".md")
     return [out / SUMMARY_FILE, *written]
+
+
+def _axis_figure(rows: list[dict[str, Any]], key: str, controllers: list[str], path: Path) -> Path:
+    """Completion [%] and the median final |x| [m] of the completed runs against the one grid axis,
+    a line per controller (categorical positions when the axis is not all numbers)."""
+    values = sorted({repr(_values(r).get(key)): _values(r).get(key) for r in rows}.values(), key=_order)
+    numeric = all(_number(v) is not None for v in values)
+    pos = [float(v) if numeric else float(i) for i, v in enumerate(values)]
+    fig, axes = new_figure(2, 1, (6.4, 5.6))
+    share_ax, err_ax = axes[0, 0], axes[1, 0]
+    for c in controllers:
+        share, err = [], []
+        for v in values:
+            sel = [r for r in rows if _controller(r) == c and repr(_values(r).get(key)) == repr(v)]
+            done = [r for r in sel if _status(r) == "completed"]
+            share.append(100 * len(done) / len(sel) if sel else np.nan)
+            med = _median([_figure(r, "final_error", "x") for r in done])
+            err.append(np.nan if med is None else med)
+        share_ax.plot(pos, share, "o-", label=c)
+        err_ax.plot(pos, err, "o-", label=c)
+    share_ax.set_ylabel("completed [%]")
+    share_ax.set_ylim(-5, 105)
+    share_ax.legend(fontsize=8)
+    err_ax.set_ylabel("median final |x| [m]\n(completed runs)")
+    err_ax.set_xlabel(one_line(key, 80))
+    if not numeric:
+        for ax in (share_ax, err_ax):
+            ax.set_xticks(pos, [one_line(_label(v), 20) for v in values])
+    share_ax.set_title(f"{len(rows)} runs against {one_line(key, 60)}", fontsize=9)
+    return save_figure(fig, path)
 
 
 def map_cells(
@@ -175,7 +330,7 @@ def map_cells(
     run at its (kx, ky) values: with further axes, several; it is completed when all of them
     completed, MIXED when some did (labelled completed/runs and the median final |x| of those),
     else the status of most of them."""
-    sel = [r for r in rows if str(r.get("controller")) == controller]
+    sel = [r for r in rows if _controller(r) == controller]
     xs = {repr(_values(r).get(kx)): _values(r).get(kx) for r in sel}  # by repr: 1 and 1.0 (or True) stay apart
     ys = {repr(_values(r).get(ky)): _values(r).get(ky) for r in sel}
     xkeys = sorted(xs, key=lambda k: _order(xs[k]))
@@ -206,7 +361,7 @@ def map_cells(
 
 def _map(rows: list[dict[str, Any]], controller: str, kx: str, ky: str, theory: Any, path: Path) -> Path:
     """The robustness map of `controller` over grid axes kx, ky (`map_cells`), with the theory's
-    boundary ρ = 1 when given."""
+    boundary ρ = 1 when given (`theory`: its xs, ys, ρ for this controller's loop)."""
     from matplotlib.colors import ListedColormap
 
     xv, yv, status, labels, several = map_cells(rows, controller, kx, ky)
@@ -217,13 +372,17 @@ def _map(rows: list[dict[str, Any]], controller: str, kx: str, ky: str, theory: 
     for (i, j), text in labels.items():
         ax.text(j, i, text, ha="center", va="center", fontsize=7)
     numeric = all(_number(v) is not None for v in (*xv, *yv)) and len(xv) >= 2 and len(yv) >= 2
-    if theory is not None and controller.endswith("dob") and numeric:
+    if theory is not None and numeric:
         txs, tys, rho = theory
-        # theory grid in the index coordinates of the map (axes are evenly spaced in value)
-        jx = np.interp(txs, xv, np.arange(len(xv)))
-        iy = np.interp(tys, yv, np.arange(len(yv)))
-        ax.contour(jx, iy, rho, levels=[1.0], colors="k", linewidths=1.5)
-        ax.plot([], [], "k-", label="linear theory: ρ = 1" + (" (other axes as in the base)" if several else ""))
+        other = " (other axes as in the base)" if several else ""
+        if rho.min() < 1.0 < rho.max():
+            # theory grid in the index coordinates of the map (axes are evenly spaced in value)
+            jx = np.interp(txs, xv, np.arange(len(xv)))
+            iy = np.interp(tys, yv, np.arange(len(yv)))
+            ax.contour(jx, iy, rho, levels=[1.0], colors="k", linewidths=1.5)
+            ax.plot([], [], "k-", label="linear theory: ρ = 1" + other)
+        else:  # no boundary inside the map: said in the legend instead of a contour of nothing
+            ax.plot([], [], " ", label=f"linear theory: ρ {'<' if rho.max() < 1.0 else '≥'} 1 over the whole map" + other)
         ax.legend(loc="upper right", fontsize=8)
     ax.set_xticks(range(len(xv)), [one_line(_label(v), 20) for v in xv])
     ax.set_yticks(range(len(yv)), [one_line(_label(v), 20) for v in yv])

@@ -1,5 +1,6 @@
-"""`twir sweep SWEEP.yaml --out DIR [--workers N] [--plant P] [--executor local|ray [--address ADDR]]`:
-many runs, resumable, with maps."""
+"""`twir sweep SWEEP.yaml -o DIR [--set KEY=VALUE] [--workers N] [--plant P] [--force]
+[--executor local|ray [--address ADDR]]`: many runs, resumable, with maps; DIR describes itself
+(sweep.json, sweep.yaml, scenario.yaml, provenance.json, index.html)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from twir_mj.commands.options import add_plant
+from twir_mj.commands.options import add_out, add_plant, add_workers
 from twir_mj.errors import EXIT_OK, UsageError
 
 __all__ = ["add_parser"]
@@ -16,10 +17,14 @@ __all__ = ["add_parser"]
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="run a sweep of scenarios (grid, random draws, controllers); results.jsonl, summary.md, maps")
     p.add_argument("sweep", help="sweep YAML file (e.g. scenarios/sweeps/case3_uncertainty.yaml)")
-    p.add_argument("--out", required=True, help="output directory; rerunning into it skips the finished runs")
-    p.add_argument("--workers", type=int, default=None,
-                   help="runs at a time: local worker processes (default: CPU count, at most 4), or with "
-                        "--executor ray the most runs in flight (default: two per cluster CPU)")
+    add_out(p, help="output directory; rerunning the same sweep into it skips the finished runs")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="change one key of the sweep's base scenario (dotted, a YAML value), e.g. --set "
+                        "plant.friction=1.0; repeatable; not a key the sweep itself sets")
+    p.add_argument("--force", action="store_true",
+                   help="start --out afresh when it holds another sweep (the files that sweep wrote are removed)")
+    add_workers(p, None, help="runs at a time: local worker processes (default: CPU count, at most 4), or with "
+                              "--executor ray the most runs in flight (default: two per cluster CPU)")
     p.add_argument("--executor", choices=("local", "ray"), default="local",
                    help="local: a process pool on this machine (default); ray: tasks on a Ray cluster "
                         "(pip install 'twir_mj[cluster]')")
@@ -31,13 +36,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
+    from twir_mj import provenance
     from twir_mj.outputs import check_output_folder
-    from twir_mj.sweep import RESULTS_FILE, count_runs, first_valid_scenario, load_sweep, run_sweep
+    from twir_mj.progress import Progress
+    from twir_mj.report_html import write_index
+    from twir_mj.sweep import (RESULTS_FILE, context_digest, expand, first_valid_scenarios, load_sweep,
+                               parse_overrides, record_files, run_kinds, run_sweep)
     from twir_mj.sweep_exec import usable_cpus
     from twir_mj.sweep_report import write_report
 
+    started = provenance.collect()
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers: expected a positive number of processes (got {args.workers})")
     if args.address is not None and args.executor != "ray":
@@ -52,25 +60,41 @@ def _run(args: argparse.Namespace) -> int:
             workers = cpus
     out = Path(args.out)
     check_output_folder(out, (RESULTS_FILE,), what="a twir sweep")  # before anything reads or runs
-    spec, base, _ = load_sweep(args.sweep)
-    tqdm.monitor_interval = 0  # no monitor thread: the local pool forks its workers from this process
-    bar = tqdm(total=count_runs(spec), desc="sweep", unit="run", disable=not sys.stderr.isatty(), leave=False)
+    overrides = parse_overrides(args.overrides)
+    spec, base, base_source = load_sweep(args.sweep, overrides)
+    bar = Progress(label="sweep", unit="run")
+    before = [0]
+
+    def announce(done: int, todo: int) -> None:
+        before[0] = done
+        print(f"{done + todo} runs: {done} done, {todo} to run", flush=True)
+        bar.set(0, todo)
 
     def progress(counts: dict[str, int], total: int) -> None:
-        bar.n = counts["done"]
-        bar.set_postfix_str(f"fell {counts.get('fell', 0)}, diverged {counts.get('diverged', 0)}, failed {counts.get('failed', 0)}")
-        bar.refresh()
+        bar.set(counts["done"] - before[0])
 
     try:
         rows = run_sweep(args.sweep, out, plant=args.plant, workers=workers, executor=args.executor,
-                         address=args.address, progress=progress)
+                         address=args.address, progress=progress, overrides=args.overrides, force=args.force,
+                         provenance=started, announce=announce)
     finally:
         bar.close()
-    first = first_valid_scenario(spec, base, args.sweep)  # the plant and period the theory is drawn for
+    runs = expand(spec, context_digest(base, spec, args.plant), args.sweep)
+    kinds = run_kinds(spec, base, runs, args.sweep)
+    labelled = [r if r.get("controller") is not None else r | {"controller": kinds.get(r["id"])} for r in rows]
+    scenarios = first_valid_scenarios(spec, base, runs, kinds, args.sweep)
+    first = next(iter(scenarios.values()), None)  # the plant and period the theory is drawn for
     plant = first.plant.model_dump(exclude_unset=True) if first is not None else None
     period = first.control_period if first is not None else 1e-3
-    paths = write_report(rows, list(spec.grid), out, title=spec.description or Path(args.sweep).stem,
-                         base_plant=plant, control_period=period)
+    from twir_mj.scenario import build_controller
+
+    controllers = {k: build_controller(s.controller, s.control_period) for k, s in scenarios.items()}
+    about = [f"Base scenario: {Path(base_source).name}" + (f", with --set {', '.join(args.overrides)}" if args.overrides
+                                                             else "") + f"; sweep file {Path(args.sweep).name}."]
+    paths = write_report(labelled, list(spec.grid), out, title=spec.description or Path(args.sweep).stem,
+                         base_plant=plant, control_period=period, plant=args.plant, controllers=controllers, about=about)
+    record_files(out, [p.name for p in paths] + ["index.html"])
+    paths.append(write_index(out, kind="sweep"))
     counts = {s: sum(r["status"] == s for r in rows) for s in ("completed", "fell", "diverged", "failed")}
     print(f"{len(rows)} runs: " + ", ".join(f"{v} {k}" for k, v in counts.items()) + f" → {out / RESULTS_FILE}")
     for p in paths:
