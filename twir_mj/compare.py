@@ -4,7 +4,8 @@ Runs the same situation (plant, initial state, reference, disturbances, sensor, 
 environment, seed) once per controller and reports, per controller: RMS and final errors of x, θ,
 ψ, the largest torque, the torque smoothness (RMS of the torque rate), the time of the fall if it
 falls, and the controller's compute time per step. Prints one table and, with --out, writes
-DIR/compare.json (controller name → its metrics) and DIR/compare.png (overlaid errors, torques).
+DIR/compare.json (controller name → its kind, options as applied, description and metrics) and
+DIR/compare.png (overlaid errors, torques), beside DIR/scenario.yaml, provenance.json, index.html.
 
 A controller named like the scenario's own keeps the scenario's options (gain, Q, γ …); the
 others get their defaults, except that the lqr/tracking family inherits the scenario's `gain`.
@@ -13,9 +14,10 @@ others get their defaults, except that the lqr/tracking family inherits the scen
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 from twir_mj.controller_specs import controller_spec
+from twir_mj.progress import ProgressFn
 from twir_mj.scenario import Scenario, with_changes
 from twir_mj.sim import SimResult, simulate
 from twir_mj.state import S
@@ -37,25 +39,49 @@ def controller_for(scenario: Scenario, kind: str) -> Any:
     return controller_spec(kind=kind)
 
 
-def metrics_of(result: SimResult) -> dict[str, Any]:
-    """summary.json's figures plus time_to_fall [s] (None unless it fell) and compute per step [s]."""
+def metrics_of(result: SimResult, description: str | None = None) -> dict[str, Any]:
+    """One controller's entry of compare.json: the controller first (`controller` and `kind`: its
+    kind; `description`: `description`, the kind's one line as `twir list controllers` prints it;
+    `options`: its spec as applied, `model_dump`), then summary.json's figures (without the
+    scenario's description, which is scenario.yaml's), time_to_fall [s] (None unless it fell) and
+    the compute time per step [s]."""
     from twir_mj.metrics import summarize
 
-    out = summarize(result)
+    spec = result.scenario.controller
+    figures = summarize(result)
+    figures.pop("description", None)  # the scenario's words, not this controller's
+    out: dict[str, Any] = {
+        "controller": figures.pop("controller"), "kind": spec.kind, "description": description,
+        "options": spec.model_dump(mode="json"), **figures,
+    }
     out["time_to_fall"] = result.t_end if result.fell else None
     out["compute_per_step_mean_s"] = result.extras.get("compute_per_step_mean_s")
     out["compute_per_step_max_s"] = result.extras.get("compute_per_step_max_s")
     return out
 
 
-def compare(scenario: Scenario, kinds: Sequence[str], plant: str = "mujoco") -> tuple[dict[str, dict], dict[str, SimResult]]:
-    """Run `scenario` with each controller kind; (name → metrics, name → result)."""
+def compare(scenario: Scenario, kinds: Sequence[str], plant: str = "mujoco", *,
+            descriptions: Mapping[str, str] | None = None,
+            progress: ProgressFn | None = None) -> tuple[dict[str, dict], dict[str, SimResult]]:
+    """Run `scenario` with each controller kind; (name → metrics_of, name → result).
+
+    `descriptions`: kind → its one-line description (compare.json's `description`; None without);
+    `progress`: called as progress(done, total) in control periods over all the runs (every run
+    counted as the first one's length, so a fall only makes the count jump)."""
     metrics: dict[str, dict] = {}
     results: dict[str, SimResult] = {}
-    for kind in kinds:
+    per_run = [0]  # control periods of one run, known from the first progress call
+    for i, kind in enumerate(kinds):
         sc = with_changes(scenario, f"{scenario.name} with controller {kind}", controller=controller_for(scenario, kind))
-        results[kind] = simulate(sc, plant)
-        metrics[kind] = metrics_of(results[kind])
+        tick = None
+        if progress is not None:
+            def tick(done: int, total: int, i: int = i) -> None:
+                per_run[0] = per_run[0] or total
+                progress(i * per_run[0] + min(done, per_run[0]), len(kinds) * per_run[0])
+        results[kind] = simulate(sc, plant, progress=tick)
+        if progress is not None and per_run[0]:
+            progress((i + 1) * per_run[0], len(kinds) * per_run[0])
+        metrics[kind] = metrics_of(results[kind], None if descriptions is None else descriptions.get(kind))
     return metrics, results
 
 

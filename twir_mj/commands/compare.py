@@ -1,11 +1,15 @@
-"""`twir compare SCENARIO --controllers a,b,c [--out DIR] [--plant P]`: one situation, several controllers."""
+"""`twir compare SCENARIO --controllers a,b,c [-o DIR] [--plant P] [--set KEY=VALUE] [--seed N] [--duration S]`:
+one situation, several controllers.
+
+With --out, DIR describes itself: compare.json, compare.png, scenario.yaml (the scenario as run,
+overrides applied), provenance.json and index.html, all moved in together at the end."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from twir_mj.commands.options import add_plant, add_scenario
+from twir_mj.commands.options import add_out, add_plant, add_scenario
 from twir_mj.commands.options import load_scenario_arg
 from twir_mj.controller_specs import CONTROLLER_KINDS
 from twir_mj.errors import EXIT_OK, UsageError
@@ -17,7 +21,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("compare", help="run one scenario with several controllers; table, compare.json, plots")
     add_scenario(p, duration_help="set the scenario's duration [s] (the same as --set duration=S)")
     p.add_argument("--controllers", required=True, help=f"comma-separated, of: {', '.join(CONTROLLER_KINDS)}")
-    p.add_argument("--out", help="output directory for compare.json and compare.png")
+    add_out(p, required=False, help="output directory for compare.json, compare.png, scenario.yaml, provenance.json "
+                                    "and index.html (default: print the table only)")
     add_plant(p)
     p.set_defaults(func=_run)
 
@@ -36,22 +41,38 @@ def parse_kinds(text: str) -> list[str]:
 def _run(args: argparse.Namespace) -> int:
     from contextlib import nullcontext
 
+    from twir_mj import provenance, report_html
+    from twir_mj.commands.list import entries
     from twir_mj.compare import COMPARE_JSON, COMPARE_PNG, compare, plot_compare, table
     from twir_mj.outputs import RunDirectory, write_json
+    from twir_mj.progress import Progress
 
+    started = provenance.collect()  # the command line and versions, as the command starts
     kinds = parse_kinds(args.controllers)
     scenario = load_scenario_arg(args)  # the file or shipped name, with --set (and --duration) applied
     staged = None
-    if args.out:  # checked before any run; the two files are moved in together at the end
+    if args.out:  # checked before any run; every file is moved in together at the end
         staged = RunDirectory(Path(args.out), (COMPARE_JSON, COMPARE_PNG), what="a twir compare", whole=False)
     with staged if staged is not None else nullcontext() as tmp:
-        metrics, results = compare(scenario, kinds, args.plant)
+        bar = Progress(f"compare {scenario.name} [{args.plant}]", "step")
+        try:
+            metrics, results = compare(scenario, kinds, args.plant, descriptions=dict(entries("controllers")),
+                                       progress=bar.set)
+        finally:
+            bar.close()
         if tmp is not None:
             write_json(tmp / COMPARE_JSON, metrics)
             plot_compare(results, tmp / COMPARE_PNG)
+            provenance.write_scenario(tmp, scenario)
+            provenance.write(tmp, started)
+            statuses = ", ".join(f"{k} {m['status']}" for k, m in metrics.items())
+            report_html.write_index(  # last: the page shows what the folder holds
+                tmp, title=f"twir compare: {scenario.name} on {args.plant}", kind="compare",
+                intro=f"{scenario.name} on the {args.plant} plant, one run per controller: {statuses}.",
+            )
     print(f"{scenario.name} on {args.plant}")
     print(table(metrics))
     if args.out:
         out = Path(args.out)
-        print(f"→ {out / COMPARE_JSON}, {out / COMPARE_PNG}")
+        print(f"→ {out / COMPARE_JSON}, {out / COMPARE_PNG}, {out / report_html.INDEX_HTML}")
     return EXIT_OK
