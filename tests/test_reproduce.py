@@ -1,17 +1,22 @@
 """`twir reproduce` on the analytic plant: the paper's §4 claims hold, the figures and the report are
-written, the comparator's absence is reported, and the eq. (45) finding is computed."""
+written (report.md shows them in place), the folder describes itself (provenance.json, index.html),
+the comparator's absence is reported, and the eq. (45) finding is computed."""
 
 from __future__ import annotations
 
 import json
+import re
 import struct
 
 import numpy as np
 import pytest
 
+from conftest import assert_page_shows_its_figures
+
 from twir_mj import reproduce as rp
 from twir_mj.claims import CLAIMS, COMPARATOR_RUN, claim
 from twir_mj.errors import UsageError
+from twir_mj.reproduce_figures import FIG_CAPTIONS
 
 COMPARATOR_CLAIMS = {c.key for c in CLAIMS if COMPARATOR_RUN in c.runs}
 PAPER_CLAIMS = tuple(c.key for c in CLAIMS if c.key not in COMPARATOR_CLAIMS)
@@ -22,7 +27,10 @@ PAPER_CLAIMS = tuple(c.key for c in CLAIMS if c.key not in COMPARATOR_CLAIMS)
 def reproduction(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduction")
     # The comparator (hinf_relin, re-linearised every period) takes minutes; it is left out here.
-    res = rp.reproduce(out, ["analytic"], jobs=2, comparator=False)
+    seen: list[tuple[int, int]] = []
+    res = rp.reproduce(out, ["analytic"], workers=2, comparator=False, progress=lambda d, t: seen.append((d, t)),
+                       provenance={"command": ["twir", "reproduce", "--marker"]})
+    res["progress"] = seen
     return out, res
 
 
@@ -73,8 +81,6 @@ def test_figures_and_report_are_written(reproduction) -> None:
     assert report.count("**holds**") >= sum(claim(k).expected("analytic") for k in PAPER_CLAIMS)
     assert "comparator was left out" in report
     assert all(c.why_fails in report for c in CLAIMS if c.fails_on)  # known failures say why
-    import re
-
     claims_table = report.split("## Claims", 1)[1].split("## Runs", 1)[0]
     rows = [ln for ln in claims_table.splitlines() if ln.startswith("|")]
     assert len(rows) >= 2 + len(PAPER_CLAIMS)
@@ -85,6 +91,57 @@ def test_figures_and_report_are_written(reproduction) -> None:
     for entry in results["claims"]:  # each claim carries its criterion, from the table
         assert [(x["quantity"], x["value"]) for x in entry["criteria"]] == [
             (lim.quantity, lim.value) for lim in claim(entry["key"]).limits]
+
+
+IMAGE = re.compile(r"^!\[(?P<alt>[^\]]+)\]\((?P<src>[^)\s]+\.png)\)$")
+
+
+def test_report_shows_its_figures_in_place(reproduction) -> None:
+    """Issue 21: report.md linked its figures; it shows them (`![…](plant/fig.png)`, one a line),
+    every figure written, each once, and no bare link to a PNG is left."""
+    out, _ = reproduction
+    report = (out / "report.md").read_text(encoding="utf-8")
+    shown = [m["src"] for line in report.splitlines() if (m := IMAGE.match(line))]
+    assert shown == [f"analytic/{name}" for name in rp.FIG_FILES.values()]
+    assert all((out / src).is_file() for src in shown)
+    assert not re.search(r"(?<!!)\[[^\]]*\]\([^)]*\.png\)", report)  # a link, not an image
+    assert report.index("## Figures") > report.index("## Runs")
+
+
+def test_figures_section_shows_only_the_figures_written() -> None:
+    from twir_mj.reproduce_report import figures_section
+
+    lines = figures_section(["mujoco", "analytic"], ["analytic/fig4_states.png"])
+    assert [ln for ln in lines if ln.startswith("![")] == [
+        f"![analytic: {FIG_CAPTIONS['fig4']}](analytic/fig4_states.png)"]
+    assert "### mujoco" not in lines
+    assert "No figure was written." in figures_section(["analytic"], [])
+
+
+def test_reproduction_folder_describes_itself(reproduction, tmp_path) -> None:
+    """provenance.json (as given by the command, collected as it started) and index.html, written
+    last, whose figures all load in a browser: report.md's five, each shown once, in place."""
+    out, res = reproduction
+    assert json.loads((out / "provenance.json").read_text(encoding="utf-8")) == {"command": ["twir", "reproduce", "--marker"]}
+    assert sorted(p.name for p in out.iterdir()) == ["analytic", "index.html", "provenance.json", "report.md", "results.json"]
+    n = len(res["runs"]["analytic"])
+    assert res["progress"] == [(k, n) for k in range(n + 1)]  # once before the first run, then after each
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert 'data-kind="reproduce"' in page and page.count("<img ") == len(rp.FIG_FILES)
+    assert 'id="figures"' not in page  # no figure left over for a second section: all are in report.md
+    assert_page_shows_its_figures(out / "index.html", tmp_path)
+
+
+def test_provenance_is_collected_when_none_is_given(tmp_path, monkeypatch) -> None:
+    from twir_mj import provenance
+
+    monkeypatch.setattr(rp, "_run_all", lambda scenarios, plants, progress, workers: {p: {} for p in plants})
+    monkeypatch.setattr(rp, "evaluate_claims", lambda runs: ([], {p: {} for p in runs}))
+    monkeypatch.setattr(provenance, "collect", lambda argv=None: {"collected": True})
+    monkeypatch.setattr("twir_mj.reproduce_figures.write_figures", lambda rs, out: [])
+    rp.reproduce(tmp_path / "r", ["analytic"], comparator=False)
+    assert json.loads((tmp_path / "r" / "provenance.json").read_text()) == {"collected": True}
+    assert "No figure was written." in (tmp_path / "r" / "report.md").read_text(encoding="utf-8")
 
 
 def test_missing_comparator_kind_is_reported(monkeypatch) -> None:
@@ -105,12 +162,12 @@ def test_gain_finding() -> None:
     assert g["alt_matches_truncated"]  # every printed digit of eq. (45), truncated
 
 
-@pytest.mark.parametrize(("plants", "jobs", "match"), [
-    ([], 1, "plants"), (["nowhere"], 1, "nowhere"), (["analytic"], 0, "jobs"),
+@pytest.mark.parametrize(("plants", "workers", "match"), [
+    ([], 1, "plants"), (["nowhere"], 1, "nowhere"), (["analytic"], 0, "workers"), (["analytic"], True, "workers"),
 ])
-def test_bad_input_is_a_usage_error(tmp_path, plants, jobs, match) -> None:
+def test_bad_input_is_a_usage_error(tmp_path, plants, workers, match) -> None:
     with pytest.raises(UsageError, match=match):
-        rp.reproduce(tmp_path, plants, jobs=jobs, comparator=False)
+        rp.reproduce(tmp_path, plants, workers=workers, comparator=False)
     assert not any(tmp_path.iterdir())  # nothing written
 
 

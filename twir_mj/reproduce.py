@@ -3,14 +3,15 @@
 Runs every scenarios/paper_case*.yaml (and the ref. [20] comparator, controller kind `hinf_relin`,
 on the case-4 circle) on each plant asked for, evaluates the claims table of twir_mj/claims.py on
 the runs, and writes DIR/<plant>/fig*.png (analogues of Figures 2–6, twir_mj/reproduce_figures.py),
-DIR/report.md and DIR/results.json (twir_mj/reproduce_report.py). Each claim's criterion and
+DIR/report.md (the figures shown in it) and DIR/results.json (twir_mj/reproduce_report.py), and
+DIR/provenance.json and DIR/index.html (the folder as one page). Each claim's criterion and
 thresholds are in twir_mj/claims.py, once; the report prints them.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ import numpy as np
 
 from twir_mj.claims import CLAIMS, COMPARATOR_RUN, evaluate
 from twir_mj.errors import ScenarioError, UsageError
+from twir_mj.progress import ProgressFn
 from twir_mj.reproduce_figures import FIG_FILES
 from twir_mj.resources import scenarios_dir
 from twir_mj.scenario import Scenario, load_scenario, with_changes
@@ -39,8 +41,6 @@ COMPARATOR_BASE = "paper_case4_tracking.yaml"
 
 ALT_Q = (1.50, 0.535, 1.00, 3.00, 0.249, 0.50)
 """A diagonal Q (with R = I) whose LQR gain matches eq. (45) to its printed digits."""
-
-Progress = Callable[[str, str], None]
 
 
 @dataclass
@@ -107,26 +107,28 @@ def _simulate(sc: Scenario, plant: str) -> Any:
         return RuntimeError(f"{type(exc).__name__}: {exc}")
 
 
-def _run_all(scenarios: list[Scenario], plants: list[str], progress: Progress, jobs: int) -> dict[str, dict[str, Any]]:
-    """{plant: {scenario name: SimResult or the exception}}, `jobs` runs at a time (processes)."""
+def _run_all(scenarios: list[Scenario], plants: list[str], progress: ProgressFn, workers: int) -> dict[str, dict[str, Any]]:
+    """{plant: {scenario name: SimResult or the exception}}, `workers` runs at a time (processes);
+    progress(done, total) in runs, after each."""
     tasks = [(sc, p) for p in plants for sc in scenarios]
     # Longest first (the re-linearising comparator), so the pool stays busy.
     tasks.sort(key=lambda t: t[0].controller.kind != COMPARATOR_KIND)
     out: dict[str, dict[str, Any]] = {p: {} for p in plants}
-    if jobs <= 1:
-        for sc, p in tasks:
+    progress(0, len(tasks))
+    if workers <= 1:
+        for done, (sc, p) in enumerate(tasks, start=1):
             out[p][sc.name] = _simulate(sc, p)
-            progress(sc.name, p)
+            progress(done, len(tasks))
     else:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
             futures = {pool.submit(_simulate, sc, p): (sc, p) for sc, p in tasks}
-            for fut in as_completed(futures):
+            for done, fut in enumerate(as_completed(futures), start=1):
                 sc, p = futures[fut]
                 out[p][sc.name] = fut.result()
-                progress(sc.name, p)
+                progress(done, len(tasks))
     order = [sc.name for sc in scenarios]
     return {p: {n: out[p][n] for n in order} for p in plants}
 
@@ -193,18 +195,22 @@ def gain_finding() -> dict[str, Any]:
 # The command
 
 
-def reproduce(out: Path, plants: list[str], *, progress: Progress | None = None, jobs: int = 1,
-              comparator: bool = True, option: str = "out") -> dict[str, Any]:
-    """Run everything, write figures, results.json and report.md into `out`; return the results.
+def reproduce(out: Path, plants: list[str], *, progress: ProgressFn | None = None, workers: int = 1,
+              comparator: bool = True, option: str = "out",
+              provenance: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Run everything, write figures, results.json, report.md, provenance.json and index.html into
+    `out`; return the results.
 
     Args:
         out: output directory: new, empty, or an earlier reproduction's (REPORT_FILES); UsageError
             otherwise, before any run. Files of the same names are replaced, nothing else is touched.
         plants: plant names ("mujoco", "analytic"); UsageError for none or an unknown one.
-        progress: called as progress(scenario name, plant) after each run.
-        jobs: runs at a time (worker processes; 1 = in this process); UsageError if < 1.
+        progress: called as progress(done, total) in runs, once before the first and after each.
+        workers: runs at a time (worker processes; 1 = in this process); UsageError if < 1.
         comparator: include the ref. [20] comparator (hinf_relin re-linearises every period: slow).
         option: the name `out` goes by in error messages (the CLI's "--out").
+        provenance: provenance.json's content (`twir_mj.provenance.collect()` at the command's
+            start); collected here, as this call starts, when None.
     """
     from twir_mj.plant_api import PLANTS
     from twir_mj.reproduce_figures import write_figures
@@ -212,19 +218,24 @@ def reproduce(out: Path, plants: list[str], *, progress: Progress | None = None,
 
     if not plants or any(p not in PLANTS for p in plants):
         raise UsageError(f"plants: expected one or more of {', '.join(PLANTS)} (got {', '.join(map(str, plants)) or 'none'})")
-    if not isinstance(jobs, int) or jobs < 1:
-        raise UsageError(f"jobs: expected a positive number of processes (got {jobs!r})")
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise UsageError(f"workers: expected a positive number of processes (got {workers!r})")
+    from twir_mj import provenance as prov
+    from twir_mj import report_html
     from twir_mj.outputs import RunDirectory
 
+    started = dict(prov.collect() if provenance is None else provenance)
     start = time.perf_counter()
     # `out` is checked before any run (not a file, not the user's folder, writable); everything is
     # written into a hidden folder beside it and moved in at the end: a failure leaves `out` as it was.
     with RunDirectory(Path(out), REPORT_FILES, what="a twir reproduce", option=option, whole=False) as tmp:
         scenarios, notes = _scenarios(comparator)
-        runs = _run_all(scenarios, list(plants), progress or (lambda name, plant: None), jobs)
+        runs = _run_all(scenarios, list(plants), progress or (lambda done, total: None), workers)
         claims, figures = evaluate_claims(runs)
         gain = gain_finding()
-        for p in plants:
-            write_figures(runs[p], tmp / p)
-        write_report(tmp, claims, list(plants), notes, gain, runs, figures, time.perf_counter() - start)
+        shown = [path.relative_to(tmp).as_posix() for p in plants for path in write_figures(runs[p], tmp / p)]
+        write_report(tmp, claims, list(plants), notes, gain, runs, figures, time.perf_counter() - start,
+                     figure_files=shown)
+        prov.write(tmp, started)
+        report_html.write_index(tmp, kind="reproduce")  # last: the page shows what the folder holds
     return {"claims": claims, "runs": runs, "gain": gain, "notes": notes, "figures": figures}

@@ -14,7 +14,7 @@ from typing import Any
 
 from twir_mj.state import S, U
 
-__all__ = ["write_figures", "FIG_FILES", "ZOOM_S"]
+__all__ = ["write_figures", "FIG_FILES", "FIG_CAPTIONS", "ZOOM_S"]
 
 FIG_FILES = {
     "fig2": "fig2_left_disturbance.png",
@@ -23,6 +23,14 @@ FIG_FILES = {
     "fig5": "fig5_case4_errors.png",
     "fig6": "fig6_case4_trajectory.png",
 }
+FIG_CAPTIONS = {
+    "fig2": "Fig. 2 analogue, left wheel disturbance d_L and its estimate, cases 1–3",
+    "fig3": "Fig. 3 analogue, right wheel disturbance d_R and its estimate, cases 1–3",
+    "fig4": "Fig. 4 analogue, x, θ, ψ of cases 1–3 and of case 3 without the observer",
+    "fig5": "Fig. 5 analogue, case-4 errors of x, θ, ẋ, θ̇",
+    "fig6": "Fig. 6 analogue, case-4 floor paths, ψ and ψ̇ errors, torques",
+}
+"""One line per figure of FIG_FILES (report.md's image captions)."""
 CASES_SETPOINT = ("paper_case1", "paper_case2", "paper_case3")
 ZOOM_S = 0.5
 """[s] The "first short interval" of Figures 2(a), 3(a)."""
