@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Sequence
 
 import mujoco
 import numpy as np
 import pytest
+from conftest import assert_page_shows_its_figures
 
 from twir_mj import validation as V
 from twir_mj.cli import EXIT_BAD_INPUT, main
@@ -256,9 +258,13 @@ def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path: Path, argv: list[str
     assert not out.exists()
 
 
-def test_cli_writes_the_report(tmp_path: Path, capsys) -> None:
+def test_cli_writes_the_report(tmp_path: Path, capsys, monkeypatch) -> None:
+    """The report, and the folder describing itself (issue 21): provenance.json, collected as the
+    command started, and index.html, written last, whose every figure loads in Chromium."""
     out = tmp_path / "val"
-    rc = main(["validate", "--out", str(out), "--perturbation", "none", "--duration", "0.3"])
+    argv = ["validate", "-o", str(out), "--perturbation", "none", "--duration", "0.3"]
+    monkeypatch.setattr(sys, "argv", ["twir", *argv])
+    rc = main(argv)
     data = json.loads((out / "validation.json").read_text())
     assert rc == (0 if data["passed"] else 1)
     assert data["passed"], data["failed"]
@@ -268,6 +274,16 @@ def test_cli_writes_the_report(tmp_path: Path, capsys) -> None:
     pngs = sorted(out.glob("*.png"))
     assert len(pngs) >= 4 and all(p.stat().st_size < 100_000 for p in pngs)
     assert "validation: PASSED" in capsys.readouterr().out
+    assert json.loads((out / "provenance.json").read_text())["command"] == ["twir", *argv]
+    assert sorted(p.name for p in out.iterdir() if p.suffix != ".png") == [
+        "index.html", "provenance.json", "validation.json", "validation.md"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["val"]  # no staging folder left beside
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert 'data-kind="validate"' in page and f"PASSED: {data['n_checks']} of {data['n_checks']} checks" in page
+    assert page.count("<img ") == len(pngs)  # every figure on the page, once
+    work = tmp_path / "browser"
+    work.mkdir()
+    assert_page_shows_its_figures(out / "index.html", work)
 
 
 def test_contact_uses_the_wheel_colliders_parameters() -> None:

@@ -1,4 +1,8 @@
-"""`twir validate [--out DIR] [--perturbation NAME] [--options] [--duration S]`: MuJoCo vs the analytic model."""
+"""`twir validate [-o DIR] [--perturbation NAME] [--options] [--duration S]`: MuJoCo vs the analytic model.
+
+DIR (default `validation` in the working directory; the committed report is regenerated with
+`--out renders/validation`) gets validation.json, validation.md, the figures, provenance.json and
+index.html, moved in at the end."""
 
 from __future__ import annotations
 
@@ -6,27 +10,34 @@ import argparse
 import math
 from pathlib import Path
 
+from twir_mj.commands.options import add_out
 from twir_mj.errors import EXIT_FAILURE, EXIT_OK, UsageError
 
-__all__ = ["add_parser"]
+__all__ = ["add_parser", "DEFAULT_OUT"]
+
+DEFAULT_OUT = "validation"
+"""--out when none is given: a folder of the working directory, never the committed renders/validation."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("validate", help="cross-validate MuJoCo against the paper's analytic model; write a report")
-    p.add_argument("--out", default="renders/validation", help="output directory (default: renders/validation)")
+    add_out(p, required=False, help=f"output directory (default: {DEFAULT_OUT}; the committed report: "
+                                    "--out renders/validation)")
     p.add_argument("--perturbation", default="all", help="parameter set: none, case3 or all (default: all)")
     p.add_argument("--options", action="store_true", help="also compare contact-model variants side by side (slow)")
     p.add_argument("--duration", type=float, default=None, help="shorten each closed-loop case to this many seconds")
-    p.set_defaults(func=_run)
+    p.set_defaults(func=_run, out=DEFAULT_OUT)
 
 
 def _run(args: argparse.Namespace) -> int:
+    from twir_mj import provenance, report_html
     from twir_mj.outputs import RunDirectory
     from twir_mj.params import PERTURBATIONS
     from twir_mj.progress import progress_bar
     from twir_mj.validation import print_table, run_validation, write_report
     from twir_mj.validation.report import REPORT_FILES
 
+    started = provenance.collect()  # the command line and versions, as the command starts
     if args.perturbation == "all":
         perts = list(PERTURBATIONS)
     elif args.perturbation in PERTURBATIONS:
@@ -56,5 +67,11 @@ def _run(args: argparse.Namespace) -> int:
         finally:
             close()
         data = write_report(v, tmp, command)
+        provenance.write(tmp, started)
+        verdict = "PASSED" if data["passed"] else "FAILED"
+        report_html.write_index(  # last: the page shows what the folder holds
+            tmp, kind="validate",
+            intro=f"{verdict}: {data['n_checks'] - data['n_failed']} of {data['n_checks']} checks within their tolerances.",
+        )
     print_table(data, out)
     return EXIT_OK if data["passed"] else EXIT_FAILURE
