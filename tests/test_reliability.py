@@ -158,11 +158,23 @@ def _twir(args: list[str], cwd: Path) -> subprocess.Popen[str]:
 
 def _complete_run(out: Path) -> dict:
     """The summary of a complete run folder, checking its log is the same run's."""
-    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "summary.json"], list(out.iterdir())
+    names = {p.name for p in out.iterdir()}
+    assert RUN_FOLDER_FILES <= names <= RUN_FOLDER_FILES | DESCRIBING_FILES, sorted(names)
     summary = json.loads((out / "summary.json").read_text())
     with np.load(out / "log.npz") as log:
         assert len(log["t"]) == summary["steps"]
+    if "scenario.yaml" in names:  # the same run's scenario: its duration gives the log's rows
+        from twir_mj.scenario import load_scenario
+
+        rows = load_scenario(out / "scenario.yaml").steps + 1
+        assert rows == summary["steps"] if summary["status"] == "completed" else rows >= summary["steps"]
     return summary
+
+
+RUN_FOLDER_FILES = {"log.npz", "summary.json"}
+"""What every run folder holds."""
+DESCRIBING_FILES = {"scenario.yaml", "provenance.json", "index.html"}
+"""What a run folder may hold besides (written by `twir run` to describe the run), nothing else."""
 
 
 def test_concurrent_runs_into_one_folder_leave_one_complete_run(tmp_path: Path) -> None:
