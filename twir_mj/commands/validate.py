@@ -25,7 +25,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                     "--out renders/validation)")
     p.add_argument("--perturbation", default="all", help="parameter set: none, case3 or all (default: all)")
     p.add_argument("--options", action="store_true", help="also compare contact-model variants side by side (slow)")
-    p.add_argument("--duration", type=float, default=None, help="shorten each closed-loop case to this many seconds")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="shorten each closed-loop case to S seconds")
     p.set_defaults(func=_run, out=DEFAULT_OUT)
 
 
