@@ -81,13 +81,16 @@ def argv_for(command: str, out: str, scenario: Path) -> list[str]:
         "run": ["run", str(scenario), "--out", out, "--plant", "analytic"],
         "run --plots": ["run", str(scenario), "--out", out, "--plant", "analytic", "--plots"],
         "compare": ["compare", str(scenario), "--controllers", "lqr,lqr_dob", "--plant", "analytic", "--out", out],
-        "reproduce": ["reproduce", "--out", out, "--plant", "analytic", "--jobs", "1", "--no-comparator"],
+        "reproduce": ["reproduce", "--out", out, "--plant", "analytic", "--workers", "1", "--no-comparator"],
         "validate": ["validate", "--out", out, "--perturbation", "none", "--duration", "0.05"],
         "render": ["render", str(scenario), "-o", out, "--plant", "analytic"],
     }[command]
 
 
 FOLDER_COMMANDS = ("run", "run --plots", "compare", "reproduce", "validate")
+
+COMPARE_FILES = ["compare.json", "compare.png", "index.html", "provenance.json", "scenario.yaml"]
+"""What a compare folder holds (sorted): the comparison and the files that describe it."""
 
 
 # 1. A user's folder ------------------------------------------------------------------------
@@ -122,10 +125,10 @@ def test_the_committed_renders_are_accepted_as_their_commands_outputs(folder, ma
 def test_compare_replaces_its_own_files_and_keeps_the_users(tmp_path, scenario, capsys) -> None:
     out = tmp_path / "cmp"
     assert main(argv_for("compare", str(out), scenario)) == EXIT_OK
-    assert sorted(p.name for p in out.iterdir()) == ["compare.json", "compare.png"]
+    assert sorted(p.name for p in out.iterdir()) == COMPARE_FILES
     (out / "notes.md").write_text("kept\n")
     assert main(["compare", str(scenario), "--controllers", "lqr", "--plant", "analytic", "--out", str(out)]) == EXIT_OK
-    assert sorted(p.name for p in out.iterdir()) == ["compare.json", "compare.png", "notes.md"]
+    assert sorted(p.name for p in out.iterdir()) == sorted(COMPARE_FILES + ["notes.md"])
     assert list(json.loads((out / "compare.json").read_text())) == ["lqr"]  # the new comparison
     assert (out / "notes.md").read_text() == "kept\n"
 
@@ -235,7 +238,7 @@ def test_compare_into_an_empty_current_folder_writes_there(tmp_path, scenario, m
     here.mkdir()
     monkeypatch.chdir(here)
     assert main(argv_for("compare", ".", scenario)) == EXIT_OK
-    assert sorted(p.name for p in here.iterdir()) == ["compare.json", "compare.png"]
+    assert sorted(p.name for p in here.iterdir()) == COMPARE_FILES
 
 
 # 3. twir plot: a bounded, validating reader; PNGs whole or not at all ----------------------

@@ -4,7 +4,7 @@ import os
 import sys
 
 # The testbed's linear algebra is on 6×6 matrices, where BLAS threads only cost. With two runs
-# side by side on a 2-core machine (pytest -n 2, `twir reproduce --jobs 2`), a 2-thread OpenBLAS
+# side by side on a 2-core machine (pytest -n 2, `twir reproduce --workers 2`), a 2-thread OpenBLAS
 # made hinf_relin's per-period Riccati solve 3.4–13.8 ms instead of 0.7–0.9 ms (4–17× over runs)
 # (benchmarks/bench_blas_threads.py). A value the user set wins; this must run before numpy is
 # first imported, so it holds when twir_mj is imported before numpy (as the `twir` command does).

@@ -17,6 +17,7 @@ from twir_mj.commands import compare, linearize, plot, render, reproduce, run, s
 from twir_mj.commands import list as list_
 from twir_mj.errors import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, BadInput, UsageError
 from twir_mj.progress import set_quiet
+from twir_mj.provenance import set_command
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "UsageError"]
 
@@ -63,6 +64,7 @@ def _on_sigterm(signum: int, frame: object) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     set_quiet(bool(getattr(args, "quiet", False)))
+    set_command(["twir", *(sys.argv[1:] if argv is None else argv)])  # what provenance.json records
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _on_sigterm)
     try:

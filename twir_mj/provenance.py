@@ -102,13 +102,22 @@ def git_state() -> dict[str, Any] | None:
     return {"commit": commit, "dirty": None if status is None else bool(status)}
 
 
+_COMMAND: list[list[str]] = []
+
+
+def set_command(argv: Sequence[str]) -> None:
+    """The command line `collect()` records by default from now on (`cli.main(argv)` called from
+    Python passes its own argv here: sys.argv is then the caller's, not the command's)."""
+    _COMMAND[:] = [[str(a) for a in argv]]
+
+
 def collect(argv: Sequence[str] | None = None) -> dict[str, Any]:
     """Provenance of the command now starting: its command line (`argv`, sys.argv by default), the
     working directory, the start time (UTC, ISO 8601), the versions of twir_mj, MuJoCo, numpy,
     scipy, python-control, pydantic and Python, the platform, the CPU and its cores, and the git
     commit of the package's checkout (None outside one). Plain JSON-ready data."""
     return {
-        "command": [str(a) for a in (sys.argv if argv is None else argv)],
+        "command": [str(a) for a in (argv if argv is not None else _COMMAND[0] if _COMMAND else sys.argv)],
         "cwd": os.getcwd(),
         "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "versions": {name: _version(dist) for name, dist in DISTRIBUTIONS.items()}

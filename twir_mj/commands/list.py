@@ -4,7 +4,6 @@ description), so that a name can be given to `twir run`, `twir compare --control
 from __future__ import annotations
 
 import argparse
-import re
 
 from twir_mj.errors import EXIT_OK
 
@@ -21,10 +20,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _first_line(text: str | None, limit: int = 110) -> str:
-    """The first sentence of `text`'s first paragraph, on one line, cut to `limit` characters."""
+    """The first sentence of `text`'s first paragraph, on one line, cut to `limit` characters.
+
+    A sentence ends at a full stop followed by a space, outside parentheses and not after a short
+    abbreviation (`Eq. (31)`, `(ref. [20])`)."""
     para = " ".join((text or "").strip().split("\n\n")[0].split())
-    m = re.search(r"(?:\w{3}|\))\.\s", para)  # a sentence ends, not an abbreviation (Eq. 31)
-    sentence = para if m is None else para[: m.end() - 1]
+    depth, end = 0, len(para)
+    for i, c in enumerate(para):
+        depth += (c in "([") - (c in ")]")
+        if c == "." and depth == 0 and para[i + 1 : i + 2] == " ":
+            word = para[:i].rsplit(" ", 1)[-1]
+            if len(word) > 2 or not word.isalpha():
+                end = i + 1
+                break
+    sentence = para[:end]
     return sentence if len(sentence) <= limit else sentence[: limit - 1] + "…"
 
 
