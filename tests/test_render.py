@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -222,3 +223,129 @@ def test_simulating_then_rendering_in_one_process_works_headless(tmp_path: Path)
                           capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert done.returncode == 0, done.stderr[-2000:]
     assert int(done.stdout.strip().splitlines()[-1]) == 3 and (tmp_path / "c.mp4").stat().st_size > 0
+
+
+# --------------------------------------------------------------------------------------------
+# GIF, contact sheet of stills, and the flags (-o/--out, --output deprecated, --duration sets).
+
+
+def _render_cli(tmp_path: Path, *argv: str) -> subprocess.CompletedProcess:
+    """`twir render paper_case3 …` small and fast (analytic plant, 64×48 … frames, no shadows), in
+    its own process (its GL backend chosen there)."""
+    return subprocess.run(
+        [sys.executable, "-c", _MAIN, "render", "paper_case3", "--plant", "analytic", "--quality", "fast", *argv],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )
+
+
+def test_gif_has_every_frame_at_its_rate(tmp_path: Path) -> None:
+    """A GIF written by mediapy, read back by Pillow (mediapy.read_video fails with imageio-ffmpeg
+    0.8): the frames t = 0, 0.1, …, 0.5 s, their size, 100 ms each, looping."""
+    from PIL import Image
+
+    done = _render_cli(tmp_path, "-o", "clip.gif", "--duration", "0.5", "--fps", "10", "--width", "96", "--height", "64")
+    assert done.returncode == 0, done.stderr
+    assert "clip.gif: 6 frames 96×64 at 10 fps" in done.stdout
+    with Image.open(tmp_path / "clip.gif") as im:
+        assert im.format == "GIF" and im.size == (96, 64) and im.n_frames == 6
+        durations = []
+        for i in range(im.n_frames):
+            im.seek(i)
+            durations.append(im.info["duration"])
+        assert durations == [100] * 6 and im.info.get("loop") == 0
+        im.seek(0)
+        first = np.asarray(im.convert("RGB"))
+        im.seek(5)
+        last = np.asarray(im.convert("RGB"))
+    assert first.std() > 10 and np.abs(first.astype(int) - last.astype(int)).mean() > 1  # an image, and it moves
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.gif"]  # no temporary file left
+
+
+def test_contact_sheet_holds_n_evenly_spaced_frames_with_their_times(tmp_path: Path) -> None:
+    """`--frames 5`: 2 rows of 3 cells of 64×48, the sixth blank; t = 0, 0.1, …, 0.4 s."""
+    from PIL import Image
+
+    done = _render_cli(tmp_path, "--out", "sheet.png", "--frames", "5", "--duration", "0.4", "--width", "64", "--height", "48")
+    assert done.returncode == 0, done.stderr
+    assert "contact sheet of 5 frames 64×48 at t = 0.00, 0.10, 0.20, 0.30, 0.40 s" in done.stdout
+    with Image.open(tmp_path / "sheet.png") as im:
+        assert im.format == "PNG" and im.size == (3 * 64, 2 * 48)
+        sheet = np.asarray(im.convert("RGB"))
+    cells = [sheet[r * 48 : (r + 1) * 48, c * 64 : (c + 1) * 64] for r in range(2) for c in range(3)]
+    assert all(cell.std() > 10 for cell in cells[:5])  # five rendered frames
+    assert (cells[5] == 255).all()  # the empty cell
+    assert all(np.abs(a.astype(int) - b.astype(int)).mean() > 1 for a, b in zip(cells[:4], cells[1:5]))  # different instants
+
+
+def test_sheet_layout_and_times() -> None:
+    from twir_mj.render import contact_sheet, sheet_columns, sheet_times
+
+    assert [sheet_columns(n) for n in (1, 3, 4, 5, 6, 8, 9, 12, 13)] == [1, 3, 4, 3, 3, 4, 3, 4, 4]
+    np.testing.assert_allclose(sheet_times(5.0, 6), [0, 1, 2, 3, 4, 5])
+    np.testing.assert_array_equal(sheet_times(5.0, 1), [0.0])
+    frames = [np.full((2, 3, 3), v, np.uint8) for v in (10, 20, 30)]
+    sheet = contact_sheet(frames, 2, fill=7)
+    assert sheet.shape == (4, 6, 3)
+    assert (sheet[:2, :3] == 10).all() and (sheet[:2, 3:] == 20).all() and (sheet[2:, :3] == 30).all() and (sheet[2:, 3:] == 7).all()
+
+
+BAD_RENDER = [
+    (["-o", "s.png", "--frames", "0"], "twir: error: --frames: expected 1…48 frames on the sheet (got 0)"),
+    (["-o", "s.png", "--frames", "49"], "twir: error: --frames: expected 1…48 frames on the sheet (got 49)"),
+    (["-o", "s.png", "--frames", "six"], "twir render: error: argument --frames: invalid int value: 'six'"),
+    (["-o", "s.png"], "twir: error: -o: a .png is a contact sheet of stills; add --frames N"),
+    (["-o", "s.mp4", "--frames", "3"], "twir: error: --frames: makes a PNG contact sheet; use -o FILE.png"),
+    (["-o", "s.gif", "--fps", "60"], "twir: error: --fps: a GIF plays at most 50 frames per second"),
+    (["-o", "s.avi"], "twir: error: -o: expected a file name ending in .mp4 or .gif or .png"),
+    (["-o", "s.png", "--frames", "48", "--width", "2048", "--height", "1536"], "twir: error: --frames/--width/--height: the sheet would have"),
+    ([], "twir: error: -o/--out: required: the output file: FILE.mp4"),
+    (["-o", "s.mp4", "--duration", "0"], "twir: error: --duration: (value): expected a positive number of seconds"),
+]
+
+
+@pytest.mark.parametrize("argv, says", BAD_RENDER, ids=[" ".join(a) or "no -o" for a, _ in BAD_RENDER])
+def test_bad_render_output_exits_2_in_one_line_before_running(tmp_path: Path, monkeypatch, argv, says, capsys) -> None:
+    from twir_mj import sim
+    from twir_mj.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sim, "simulate", lambda *a, **k: pytest.fail("ran"))
+    try:
+        code = main(["render", "paper_case3", *argv])
+    except SystemExit as exc:  # argparse's own (cli's parser: one line)
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(says), err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_output_is_deprecated_but_works_and_warns_once(tmp_path: Path) -> None:
+    import imageio_ffmpeg
+
+    done = _render_cli(tmp_path, "--output", "c.mp4", "--duration", "0.1", "--fps", "10", "--width", "32", "--height", "32")
+    assert done.returncode == 0, done.stderr
+    warnings = [line for line in done.stderr.splitlines() if "deprecated" in line]
+    assert warnings == ["twir: warning: --output is deprecated and will be removed in the next release; use -o/--out"]
+    assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "c.mp4"))[0] == 2
+
+
+def test_duration_sets_the_duration_as_in_twir_run(monkeypatch, tmp_path: Path, capsys) -> None:
+    """`--duration S` is `--set duration=S` in render (and view) as in run: longer than the
+    scenario's own is allowed (no silent clamp); what is run is what is rendered."""
+    from twir_mj import render as render_mod
+    from twir_mj.cli import main
+
+    seen = []
+
+    def simulate(scenario, plant, progress=None):
+        seen.append(scenario)
+        raise RuntimeError("stop before running")
+
+    monkeypatch.setattr("twir_mj.sim.simulate", simulate)
+    monkeypatch.setattr(render_mod, "check_video", lambda options, flag="--": None)  # no GL needed here
+    yaml_path = tmp_path / "short.yaml"
+    yaml_path.write_text("duration: 0.2\nreference: {kind: setpoint}\ncontroller: {kind: lqr}\n", encoding="utf-8")
+    assert main(["render", str(yaml_path), "-o", str(tmp_path / "c.mp4"), "--duration", "0.5"]) == 1
+    assert [s.duration for s in seen] == [0.5]
+    assert "stop before running" in capsys.readouterr().err

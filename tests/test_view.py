@@ -84,6 +84,30 @@ def test_bad_input_before_the_display(monkeypatch: pytest.MonkeyPatch) -> None:
         args.func(args)
 
 
+def test_set_seed_and_duration_reach_the_viewer_as_in_twir_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    """--duration sets the duration (a longer one than the file's is not clamped), as in run and
+    render; --set and --seed are applied."""
+    from twir_mj import viewer
+
+    seen = {}
+
+    def run_viewer(scenario, **kwargs):
+        seen.update(scenario=scenario, **kwargs)
+        return "done"
+
+    monkeypatch.setattr(viewer, "require_display", lambda *a, **k: None)
+    monkeypatch.setattr(viewer, "run_viewer", run_viewer)
+    args = _parse(["view", "paper_case3", "--duration", "25", "--seed", "3", "--set", "plant.friction=1.0", "--speed", "0.5"])
+    assert args.func(args) == 0
+    s = seen["scenario"]
+    assert load_scenario(resolve_scenario("paper_case3")).duration == 20.0
+    assert (s.duration, s.seed, s.plant.friction) == (25.0, 3, 1.0) and s.steps == 25_000
+    assert seen["speed"] == 0.5 and seen["scenario_arg"] == "paper_case3"
+    with pytest.raises(BadInput, match="--duration"):
+        args = _parse(["view", "paper_case3", "--duration", "0.0005"])
+        args.func(args)
+
+
 # --------------------------------------------------------------------------------------------
 # The session behind the window
 

@@ -1,4 +1,5 @@
-"""Off-screen video of a run: `twir render SCENARIO.yaml -o FILE.mp4` and `twir run ... --video`.
+"""Off-screen video of a run: `twir render SCENARIO.yaml -o FILE.mp4|FILE.gif`, a contact sheet of
+stills (`twir render SCENARIO -o FILE.png --frames N`) and `twir run ... --video`.
 
 The simulation runs first (either plant); the video is a replay of its log: for each video frame
 the robot's qpos is rebuilt from the logged paper state x (N×6) and floor position pos_xy (N×2)
@@ -54,6 +55,15 @@ __all__ = [
     "write_video",
     "render_result",
     "check_video",
+    "check_render_output",
+    "sheet_times",
+    "contact_sheet",
+    "write_sheet",
+    "sheet_columns",
+    "OUTPUT_SUFFIXES",
+    "MAX_SHEET_FRAMES",
+    "MAX_SHEET_PIXELS",
+    "GIF_MAX_FPS",
     "overlay_font",
     "overlay_lines",
     "draw_text",
@@ -72,6 +82,18 @@ INSTALL_HINT = "install the system packages libegl1 libegl-mesa0 (EGL) or libosm
 
 FOLLOW_CAMERA = "follow"
 """A free camera looking at the robot from behind-left, following its position (not its heading)."""
+
+OUTPUT_SUFFIXES = (".mp4", ".gif", ".png")
+"""What `twir render -o` writes: an H.264 video, a GIF, or (with --frames N) a PNG contact sheet."""
+MAX_SHEET_FRAMES = 48
+"""Most frames on one contact sheet."""
+MAX_SHEET_PIXELS = 50_000_000
+"""Largest contact sheet [pixels] (about 150 MB while it is assembled)."""
+GIF_MAX_FPS = 50.0
+"""Highest GIF frame rate [1/s]: a GIF's frame delays are whole 1/100 s, and browsers play a delay
+under 2/100 s as 1/10 s."""
+SHEET_MAX_COLUMNS = 4
+"""Most frames side by side on a contact sheet (more go on further rows)."""
 
 _PROBE = (
     "import mujoco\n"
@@ -303,6 +325,7 @@ def render_frames(
     friction: float | None = None,
     progress: Callable[[int, int], None] | None = None,
     segmentation: bool = False,
+    times: Sequence[float] | None = None,
 ) -> Iterator[NDArray]:
     """Frames (H×W×3 uint8) replaying a run's log (arrays t, x, x_ref, dx_ref, d_hat, pos_xy).
 
@@ -314,6 +337,8 @@ def render_frames(
         params: the plant's parameters (the robot is drawn with them).
         options: camera, size, rate, quality, overlay.
         progress: called as progress(done_frames, total_frames).
+        times: the frame instants [s] (default: 0, 1/fps, … up to the log's end); each frame
+            shows the logged row nearest to its instant.
     """
     select_backend()  # before mujoco is imported: it reads MUJOCO_GL then
     import mujoco
@@ -331,7 +356,7 @@ def render_frames(
     t, x, pos_xy, d_hat = log["t"], log["x"], log["pos_xy"], log["d_hat"]
     x_ref, dx_ref = log["x_ref"], log["dx_ref"]
     Ts = float(t[1] - t[0]) if len(t) > 1 else 1.0
-    times = frame_times(float(t[-1]), options.fps)
+    times = frame_times(float(t[-1]), options.fps) if times is None else np.asarray(times, dtype=float)
     rows = np.minimum(np.rint(times / Ts).astype(int), len(t) - 1)
     # A diverged run logs a non-finite last row: show the last finite pose instead.
     finite = np.all(np.isfinite(x), axis=1) & np.all(np.isfinite(pos_xy), axis=1) & np.all(np.isfinite(d_hat), axis=1)
@@ -420,7 +445,8 @@ def _draw_reference(
 
 
 def write_video(path: Path, frames: Iterator[NDArray[np.uint8]], fps: float, size: tuple[int, int]) -> int:
-    """Write H.264 mp4 atomically with imageio-ffmpeg's ffmpeg (no system ffmpeg). Returns frames written."""
+    """Write an H.264 mp4 (or, for a path ending in .gif, a GIF with one palette for the whole clip)
+    atomically with imageio-ffmpeg's ffmpeg (no system ffmpeg). Returns frames written."""
     import imageio_ffmpeg
     import mediapy
 
@@ -432,8 +458,9 @@ def write_video(path: Path, frames: Iterator[NDArray[np.uint8]], fps: float, siz
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix or ".mp4")
     os.close(fd)
     n = 0
+    codec = {"codec": "gif"} if path.suffix.lower() == ".gif" else {"crf": 28}
     try:
-        with mediapy.VideoWriter(tmp, shape=size, fps=fps, crf=28) as writer:
+        with mediapy.VideoWriter(tmp, shape=size, fps=fps, **codec) as writer:
             for frame in frames:
                 writer.add_image(frame)
                 n += 1
@@ -445,17 +472,88 @@ def write_video(path: Path, frames: Iterator[NDArray[np.uint8]], fps: float, siz
     return n
 
 
-def render_result(result: Any, path: Path, options: VideoOptions, *, label: str = "render") -> int:
-    """Render a SimResult (or anything with .arrays() and .scenario) to `path`. Returns frames."""
+def sheet_times(t_end: float, n: int) -> Array:
+    """The instants [s] of a contact sheet's `n` frames: evenly spaced from 0 to `t_end` (0 alone for n = 1)."""
+    return np.linspace(0.0, float(t_end), int(n))
+
+
+def sheet_columns(n: int) -> int:
+    """Frames side by side on a sheet of `n`: all of them up to SHEET_MAX_COLUMNS, else as few rows
+    of at most SHEET_MAX_COLUMNS as hold them, filled evenly (6 → 2 rows of 3, 9 → 3 of 3)."""
+    rows = math.ceil(n / SHEET_MAX_COLUMNS)
+    return math.ceil(n / rows)
+
+
+def contact_sheet(frames: Sequence[Image8], columns: int, fill: int = 255) -> Image8:
+    """The frames (each H×W×3 uint8, all of one size) on one image, row by row, `columns` to a row;
+    the cells after the last frame are `fill`."""
+    h, w, c = frames[0].shape
+    rows = math.ceil(len(frames) / columns)
+    sheet = np.full((rows * h, columns * w, c), fill, np.uint8)
+    for i, frame in enumerate(frames):
+        r, k = divmod(i, columns)
+        sheet[r * h : (r + 1) * h, k * w : (k + 1) * w] = frame
+    return sheet
+
+
+def write_sheet(path: Path, frames: Iterator[Image8], columns: int) -> int:
+    """Write the frames as one PNG contact sheet (`contact_sheet`), atomically. Returns frames on it."""
+    from PIL import Image
+
+    from twir_mj.outputs import write_atomic
+
+    images = list(frames)
+    sheet = Image.fromarray(contact_sheet(images, columns))
+    write_atomic(Path(path), lambda fh: sheet.save(fh, format="PNG"), ".png")
+    return len(images)
+
+
+def render_result(result: Any, path: Path, options: VideoOptions, *, label: str = "render",
+                  frames: int | None = None) -> int:
+    """Render a SimResult (or anything with .arrays() and .scenario) to `path`: a video (.mp4, .gif)
+    at options.fps or, with `frames` = N, a PNG contact sheet of N frames at `sheet_times`, each
+    with its time in the overlay. Returns frames written."""
     scenario = result.scenario
+    log = result.arrays()
+    times = None if frames is None else sheet_times(float(log["t"][-1]), frames)
     update, close = progress_bar(label)
     try:
-        frames = render_frames(
-            result.arrays(), scenario.plant.params(), options=options, friction=scenario.plant.friction, progress=update
+        images = render_frames(
+            log, scenario.plant.params(), options=options, friction=scenario.plant.friction, progress=update, times=times
         )
-        return write_video(path, frames, options.fps, (options.height, options.width))
+        if frames is not None:
+            return write_sheet(path, images, sheet_columns(frames))
+        return write_video(path, images, options.fps, (options.height, options.width))
     finally:
         close()
+
+
+def check_render_output(path: Path, options: VideoOptions, frames: int | None, *, option: str = "-o") -> Path:
+    """Check, before any run, what `twir render` is to write: `path` a writable FILE.mp4, FILE.gif
+    or (with `frames`) FILE.png; `frames` 1…MAX_SHEET_FRAMES and the sheet within MAX_SHEET_PIXELS;
+    a GIF at most GIF_MAX_FPS. UsageError (exit 2, one line) otherwise; the path resolved."""
+    from twir_mj.outputs import check_output_file
+
+    resolved = check_output_file(path, OUTPUT_SUFFIXES, option=option)
+    suffix = resolved.suffix.lower()
+    if frames is None:
+        if suffix == ".png":
+            raise UsageError(f"{option}: a .png is a contact sheet of stills; add --frames N (e.g. --frames 6), "
+                             "or write a video (.mp4, .gif)")
+        if suffix == ".gif" and options.fps > GIF_MAX_FPS:
+            raise UsageError(f"--fps: a GIF plays at most {GIF_MAX_FPS:g} frames per second "
+                             f"(its frame delays are whole 1/100 s; got {options.fps:g})")
+        return resolved
+    if suffix != ".png":
+        raise UsageError(f"--frames: makes a PNG contact sheet; use -o FILE.png (got {path})")
+    if not 1 <= frames <= MAX_SHEET_FRAMES:
+        raise UsageError(f"--frames: expected 1…{MAX_SHEET_FRAMES} frames on the sheet (got {frames})")
+    columns = sheet_columns(frames)
+    pixels = columns * math.ceil(frames / columns) * options.width * options.height
+    if pixels > MAX_SHEET_PIXELS:
+        raise UsageError(f"--frames/--width/--height: the sheet would have {pixels / 1e6:.0f} Mpx; "
+                         f"at most {MAX_SHEET_PIXELS / 1e6:.0f} (fewer frames or smaller ones)")
+    return resolved
 
 
 def check_video(options: VideoOptions, flag: str = "--") -> None:

@@ -1,4 +1,4 @@
-"""`twir view SCENARIO [--speed S] [--duration D] [--paused]`: the run in MuJoCo's interactive viewer.
+"""`twir view SCENARIO [--set K=V] [--seed N] [--duration S] [--speed S] [--paused]`: the run in MuJoCo's interactive viewer.
 
 Live at `--speed` × real time (1: real time; 0.25: four times slower), the reference and the
 observer's estimate drawn in the scene; Space pauses, → steps one control period while paused,
@@ -20,21 +20,17 @@ __all__ = ["add_parser"]
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("view", help="watch a scenario live in MuJoCo's interactive viewer (needs a display)")
-    add_scenario(p)
+    add_scenario(p, duration_help="set the scenario's duration [s] (the same as --set duration=S)")
     p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second (default 1: real time)")
-    p.add_argument("--duration", type=float, default=None, help="play only the first SECONDS of the run")
     p.add_argument("--paused", action="store_true", help="start paused (Space runs, → steps)")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from twir_mj.scenario import shortened
     from twir_mj.viewer import check_speed, require_display, run_viewer
 
     check_speed(args.speed)
-    scenario = load_scenario_arg(args)  # the file or shipped name, with --set (and --duration) applied
-    if args.duration is not None:
-        scenario = shortened(scenario, args.duration, "--duration")
+    scenario = load_scenario_arg(args)  # the file or shipped name, with --set, --seed and --duration applied
     require_display(args.scenario)  # before MuJoCo's viewer is loaded
     ended = run_viewer(scenario, speed=args.speed, paused=args.paused, scenario_arg=args.scenario)
     print(f"{scenario.name}: {ended or 'window closed'}")
