@@ -63,6 +63,8 @@ RESULTS_FILE = "results.jsonl"
 FINGERPRINT_FILE = "sweep.json"
 """The sweep's fingerprint in DIR (what sweep ran there, on which plant, with which overrides) and
 the list of files it wrote there (what `force` removes)."""
+SUMMARY_FILE = "summary.md"
+"""The report of the sweep (twir_mj.sweep_report)."""
 SWEEP_COPY = "sweep.yaml"
 """DIR's copy of the sweep file, byte for byte as given."""
 MAX_FINGERPRINT_BYTES = 1024**2
@@ -386,12 +388,18 @@ def scenario_data(base: Mapping[str, Any], spec: SweepSpec, run: Run, source: st
     return data
 
 
+def _spellings(key: str) -> list[str]:
+    """An error's key and the same key with one inner part dropped: a union's tag the file does not
+    write (reference.setpoint.x for reference.x)."""
+    parts = key.split(".")
+    return [key] + [".".join(parts[:i] + parts[i + 1:]) for i in range(1, len(parts) - 1)]
+
+
 def _sweep_key(spec: SweepSpec, key: str) -> str:
     """The entry of the sweep file that set the scenario key `key` (grid.…, random.ranges.…,
     set.…, controllers), else "base". An error's key may hold a union's tag the file does not
     write (reference.setpoint.x for reference.x): each key with one part dropped is tried too."""
-    parts = key.split(".")
-    keys = [key] + [".".join(parts[:i] + parts[i + 1:]) for i in range(1, len(parts) - 1)]
+    keys = _spellings(key)
     for k in spec.grid:
         if any(_related(k, e) for e in keys):
             return f"grid.{k}"
@@ -413,7 +421,7 @@ def _refusal(spec: SweepSpec, source: str, err: ScenarioError, where: str, base_
     entry = _sweep_key(spec, err.key)
     if entry == "base":
         for key, _value, label in reversed(overrides):  # the last override of a key is the one that holds
-            if _related(err.key, key):
+            if any(_related(k, key) for k in _spellings(err.key)):
                 return ScenarioError(label, err.key, one_line(f"{err.expected} (in every run{where})", 240))
     own = entry.split(".", 1)[-1] if entry.startswith(("grid.", "set.")) else entry.removeprefix("random.ranges.")
     text = err.expected if own == err.key else f"{err.key}: {err.expected}"
@@ -648,6 +656,12 @@ def _differs(stored: Mapping[str, Any], mine: Mapping[str, Any]) -> str:
     return ", ".join(parts) or "another base scenario"
 
 
+def map_name(controller: str) -> str:
+    """The file name of a controller's map in DIR: map_<kind>.png (characters other than letters,
+    digits, `_`, `-` and `.` replaced by `_`)."""
+    return "map_" + re.sub(r"[^A-Za-z0-9_.-]", "_", controller).lstrip(".") + ".png"
+
+
 def _safe_name(name: str) -> bool:
     """A plain file name directly in DIR (what a sweep writes there), nothing with a path in it."""
     return bool(name) and Path(name).name == name and name not in (".", "..") and "/" not in name and "\\" not in name
@@ -659,8 +673,6 @@ def _written_before(out: Path, stored: Mapping[str, Any] | None, force: bool) ->
     of the controllers its results name."""
     if stored is not None and "files" in stored:
         return [f for f in stored["files"] if _safe_name(f)]
-    from twir_mj.sweep_report import SUMMARY_FILE, map_name
-
     names = [RESULTS_FILE, SUMMARY_FILE, FINGERPRINT_FILE]
     if force and (out / RESULTS_FILE).is_file():
         rows = _parse_results(_read_results_file(out / RESULTS_FILE), None)[0]
@@ -733,7 +745,6 @@ def run_sweep(
     scenario (`validate_runs`), an unusable results.jsonl. Bad lines of results.jsonl are skipped,
     and said in one line to `warn` (default: stderr); their runs run again.
     """
-    from twir_mj.errors import UsageError
     from twir_mj.outputs import check_output_folder
 
     if executor not in EXECUTORS:
@@ -855,8 +866,6 @@ def _run(
     announce: Callable[[int, int], None] | None,
 ) -> list[dict[str, Any]]:
     """run_sweep's work once the sweep is loaded and validated, results read and the executor open."""
-    from twir_mj.errors import UsageError
-
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -25,7 +25,6 @@ value for which the theory cannot be computed (the report says so and draws no b
 from __future__ import annotations
 
 import math
-import re
 import statistics
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -33,12 +32,12 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from twir_mj.plots import new_figure, save_figure
+from twir_mj.sweep import SUMMARY_FILE, map_name
 from twir_mj.yaml_input import one_line
 
 __all__ = ["write_report", "map_cells", "map_name", "theory_loop", "SUMMARY_FILE", "AXIS_FIGURE", "MIXED",
            "BASE_LABEL"]
 
-SUMMARY_FILE = "summary.md"
 AXIS_FIGURE = "axis.png"
 """The figure of a one-axis sweep: completion and the median final |x| against the axis."""
 BASE_LABEL = "base"
@@ -86,12 +85,6 @@ def _controller(row: dict[str, Any]) -> str:
     """The controller kind a row ran (BASE_LABEL when the row names none)."""
     c = row.get("controller")
     return one_line(c, 60) if isinstance(c, str) and c else BASE_LABEL
-
-
-def map_name(controller: str) -> str:
-    """The file name of a controller's map: map_<kind>.png (characters other than letters, digits,
-    `_`, `-` and `.` replaced by `_`)."""
-    return "map_" + re.sub(r"[^A-Za-z0-9_.-]", "_", controller).lstrip(".") + ".png"
 
 
 def _status(row: dict[str, Any]) -> str:
@@ -300,7 +293,8 @@ def _axis_figure(rows: list[dict[str, Any]], key: str, controllers: list[str], p
     pos = [float(v) if numeric else float(i) for i, v in enumerate(values)]
     fig, axes = new_figure(2, 1, (6.4, 5.6))
     share_ax, err_ax = axes[0, 0], axes[1, 0]
-    for c in controllers:
+    styles = ("o-", "s--", "^:", "D-.")  # lines that coincide stay visible
+    for n, c in enumerate(controllers):
         share, err = [], []
         for v in values:
             sel = [r for r in rows if _controller(r) == c and repr(_values(r).get(key)) == repr(v)]
@@ -308,8 +302,9 @@ def _axis_figure(rows: list[dict[str, Any]], key: str, controllers: list[str], p
             share.append(100 * len(done) / len(sel) if sel else np.nan)
             med = _median([_figure(r, "final_error", "x") for r in done])
             err.append(np.nan if med is None else med)
-        share_ax.plot(pos, share, "o-", label=c)
-        err_ax.plot(pos, err, "o-", label=c)
+        style = styles[n % len(styles)]
+        share_ax.plot(pos, share, style, label=c, fillstyle="none" if n % 2 else "full")
+        err_ax.plot(pos, err, style, label=c, fillstyle="none" if n % 2 else "full")
     share_ax.set_ylabel("completed [%]")
     share_ax.set_ylim(-5, 105)
     share_ax.legend(fontsize=8)
