@@ -71,7 +71,7 @@ def test_rerunning_scenario_yaml_gives_the_same_log_bit_for_bit(tmp_path: Path, 
 def test_provenance_is_collected_at_the_start(tmp_path: Path, monkeypatch, capsys) -> None:
     out = tmp_path / "run"
     argv = ["run", "paper_case1", "--plant", "analytic", "--duration", "0.1", "--out", str(out)]
-    monkeypatch.setattr(sys, "argv", ["twir", *argv])
+    monkeypatch.setattr(sys, "argv", ["pytest", "-q"])  # the caller's, not the command's
     assert main(argv) == EXIT_OK
     data = json.loads((out / "provenance.json").read_text())
     assert data["command"] == ["twir", *argv]
