@@ -195,7 +195,9 @@ def test_the_folder_holds_provenance_the_sweep_file_the_resolved_base_and_an_ind
     path, out = sweep_file(tmp_path), tmp_path / "o"
     assert sweep(path, out, "--set", "plant.friction=0.7") == EXIT_OK
     prov = json.loads((out / "provenance.json").read_text())
-    assert prov["command"] and "versions" in prov and prov["started_utc"]
+    assert prov["command"] == ["twir", "sweep", str(path), "-o", str(out), "--plant", "analytic", "--workers", "1",
+                               "--quiet", "--set", "plant.friction=0.7"], prov["command"]
+    assert "versions" in prov and prov["started_utc"]
     assert (out / SWEEP_COPY).read_bytes() == path.read_bytes()
     base = load_scenario(out / "scenario.yaml")
     assert base == load_scenario(CASE1).model_copy(update={"plant": base.plant}) and base.plant.friction == 0.7
