@@ -118,7 +118,7 @@ def test_rerun_replaces_the_whole_folder(tmp_path: Path) -> None:
     assert main(["run", str(sc), "--out", str(out), "--plant", "analytic", "--plots"]) == EXIT_OK
     assert (out / "state.png").is_file()
     assert main(["run", str(sc), "--out", str(out), "--plant", "analytic"]) == EXIT_OK
-    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "summary.json"]  # no old plot left
+    assert {p.name for p in out.iterdir()} == RUN_FOLDER_FILES | DESCRIBING_FILES  # no old plot left
     assert not [p for p in tmp_path.iterdir() if PARTIAL_MARK in p.name]
 
 
