@@ -124,3 +124,19 @@ def test_twir_version_prints_the_package_version(capsys: pytest.CaptureFixture[s
         main(["--version"])
     assert exit_.value.code == 0
     assert capsys.readouterr().out.strip() == f"twir_mj {version('twir_mj')}"
+
+
+def test_an_argparse_error_is_a_twir_error_line_with_a_suggestion(capsys: pytest.CaptureFixture[str]):
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", "paper_case1", "--seed", "abc", "--out", "x"])
+    assert exit_.value.code == EXIT_BAD_INPUT
+    assert capsys.readouterr().err == "twir: error: argument --seed: invalid int value: 'abc'\n"
+    with pytest.raises(SystemExit):
+        main(["list", "robts"])
+    assert capsys.readouterr().err.strip().endswith("(did you mean 'robots'?)")
+
+
+def test_a_duration_of_no_control_period_is_refused(tmp_path: Path):
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(_write(tmp_path, BASE | {"duration": 1e-9, "controller": {"kind": "lqr"}}))
+    assert (err.value.key, err.value.expected) == ("duration", "expected at least one control period (0.001 s)")

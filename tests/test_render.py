@@ -292,7 +292,7 @@ def test_sheet_layout_and_times() -> None:
 BAD_RENDER = [
     (["-o", "s.png", "--frames", "0"], "twir: error: --frames: expected 1…48 frames on the sheet (got 0)"),
     (["-o", "s.png", "--frames", "49"], "twir: error: --frames: expected 1…48 frames on the sheet (got 49)"),
-    (["-o", "s.png", "--frames", "six"], "twir render: error: argument --frames: invalid int value: 'six'"),
+    (["-o", "s.png", "--frames", "six"], "twir: error: argument --frames: invalid int value: 'six'"),
     (["-o", "s.png"], "twir: error: -o: a .png is a contact sheet of stills; add --frames N"),
     (["-o", "s.mp4", "--frames", "3"], "twir: error: --frames: makes a PNG contact sheet; use -o FILE.png"),
     (["-o", "s.gif", "--fps", "60"], "twir: error: --fps: a GIF plays at most 50 frames per second"),

@@ -26,8 +26,22 @@ COMMAND_MODULES = (run, linearize, render, view, plot, reproduce, validate, comp
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+    def error(self, message: str) -> None:  # one line, exit 2, as every other bad input
+        self.exit(EXIT_BAD_INPUT, f"twir: error: {_with_hint(message)}\n")
+
+
+def _with_hint(message: str) -> str:
+    """argparse's message, with "did you mean" after an invalid choice (`twir list robts`)."""
+    import re
+
+    from twir_mj.errors import close_names
+
+    m = re.match(r"argument (.+): invalid choice: '(.*)' \(choose from (.*)\)$", message)
+    if not m:
+        return message
+    choices = re.findall(r"'([^']*)'", m[3])
+    close = close_names(m[2], choices, n=1)
+    return f"{message} (did you mean {close[0]!r}?)" if close else message
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -584,6 +584,8 @@ def parse_scenario(data: Any, source: str = "<scenario>", default_name: str = "s
     n = round(periods)
     if abs(n * scenario.control_period - scenario.duration) > 1e-9 * max(1.0, scenario.duration):
         raise ScenarioError(source, "duration", "expected a whole number of control periods")
+    if n < 1:  # 1e-9 s is 0 periods within the tolerance above: a run of no period at all
+        raise ScenarioError(source, "duration", f"expected at least one control period ({scenario.control_period:g} s)")
     return scenario
 
 
