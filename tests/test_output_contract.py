@@ -122,6 +122,34 @@ def test_the_committed_renders_are_accepted_as_their_commands_outputs(folder, ma
     assert outputs.check_output_folder(path, markers, what=what) == path.resolve()
 
 
+def test_the_names_a_run_may_replace_are_the_names_twir_run_writes() -> None:
+    """outputs.RUN_OUTPUT_NAMES (what `twir run` replaces whole) is a set of exact names: each file
+    run.py, plots.py and the describing files write, and nothing else (no glob, no folder)."""
+    import re
+
+    from twir_mj import provenance, report_html
+
+    src = ROOT / "twir_mj"
+    plot_names = set(re.findall(r'out / "([^"/]+)"', (src / "plots.py").read_text()))
+    run_names = set(re.findall(r'tmp / "([^"/]+)"', (src / "commands" / "run.py").read_text()))
+    assert set(plots.PLOT_FILES) <= plot_names and {"path.png", "traction.png"} <= plot_names
+    assert {"log.npz", "summary.json", "video.mp4"} <= run_names
+    written = plot_names | run_names | {provenance.SCENARIO_YAML, provenance.PROVENANCE_JSON, report_html.INDEX_HTML}
+    assert outputs.RUN_OUTPUT_NAMES == written
+
+
+def test_an_earlier_run_with_its_plots_is_replaced_whole(tmp_path, scenario, capsys) -> None:
+    """The other side of the refusal: a folder of twir run's own files (plots included) is replaced."""
+    out = tmp_path / "o"
+    assert main(argv_for("run --plots", str(out), scenario)) == EXIT_OK
+    assert outputs.foreign_entry(out) is None
+    old = (out / "provenance.json").read_bytes()
+    assert main(argv_for("run", str(out), scenario)) == EXIT_OK
+    assert sorted(p.name for p in out.iterdir()) == ["index.html", "log.npz", "provenance.json", "scenario.yaml",
+                                                     "summary.json"]
+    assert (out / "provenance.json").read_bytes() != old
+
+
 def test_compare_replaces_its_own_files_and_keeps_the_users(tmp_path, scenario, capsys) -> None:
     out = tmp_path / "cmp"
     assert main(argv_for("compare", str(out), scenario)) == EXIT_OK

@@ -134,6 +134,121 @@ def test_a_folder_that_is_not_a_run_is_never_replaced(tmp_path: Path, capsys) ->
     assert main(["run", str(sc), "--out", str(tmp_path / "empty"), "--plant", "analytic"]) == EXIT_OK
 
 
+def _tree(folder: Path) -> dict[str, bytes | None]:
+    """Every entry under `folder` (hidden ones included): a file's bytes, None for a folder."""
+    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None) for p in sorted(folder.rglob("*"))}
+
+
+def _refused_untouched(argv: list[str], out: Path, foreign: str, capsys) -> None:
+    """`twir run` into `out` is refused in one line naming `foreign`, before the run; nothing changes."""
+    before = _tree(out)
+    siblings = sorted(p.name for p in out.parent.iterdir())
+    assert main(argv) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"twir: error: --out: {out} holds files twir run did not write ({foreign}); "
+                   "choose a new or empty folder"], err
+    assert _tree(out) == before
+    assert sorted(p.name for p in out.parent.iterdir()) == siblings  # no temporary folder left beside
+
+
+def test_a_run_folder_with_the_users_files_added_is_not_replaced(tmp_path: Path, capsys) -> None:
+    """Audit: notes and a data folder put into an earlier run's folder survive a rerun into it (refused)."""
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
+    out = tmp_path / "V1"
+    argv = ["run", str(sc), "--out", str(out), "--plant", "analytic"]
+    assert main(argv + ["--plots"]) == EXIT_OK
+    (out / "my_notes.md").write_text("keep\n")
+    (out / "mydata").mkdir()
+    (out / "mydata" / "a.csv").write_text("x\n")
+    capsys.readouterr()
+    _refused_untouched(argv, out, "my_notes.md", capsys)
+    (out / "my_notes.md").unlink()
+    _refused_untouched(argv, out, "mydata/", capsys)  # a sub-folder alone: refused too
+
+
+@pytest.mark.parametrize("name", ["mydata", ".git", "plots"])
+def test_a_run_folder_with_a_sub_folder_is_not_replaced(tmp_path: Path, name: str, capsys) -> None:
+    """Even an empty sub-folder, a hidden one or one of a plausible name: twir run writes none."""
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
+    out = tmp_path / "o"
+    argv = ["run", str(sc), "--out", str(out), "--plant", "analytic"]
+    assert main(argv) == EXIT_OK
+    (out / name).mkdir()
+    capsys.readouterr()
+    _refused_untouched(argv, out, f"{name}/", capsys)
+
+
+def test_a_folder_with_a_log_and_a_summary_of_the_users_is_not_replaced(tmp_path: Path, capsys) -> None:
+    """Audit: the user's own log.npz and summary.json beside their thesis are not an earlier run."""
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
+    proj = tmp_path / "proj"
+    proj.mkdir()
+    (proj / "summary.json").write_text('{"my": "data"}')
+    np.savez(proj / "log.npz", a=np.arange(3))
+    (proj / "thesis.tex").write_text("months of work")
+    argv = ["run", str(sc), "--out", str(proj), "--plant", "analytic"]
+    _refused_untouched(argv, proj, "thesis.tex", capsys)
+    (proj / "thesis.tex").unlink()  # only a run's names left, but the summary is not a twir one
+    _refused_untouched(argv, proj, "summary.json, not a twir run's summary", capsys)
+
+
+@pytest.mark.parametrize("text", ["[1, 2]", "not json", '{"status": "completed"}',
+                                  '{"scenario": "s", "plant": "p", "controller": "c", "status": 1, "steps": 3}',
+                                  '{"scenario": "s", "plant": "p", "controller": "c", "status": "completed", "steps": "3"}'])
+def test_a_summary_that_is_not_twirs_keeps_the_folder(tmp_path: Path, text: str, capsys) -> None:
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
+    out = tmp_path / "o"
+    argv = ["run", str(sc), "--out", str(out), "--plant", "analytic"]
+    assert main(argv) == EXIT_OK
+    (out / "summary.json").write_text(text)
+    capsys.readouterr()
+    _refused_untouched(argv, out, "summary.json, not a twir run's summary", capsys)
+
+
+def test_a_huge_summary_is_not_read_whole(tmp_path: Path, capsys) -> None:
+    """summary.json is read within bounds (readers.read_bounded): one over the bound is not twir's."""
+    from twir_mj.outputs import MAX_SUMMARY_BYTES
+
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
+    out = tmp_path / "o"
+    argv = ["run", str(sc), "--out", str(out), "--plant", "analytic"]
+    assert main(argv) == EXIT_OK
+    summary = json.loads((out / "summary.json").read_text())
+    (out / "summary.json").write_text(json.dumps(summary | {"pad": "x" * MAX_SUMMARY_BYTES}))
+    capsys.readouterr()
+    _refused_untouched(argv, out, "summary.json, not a twir run's summary", capsys)
+
+
+def test_a_link_of_a_runs_name_is_not_replaced(tmp_path: Path, capsys) -> None:
+    """A run writes regular files only: a symbolic link (even to a twir file) is the user's."""
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
+    out = tmp_path / "o"
+    argv = ["run", str(sc), "--out", str(out), "--plant", "analytic"]
+    assert main(argv) == EXIT_OK
+    (tmp_path / "mine.png").write_bytes(b"png")
+    (out / "state.png").symlink_to(tmp_path / "mine.png")
+    capsys.readouterr()
+    _refused_untouched(argv, out, "state.png", capsys)
+
+
+def test_a_folder_filled_after_the_check_is_not_replaced(tmp_path: Path) -> None:
+    """commit() checks again: a file put into the run folder during the run stays, and so does the old run."""
+    from twir_mj.outputs import RunDirectory
+
+    sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
+    out = tmp_path / "o"
+    assert main(["run", str(sc), "--out", str(out), "--plant", "analytic"]) == EXIT_OK
+    directory = RunDirectory(out)
+    tmp = directory.prepare()
+    (tmp / "log.npz").write_bytes(b"new")
+    (out / "notes.md").write_text("written meanwhile")
+    before = _tree(out)
+    with pytest.raises(OSError):
+        directory.commit()
+    assert _tree(out) == before
+    assert not [p for p in tmp_path.iterdir() if PARTIAL_MARK in p.name or ".old-" in p.name]
+
+
 def test_bad_input_found_in_the_run_leaves_no_folder_behind(tmp_path: Path) -> None:
     """A friction change on the analytic plant (found when the run is set up) creates nothing,
     not even --out's parent folders."""

@@ -16,7 +16,7 @@ import numpy as np
 
 __all__ = [
     "write_atomic", "write_log", "write_json", "read_log", "default_file_mode", "RunDirectory",
-    "check_output_folder", "check_output_file",
+    "check_output_folder", "check_output_file", "foreign_entry", "is_twir_summary", "RUN_OUTPUT_NAMES",
 ]
 
 
@@ -67,7 +67,25 @@ def read_log(path: Path) -> dict[str, np.ndarray]:
 
 
 RUN_FILES = ("log.npz", "summary.json")
-"""What makes a folder a twir run's, which a new run into it may replace whole."""
+"""What a folder must hold to be taken as a twir run's (`twir plot DIR`; see RUN_OUTPUT_NAMES for
+what `twir run` may replace whole)."""
+
+RUN_OUTPUT_NAMES = frozenset({
+    "log.npz", "summary.json",  # commands/run.py
+    "scenario.yaml", "provenance.json",  # provenance.SCENARIO_YAML, provenance.PROVENANCE_JSON
+    "index.html",  # report_html.INDEX_HTML
+    "video.mp4",  # --video (commands/run.py)
+    "state.png", "errors.png", "torques.png", "disturbance.png", "traction.png", "path.png",  # plots.plot_run
+})
+"""Every name `twir run` (and `twir plot DIR`, into a run's folder) writes. `RunDirectory(whole=True)`
+replaces a folder whole only if it holds nothing else: only regular files of these names (no
+sub-folder, no link), log.npz among them and a summary.json of twir's (`is_twir_summary`)."""
+
+SUMMARY_KEYS = ("scenario", "plant", "controller", "status", "steps")
+"""Keys `metrics.summarize` always writes: a summary.json without them is not twir's."""
+
+MAX_SUMMARY_BYTES = 1 << 20
+"""A twir summary.json is a few KiB; one larger than this is not twir's (plots.MAX_SUMMARY_BYTES)."""
 
 
 PARTIAL_MARK = ".partial-"
@@ -118,9 +136,12 @@ class RunDirectory:
     place; `discard()` (or leaving a `with` block by an exception, Ctrl-C or SIGTERM) removes them,
     so a failure leaves `out` as it was.
 
-    `whole=True` (`twir run`): `commit()` replaces an earlier output folder at `out` whole (no old
-    plot stays beside a new log; two runs into one `out` leave one complete run); the current
-    folder and those above it are refused (they cannot be replaced). `whole=False` (`compare`,
+    `whole=True` (`twir run`): `commit()` replaces an earlier run's folder at `out` whole (no old
+    plot stays beside a new log; two runs into one `out` leave one complete run). Only a folder
+    holding nothing but a run's files (`foreign_entry`: names of RUN_OUTPUT_NAMES, no sub-folder,
+    a summary.json of twir's) is replaced; any other is refused in `prepare()`, naming an entry that
+    is not a run's, and nothing in it is touched. The current folder and those above it are refused
+    too (they cannot be replaced). `whole=False` (`compare`,
     `plot`, `reproduce`, `validate`, whose folders may hold other things: `renders/` holds videos
     and sweeps too): each file written is moved into place by a rename, replacing the file of the
     same name, and nothing else in `out` is touched.
@@ -145,6 +166,11 @@ class RunDirectory:
             raise UsageError(f"{self.option}: {self.given} is the current folder or one above it; "
                              "choose a new folder (e.g. runs/NAME)")
         check_output_folder(self.given, self.marker_files, option=self.option, what=self.what)
+        if self.whole and out.is_dir():  # replaced whole at commit(): only if nothing in it is the user's
+            foreign = foreign_entry(out)
+            if foreign is not None:
+                raise UsageError(f"{self.option}: {self.given} holds files twir run did not write ({foreign}); "
+                                 "choose a new or empty folder")
         try:
             missing = [d for d in (out.parent, *out.parent.parents) if not d.exists()]
             out.parent.mkdir(parents=True, exist_ok=True)
@@ -176,7 +202,7 @@ class RunDirectory:
                     os.rename(self.path, self.out)
                     break
                 except OSError:  # `out` exists (and is not empty): set it aside, then try again
-                    if not is_replaceable(self.out, self.marker_files):  # another program filled it meanwhile
+                    if not is_replaceable(self.out, self.marker_files, whole=True):  # filled meanwhile
                         raise
                     old = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.old-", dir=self.out.parent))
                     olds.append(old)
@@ -219,14 +245,64 @@ class RunDirectory:
             self.discard()
 
 
-def is_replaceable(out: Path, marker_files: tuple[str, ...] = RUN_FILES) -> bool:
+def is_replaceable(out: Path, marker_files: tuple[str, ...] = RUN_FILES, *, whole: bool = False) -> bool:
     """Whether outputs may be written to `out`: it does not exist, is empty (a temporary folder of
-    a run in flight aside), or holds an earlier output of the kind (all of `marker_files`). Any
-    other folder is the user's: a command never deletes it."""
+    a run in flight aside), or holds an earlier output of the kind (all of `marker_files`; with
+    `whole`, for a folder to be replaced whole: nothing but a twir run's files, `foreign_entry`).
+    Any other folder is the user's: a command never deletes it."""
     if not out.is_dir():
         return True
     names = _own_names(out)
+    if whole:
+        return foreign_entry(out) is None
     return not names or all(f in names for f in marker_files)
+
+
+def foreign_entry(folder: Path) -> str | None:
+    """The first entry of `folder` (by name) that `twir run` did not write, as shown to the user
+    (`NAME/` for a folder); None when the folder holds only a run's files (RUN_OUTPUT_NAMES, regular
+    files, log.npz and a twir summary.json among them) or nothing at all. Such a folder alone may be
+    replaced whole. Hidden entries count (a .git, a temporary folder of another run writing into a
+    folder inside it); an unreadable folder is foreign."""
+    try:
+        entries = sorted(os.scandir(folder), key=lambda e: e.name)
+    except OSError:
+        return "(unreadable)"
+    if not entries:
+        return None
+    for e in entries:
+        try:
+            is_dir, is_file = e.is_dir(follow_symlinks=False), e.is_file(follow_symlinks=False)
+        except OSError:
+            return e.name
+        if is_dir:
+            return e.name + "/"
+        if e.name not in RUN_OUTPUT_NAMES or not is_file:
+            return e.name
+    names = {e.name for e in entries}
+    for marker in RUN_FILES:
+        if marker not in names:
+            return f"no {marker}"
+    if not is_twir_summary(Path(folder) / "summary.json"):
+        return "summary.json, not a twir run's summary"
+    return None
+
+
+def is_twir_summary(path: Path) -> bool:
+    """Whether `path` reads (within MAX_SUMMARY_BYTES, `readers.read_bounded`) as a summary.json
+    that `twir run` wrote: UTF-8 JSON, an object with SUMMARY_KEYS, "status" a string and "steps"
+    a whole number."""
+    from twir_mj.errors import BadInput
+    from twir_mj.readers import read_bounded
+
+    try:
+        raw = read_bounded(Path(path), MAX_SUMMARY_BYTES, lambda key, expected: BadInput(f"{key}: {expected}"))
+        summary = json.loads(raw.decode("utf-8"))
+    except (BadInput, UnicodeDecodeError, ValueError, RecursionError):
+        return False
+    return (isinstance(summary, dict) and all(k in summary for k in SUMMARY_KEYS)
+            and isinstance(summary["status"], str)
+            and isinstance(summary["steps"], int) and not isinstance(summary["steps"], bool))
 
 
 def _own_names(folder: Path) -> set[str]:
