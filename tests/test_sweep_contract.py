@@ -262,3 +262,71 @@ def test_every_run_is_validated_with_each_controller_design_solved_once(tmp_path
     elapsed = time.perf_counter() - t
     assert len(durations) == 2000 and set(durations) == {0.02} and len(calls) == 1
     print(f"validated 2000 runs in {elapsed:.2f} s")
+
+
+# 5. what the plant cannot represent, runs that are the same simulation, shipped names ----------
+@pytest.mark.parametrize(("grid", "key", "words"), [
+    ({"plant.friction": [0.5, 1.0]}, "grid.plant.friction", ["analytic plant never slips", "a friction of 0.5", "(in every run)"]),
+    ({"sensor.model": ["ideal", "imu"]}, "grid.sensor.model", ["for imu", "(in every run with sensor.model = 'imu')"]),
+])
+def test_a_condition_the_plant_cannot_represent_is_refused_up_front_naming_the_axis(
+        tmp_path: Path, capsys, grid: dict, key: str, words: list[str]) -> None:
+    path, out = sweep_file(tmp_path, controllers=[], grid=grid), tmp_path / "o"
+    line = refused(capsys, sweep(path, out), f"{path}: {key}: expected --plant mujoco", *words)
+    assert not out.exists()
+
+
+def test_a_friction_axis_is_accepted_on_the_plant_that_slips(tmp_path: Path) -> None:
+    spec, base, source = load_sweep(sweep_file(tmp_path, controllers=[], grid={"plant.friction": [0.5, 1.0]}))
+    assert validate_runs(spec, base, expand(spec), "s.yaml", source, plant="mujoco") == [0.02, 0.02]
+    assert validate_runs(spec, base, expand(spec), "s.yaml", source, plant=None) == [0.02, 0.02]  # the schema only
+
+
+@pytest.mark.parametrize(("over", "key", "words"), [
+    ({"grid": {"plant.perturbation": ["none", "case3"], "plant.perturbation_scale.M": [0.0, 1.0]}},
+     "grid.plant.perturbation_scale.M", ["plant.perturbation = 'none', plant.perturbation_scale.M = 0.0",
+                                         "plant.perturbation = 'none', plant.perturbation_scale.M = 1.0",
+                                         "the same plant parameters"]),
+    ({"grid": {"seed": [0, 1]}}, "grid.seed", ["seed = 0", "seed = 1", "the seed does nothing"]),
+])
+def test_runs_that_are_the_same_simulation_are_refused_naming_both(tmp_path: Path, capsys, over: dict, key: str,
+                                                                   words: list[str]) -> None:
+    path, out = sweep_file(tmp_path, controllers=[], **over), tmp_path / "o"
+    line = refused(capsys, sweep(path, out), f"{path}: {key}: expected runs that simulate differently", *words)
+    assert "are the same simulation" in line and not out.exists()
+
+
+def test_a_seed_axis_with_sensor_noise_or_a_scale_of_a_real_perturbation_is_a_sweep(tmp_path: Path) -> None:
+    for over in ({"grid": {"seed": [0, 1]}, "set": {"duration": 0.02, "sensor.noise_std.theta": 0.001}},
+                 {"grid": {"plant.perturbation_scale.M": [0.0, 1.0]}, "set": {"duration": 0.02, "plant.perturbation": "case3"}}):
+        spec, base, source = load_sweep(sweep_file(tmp_path, controllers=[], **over))
+        assert len(validate_runs(spec, base, expand(spec), "s.yaml", source, plant="analytic")) == 2
+
+
+def test_the_seed_matters_exactly_where_something_draws_random_numbers() -> None:
+    from twir_mj.scenario import load_scenario, with_changes
+    from twir_mj.sweep import draws_random_numbers, simulation_digest
+
+    sc = load_scenario(CASE1)
+    assert not draws_random_numbers(sc)
+    assert simulation_digest(sc) == simulation_digest(with_changes(sc, seed=7, description="other words"))
+    noisy = with_changes(sc, sensor={"noise_std": {"theta": 1e-3}})
+    assert draws_random_numbers(noisy) and simulation_digest(noisy) != simulation_digest(with_changes(noisy, seed=7))
+    imu = with_changes(sc, sensor={"model": "imu"})
+    assert draws_random_numbers(imu)  # the gyro's and the accelerometer's noise
+    quiet = with_changes(sc, sensor={"model": "imu", "imu": {"gyro_noise_std": 0.0, "accel_noise_std": 0.0}})
+    assert not draws_random_numbers(quiet)
+
+
+def test_a_shipped_sweep_is_found_by_the_name_twir_list_prints(tmp_path: Path, capsys) -> None:
+    assert main(["list", "sweeps"]) == EXIT_OK
+    assert "sweeps/case3_mass_com" in capsys.readouterr().out
+    out = tmp_path / "o"
+    # the name resolves (the sweep is then refused for an override it sets itself: nothing runs)
+    rc = main(["sweep", "sweeps/case3_mass_com", "--out", str(out), "--plant", "analytic", "--quiet",
+               "--set", "plant.perturbation_scale.M=1.0"])
+    line = refused(capsys, rc, "plant.perturbation_scale.M: expected a key the sweep does not set (its grid.")
+    assert "No such file" not in line and not out.exists()
+    refused(capsys, main(["sweep", "sweeps/case3_mass_cmo", "--out", str(out), "--quiet"]),
+                   "expected a sweep file or a shipped sweep's name", "sweeps/case3_mass_com")
+    assert not out.exists()

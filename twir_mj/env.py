@@ -45,8 +45,7 @@ from twir_mj.conditions import (
     wheel_speeds,
 )
 from twir_mj.control import RefSample
-from twir_mj.errors import ScenarioError
-from twir_mj.plant_api import Plant
+from twir_mj.plant_api import Plant, check_plant_conditions
 from twir_mj.plants import make_plant
 from twir_mj.scenario import Scenario
 from twir_mj.state import S
@@ -97,21 +96,20 @@ class Environment:
         plant: "mujoco", "analytic" or a built Plant (its parameters are the plant's truth).
 
     Raises:
-        ScenarioError: a condition the plant cannot represent (a friction change without slip).
+        ScenarioError: a condition the plant cannot represent (`twir_mj.plant_api.check_plant_conditions`:
+            a friction change or a friction without slip, an IMU on a plant without one).
     """
 
     def __init__(self, scenario: Scenario, plant: str | Plant = "mujoco") -> None:
         self.scenario = scenario
         if isinstance(plant, str):
             self.plant_name = plant
+            check_plant_conditions(scenario, plant)  # before a MuJoCo plant is built
             self.plant: Plant = make_plant(plant, scenario.plant.params(), friction=scenario.plant.friction)
         else:
             self.plant_name, self.plant = type(plant).__name__, plant
+            check_plant_conditions(scenario, plant, self.plant_name)
         env = scenario.environment
-        if env.friction_change is not None and not self.plant.can_slip:
-            raise ScenarioError(
-                scenario.name, "environment.friction_change", f"expected --plant mujoco (the {self.plant_name} plant never slips)"
-            )
         self.control_period = scenario.control_period
         self.n_periods = scenario.steps
         self.times = np.arange(self.n_periods + 1) * self.control_period  # t_0 … t_N [s]
@@ -122,10 +120,6 @@ class Environment:
         self.sensor = Sensor(scenario.sensor.noise_std.vector(), scenario.sensor.bias.vector())
         self.imu: ImuSensor | None = None
         if scenario.sensor.model == "imu":
-            if not self.plant.has_imu:
-                raise ScenarioError(
-                    scenario.name, "sensor.model", f"expected --plant mujoco for imu (the {self.plant_name} plant has no IMU)"
-                )
             self.plant.enable_imu()
             i = scenario.sensor.imu
             cfg = ImuConfig(**(i.model_dump() | {"gyro_bias": tuple(i.gyro_bias)}))

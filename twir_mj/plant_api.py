@@ -8,16 +8,20 @@ state afterwards. This module imports neither MuJoCo nor a plant.
 
 from __future__ import annotations
 
-from dataclasses import replace
-from typing import Callable, Protocol
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Callable, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.errors import BadInput
-from twir_mj.params import Params
+from twir_mj.errors import BadInput, ScenarioError
+from twir_mj.params import DEFAULT_FRICTION, Params
 
-__all__ = ["Plant", "DisturbanceFn", "PushFn", "ConditionError", "payload_params", "no_disturbance", "PLANTS"]
+if TYPE_CHECKING:
+    from twir_mj.scenario import Scenario
+
+__all__ = ["Plant", "DisturbanceFn", "PushFn", "ConditionError", "payload_params", "no_disturbance", "PLANTS",
+           "PlantCaps", "PLANT_CAPS", "check_plant_conditions"]
 
 Vector = NDArray[np.float64]
 
@@ -29,6 +33,61 @@ PushFn = Callable[[float], Vector]
 
 PLANTS = ("mujoco", "analytic")
 """Plant names, the same in code (`twir_mj.plants.make_plant`) and on the command line."""
+
+
+@dataclass(frozen=True)
+class PlantCaps:
+    """What a plant can represent (the `Plant` attributes of the same names)."""
+
+    can_slip: bool
+    measures_contact: bool
+    has_imu: bool
+
+
+PLANT_CAPS = {
+    "mujoco": PlantCaps(can_slip=True, measures_contact=True, has_imu=True),
+    "analytic": PlantCaps(can_slip=False, measures_contact=False, has_imu=False),
+}
+"""Each plant's capabilities by name, known without building it (so without loading MuJoCo);
+tests/test_plant_conditions.py checks them against the plant classes."""
+
+
+def check_plant_conditions(scenario: "Scenario", plant: "str | Plant | PlantCaps", label: str | None = None) -> None:
+    """Every rule "this plant cannot represent that condition of the scenario", in one place (the
+    closed loop, `twir_mj.env.Environment`, and a sweep's up-front validation both call it):
+
+    - environment.friction_change on a plant that never slips;
+    - sensor.model imu on a plant without an IMU;
+    - plant.friction written in the scenario (pydantic's `model_fields_set`: every scenario has a
+      default) on a plant that never slips: the run would ignore it, a silently wrong result. A
+      friction equal to the default (DEFAULT_FRICTION) is accepted: it is what every resolved
+      scenario.yaml writes back (`twir run DIR/scenario.yaml` must rerun an analytic run), and it
+      changes nothing.
+
+    `plant`: a plant's name (PLANTS), a built plant or its capabilities; `label` names it in the
+    message (default: its name, or its class's). An unknown name is left to `make_plant`.
+    Raises ScenarioError (source: the scenario's name) naming the scenario key at fault.
+    """
+    if isinstance(plant, str):
+        caps = PLANT_CAPS.get(plant)
+        if caps is None:
+            return
+        label = label or plant
+    elif isinstance(plant, PlantCaps):
+        caps, label = plant, label or "this"
+    else:
+        caps = PlantCaps(bool(plant.can_slip), bool(plant.measures_contact), bool(plant.has_imu))
+        label = label or type(plant).__name__
+    env = scenario.environment
+    if env.friction_change is not None and not caps.can_slip:
+        raise ScenarioError(scenario.name, "environment.friction_change",
+                            f"expected --plant mujoco (the {label} plant never slips)")
+    if scenario.sensor.model == "imu" and not caps.has_imu:
+        raise ScenarioError(scenario.name, "sensor.model", f"expected --plant mujoco for imu (the {label} plant has no IMU)")
+    friction = scenario.plant.friction
+    if "friction" in scenario.plant.model_fields_set and friction != DEFAULT_FRICTION and not caps.can_slip:
+        raise ScenarioError(scenario.name, "plant.friction", f"expected --plant mujoco, or no friction (the {label} "
+                            f"plant never slips: a friction of {friction:g} would change nothing)")
 
 
 class ConditionError(BadInput):

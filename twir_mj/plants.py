@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from twir_mj.analytic_plant import AnalyticPlant
 from twir_mj.params import DEFAULT_FRICTION, Params
-from twir_mj.plant_api import PLANTS, ConditionError, DisturbanceFn, Plant, PushFn, no_disturbance, payload_params
+from twir_mj.plant_api import (PLANT_CAPS, PLANTS, ConditionError, DisturbanceFn, Plant, PushFn, check_plant_conditions,
+                               no_disturbance, payload_params)
 
 __all__ = [
     "Plant",
@@ -20,11 +21,14 @@ __all__ = [
     "payload_params",
     "no_disturbance",
     "ConditionError",
+    "PLANT_CAPS",
+    "check_plant_conditions",
 ]
 
 
 def make_plant(kind: str, params: Params, *, friction: float = DEFAULT_FRICTION) -> Plant:
-    """A plant by name: "mujoco" or "analytic" (which has no contact, so ignores `friction`)."""
+    """A plant by name: "mujoco" or "analytic" (which has no contact, so ignores `friction`: a
+    scenario's friction on it is refused by `check_plant_conditions`)."""
     if kind == "mujoco":
         from twir_mj.mujoco_plant import MujocoPlant
 

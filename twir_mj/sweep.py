@@ -430,14 +430,79 @@ def _refusal(spec: SweepSpec, source: str, err: ScenarioError, where: str, base_
     return ScenarioError(source, one_line(entry, 80), one_line(f"{text} (in every run{where})", 240))
 
 
+def draws_random_numbers(scenario: Any) -> bool:
+    """Whether a run of `scenario` draws from its seed's generator (`twir_mj.env.Environment.reset`):
+    sensor noise (sensor.noise_std, `conditions.Sensor`), or with sensor.model imu the gyro's or
+    accelerometer's noise (and the gyro's calibrated bias, drawn with the gyro's noise,
+    `conditions.ImuSensor`). Nothing else of a run is random (disturbances, references, plants
+    and controllers are deterministic); the seed of a run that draws nothing does nothing."""
+    sensor = scenario.sensor
+    if any(v > 0 for v in sensor.noise_std.vector()):
+        return True
+    return sensor.model == "imu" and (sensor.imu.gyro_noise_std > 0 or sensor.imu.accel_noise_std > 0)
+
+
+def simulation_digest(scenario: Any) -> str:
+    """A digest equal for two validated Scenarios exactly when they simulate the same, as far as
+    their data tells: name and description dropped, the plant's perturbation and its scale
+    replaced by the parameters they give (`PlantSpec.params()`), the seed dropped where nothing
+    draws random numbers (`draws_random_numbers`)."""
+    from dataclasses import asdict
+
+    data = scenario.model_dump(mode="python", round_trip=True)
+    data.pop("name", None)
+    data.pop("description", None)
+    plant = data["plant"]
+    plant.pop("perturbation", None)
+    plant.pop("perturbation_scale", None)
+    plant["params"] = asdict(scenario.plant.params())
+    if not draws_random_numbers(scenario):
+        data.pop("seed", None)
+    text = json.dumps(data, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _run_text(run: Run) -> str:
+    """A run's values (and controller) in words, for an error."""
+    parts = [f"{one_line(k, 40)} = {_short(v, 24)}" for k, v in run.values.items()]
+    if run.controller is not None:
+        parts.append(f"controller {run.controller}")
+    return ", ".join(parts) or "the base"
+
+
+def _same_runs(spec: SweepSpec, source: str, a: Run, b: Run, sa: Any, sb: Any) -> ScenarioError:
+    """The one-line error of two runs that simulate the same (naming the first axis they differ in)."""
+    differ = [k for k in a.values if a.values.get(k) != b.values.get(k)]
+    key = next((f"grid.{k}" for k in differ if k in spec.grid), None) or next(
+        (f"random.ranges.{k}" for k in differ), "grid" if spec.grid else "random")
+    why = []
+    if sa.seed != sb.seed and not draws_random_numbers(sa):
+        why.append("the seed does nothing where nothing draws random numbers (no sensor noise)")
+    if (sa.plant.perturbation, sa.plant.perturbation_scale) != (sb.plant.perturbation, sb.plant.perturbation_scale):
+        why.append("their perturbations give the same plant parameters")
+    because = f": {'; '.join(why)}" if why else ""
+    return ScenarioError(source, one_line(key, 80), one_line(
+        f"expected runs that simulate differently (the run with {_run_text(a)} and the run with {_run_text(b)} "
+        f"are the same simulation{because})", 400))
+
+
 def validate_runs(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run], source: str,
-                  base_source: str = "<base>", overrides: Sequence[Override] = ()) -> list[float]:
+                  base_source: str = "<base>", overrides: Sequence[Override] = (),
+                  plant: str | None = "mujoco") -> list[float]:
     """Validate the scenario of every run before any runs; return each run's duration [s] (0 for an
-    invalid one). ScenarioError (bad input: refuse the sweep) when a key cannot be set, when a
-    value of a grid axis or a controller kind makes every run holding it invalid (a typo'd key, a
-    value out of range), or when every run is invalid; an invalid run otherwise is a combination,
-    recorded as that run's failed result. Costs ~0.1 ms a run (controller designs cached)."""
+    invalid one). A run is valid when its scenario is (the schema) and `plant` can represent it
+    (`twir_mj.plant_api.check_plant_conditions`; None: the schema only). ScenarioError (bad input:
+    refuse the sweep) when a key cannot be set, when a value of a grid axis or a controller kind
+    makes every run holding it invalid (a typo'd key, a value out of range, a condition the plant
+    cannot represent), when every run is invalid, or when two valid runs simulate the same
+    (`simulation_digest`: a scale of no perturbation, a seed where nothing is random); an invalid
+    run otherwise is a combination, recorded as that run's failed result. Costs ~0.1 ms a run
+    (controller designs cached)."""
+    from twir_mj.plant_api import check_plant_conditions
     from twir_mj.scenario import parse_scenario
+
+    seen: dict[str, tuple[Run, Any]] = {}
+    same: ScenarioError | None = None
 
     cache: dict[str, Any] = {}
     n_valid = 0
@@ -460,11 +525,23 @@ def validate_runs(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run],
         except ScenarioError as exc:
             error = exc
         else:
-            n_valid += 1
             if known is None:
                 cache[cache_key] = scenario.controller
                 while len(cache) > VALIDATION_CACHE_SIZE:
                     cache.pop(next(iter(cache)))
+            try:
+                if plant is not None:
+                    check_plant_conditions(scenario, plant)
+            except ScenarioError as exc:
+                error = ScenarioError(base_source, exc.key, exc.expected)
+            else:
+                n_valid += 1
+                if same is None:
+                    digest = simulation_digest(scenario)
+                    if digest in seen:
+                        same = _same_runs(spec, source, seen[digest][0], run, seen[digest][1], scenario)
+                    else:
+                        seen[digest] = (run, scenario)
         durations.append(task_duration(data))
         groups = [(k, run.values[k]) for k in spec.grid] + ([("controllers", run.controller)] if spec.controllers else [])
         for group in groups:
@@ -480,6 +557,8 @@ def validate_runs(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run],
     for group in (own + failing)[:1]:
         what = f" of {group[1]}" if group[0] == "controllers" else f" with {one_line(group[0], 60)} = {_short(group[1])}"
         raise _refusal(spec, source, first_error[group], what, base_source, overrides)
+    if same is not None:
+        raise same
     return durations
 
 
@@ -761,7 +840,7 @@ def run_sweep(
     sweep_bytes = read_bounded(Path(path), YAML_MAX_BYTES, _results_fail(Path(path)))
     context = context_digest(base, spec, plant)
     runs = expand(spec, context, str(path))
-    durations = validate_runs(spec, base, runs, str(path), source, parsed)
+    durations = validate_runs(spec, base, runs, str(path), source, parsed, plant=plant)
     by_id = {r.id: r for r in runs}
     mine = fingerprint(sweep_bytes, context, plant, parsed) | {"sweep_file": str(path)}
     stale = check_folder(out, mine, by_id, force)

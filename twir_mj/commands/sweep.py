@@ -16,7 +16,7 @@ __all__ = ["add_parser"]
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="run a sweep of scenarios (grid, random draws, controllers); results.jsonl, summary.md, maps")
-    p.add_argument("sweep", help="sweep YAML file (e.g. scenarios/sweeps/case3_uncertainty.yaml)")
+    p.add_argument("sweep", help="sweep YAML file, or a shipped sweep's name (`twir list sweeps`: e.g. sweeps/case3_mass_com)")
     add_out(p, help="output directory; rerunning the same sweep into it skips the finished runs")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="change one key of the sweep's base scenario (dotted, a YAML value), e.g. --set "
@@ -60,6 +60,9 @@ def _run(args: argparse.Namespace) -> int:
             workers = cpus
     out = Path(args.out)
     check_output_folder(out, (RESULTS_FILE,), what="a twir sweep")  # before anything reads or runs
+    from twir_mj.resources import resolve_scenario, shipped_sweeps
+
+    args.sweep = str(resolve_scenario(args.sweep, shipped=shipped_sweeps(), what="sweep"))  # `twir list sweeps`'s names
     overrides = parse_overrides(args.overrides)
     spec, base, base_source = load_sweep(args.sweep, overrides)
     bar = Progress(label="sweep", unit="run")
