@@ -33,9 +33,10 @@ def _arrays_bitwise_equal(a: Path, b: Path) -> None:
 
 
 RERUNS = {
-    # the issue's case: a paper case with two overrides and a duration
-    "paper_case3+overrides": ["paper_case3", "--set", "plant.friction=1.0", "--set", "controller.kind=lqr_dob_robust",
-                              "--duration", "0.5"],
+    # the issue's case (its plant.friction=1.0 is MuJoCo's: the analytic plant never slips, and refuses
+    # a friction): a paper case with two overrides and a duration
+    "paper_case3+overrides": ["paper_case3", "--set", "plant.perturbation_scale.M=0.5", "--set",
+                              "controller.kind=lqr_dob_robust", "--duration", "0.5"],
     # Gaussian rate noise drawn from the seed, given on the command line
     "sensor_noise+seed": ["sensor_noise", "--seed", "5", "--duration", "0.3"],
 }
@@ -84,7 +85,7 @@ def test_index_opens_in_chromium_with_its_plots(tmp_path: Path, capsys) -> None:
     """The issue's done-when, short: `twir run … --plots` on the analytic plant; no figure needs
     MuJoCo (traction.png, the wheels' contact forces, is MuJoCo's only, and absent here)."""
     out = tmp_path / "X"
-    assert main(["run", "paper_case3", "--set", "plant.friction=1.0", "--set", "controller.kind=lqr_dob_robust",
+    assert main(["run", "paper_case3", "--set", "plant.perturbation_scale.M=0.5", "--set", "controller.kind=lqr_dob_robust",
                  "--duration", "0.5", "--plant", "analytic", "--plots", "--out", str(out)]) == EXIT_OK
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert pngs and "traction.png" not in pngs

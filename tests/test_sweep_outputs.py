@@ -193,14 +193,15 @@ def test_off_a_terminal_a_line_per_tenth_of_the_runs_and_none_with_quiet(tmp_pat
 # 3. a self-describing folder --------------------------------------------------------------------
 def test_the_folder_holds_provenance_the_sweep_file_the_resolved_base_and_an_index(tmp_path: Path) -> None:
     path, out = sweep_file(tmp_path), tmp_path / "o"
-    assert sweep(path, out, "--set", "plant.friction=0.7") == EXIT_OK
+    assert sweep(path, out, "--set", "initial_state.x=0.05") == EXIT_OK
     prov = json.loads((out / "provenance.json").read_text())
     assert prov["command"] == ["twir", "sweep", str(path), "-o", str(out), "--plant", "analytic", "--workers", "1",
-                               "--quiet", "--set", "plant.friction=0.7"], prov["command"]
+                               "--quiet", "--set", "initial_state.x=0.05"], prov["command"]
     assert "versions" in prov and prov["started_utc"]
     assert (out / SWEEP_COPY).read_bytes() == path.read_bytes()
     base = load_scenario(out / "scenario.yaml")
-    assert base == load_scenario(CASE1).model_copy(update={"plant": base.plant}) and base.plant.friction == 0.7
+    assert base == load_scenario(CASE1).model_copy(update={"initial_state": base.initial_state})
+    assert base.initial_state.x == 0.05
     html = (out / "index.html").read_text()
     assert 'data-kind="sweep"' in html and "summary.md" in html and html.count("<img ") >= 1
     files = json.loads((out / FINGERPRINT_FILE).read_text())["files"]

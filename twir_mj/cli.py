@@ -97,6 +97,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"twir: error: {type(exc).__name__}: {exc} (set TWIR_DEBUG=1 for a traceback)", file=sys.stderr)
         return EXIT_FAILURE
+    finally:
+        set_command(None)  # an in-process caller's next collect() records its own argv
 
 
 if __name__ == "__main__":

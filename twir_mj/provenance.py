@@ -105,10 +105,10 @@ def git_state() -> dict[str, Any] | None:
 _COMMAND: list[list[str]] = []
 
 
-def set_command(argv: Sequence[str]) -> None:
-    """The command line `collect()` records by default from now on (`cli.main(argv)` called from
-    Python passes its own argv here: sys.argv is then the caller's, not the command's)."""
-    _COMMAND[:] = [[str(a) for a in argv]]
+def set_command(argv: Sequence[str] | None) -> None:
+    """The command line `collect()` records by default while a command runs (`cli.main(argv)`
+    called from Python passes its own argv: sys.argv is then the caller's); None: sys.argv again."""
+    _COMMAND[:] = [] if argv is None else [[str(a) for a in argv]]
 
 
 def collect(argv: Sequence[str] | None = None) -> dict[str, Any]:
