@@ -33,10 +33,10 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from twir_mj.batch import simulate_batch
-from twir_mj.mujoco_plant import MujocoPlant
+from twir_mj.batch.engine import simulate_batch
+from twir_mj.plants.mujoco_plant import MujocoPlant
 from twir_mj.resources import resolve_scenario
-from twir_mj.scenario import Scenario, load_scenario, shortened, with_changes
+from twir_mj.scenario.schema import Scenario, load_scenario, shortened, with_changes
 
 RUNS, RUN_SECONDS = 1000, 20.0
 
@@ -107,7 +107,7 @@ def monte_carlo_direct(runs: int = RUNS, chunk: int = 64) -> None:
 def scaling() -> None:
     """Marginal wall cost per robot-period against N (median of 3), beside one `simulate` run's and
     one raw single-robot period, all in this run: how a batch amortises the per-period Python."""
-    from twir_mj.sim import simulate
+    from twir_mj.sim.loop import simulate
 
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; median of 3; case 3, marginal cost")
     raw = statistics.median(raw_period(2000)[0] for _ in range(3))

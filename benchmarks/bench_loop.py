@@ -20,16 +20,16 @@ import time
 
 import mujoco
 
-from twir_mj.mjcf import build_model
+from twir_mj.plants.mjcf import build_model
 from twir_mj.resources import resolve_scenario
-from twir_mj.scenario import load_scenario, shortened
-from twir_mj.sim import simulate
+from twir_mj.scenario.schema import load_scenario, shortened
+from twir_mj.sim.loop import simulate
 
 RAW_PROCESS = """
 import sys, time
-import twir_mj.sim, twir_mj.metrics, twir_mj.outputs, mujoco
-from twir_mj.mjcf import build_model
-from twir_mj.scenario import load_scenario
+import twir_mj.sim.loop, twir_mj.output.metrics, twir_mj.output.files, mujoco
+from twir_mj.plants.mjcf import build_model
+from twir_mj.scenario.schema import load_scenario
 sc = load_scenario(sys.argv[1])
 m = build_model(sc.plant.params(), friction=sc.plant.friction)
 d = mujoco.MjData(m)

@@ -11,8 +11,8 @@ import argparse
 import time
 from pathlib import Path
 
-from twir_mj.scenario import load_scenario
-from twir_mj.sim import simulate
+from twir_mj.scenario.schema import load_scenario
+from twir_mj.sim.loop import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -23,7 +23,7 @@ PLANTED: tuple[Planted, ...] = (
         "P1",
         "d_true logged one period late",
         (
-            ("twir_mj/env.py", "d_true=self.disturbance(t),", "d_true=self.disturbance(t - self.control_period),"),
+            ("twir_mj/sim/environment.py", "d_true=self.disturbance(t),", "d_true=self.disturbance(t - self.control_period),"),
         ),
         (
             T + "test_step_torque_is_logged_on_the_rows_of_its_half_open_interval",
@@ -35,7 +35,7 @@ PLANTED: tuple[Planted, ...] = (
         "plant integrates over the next period's d(t), pushes (t0 shifted by T_s)",
         (
             (
-                "twir_mj/env.py",
+                "twir_mj/sim/environment.py",
                 "self.plant.advance(u_applied, self.disturbance, self.time(self._k),",
                 "self.plant.advance(u_applied, self.disturbance, self.time(self._k + 1),",
             ),
@@ -48,7 +48,7 @@ PLANTED: tuple[Planted, ...] = (
         "P3",
         "MuJoCo samples d(t) one physics step late",
         (
-            ("twir_mj/mujoco_plant.py", "ti = t0 + i * h", "ti = t0 + (i + 1) * h"),
+            ("twir_mj/plants/mujoco_plant.py", "ti = t0 + i * h", "ti = t0 + (i + 1) * h"),
         ),
         (
             T + "test_an_input_switched_on_at_a_control_instant_acts_from_that_instant",
@@ -58,7 +58,7 @@ PLANTED: tuple[Planted, ...] = (
         "P4",
         "MuJoCo samples d(t) one physics step early",
         (
-            ("twir_mj/mujoco_plant.py", "ti = t0 + i * h", "ti = t0 + (i - 1) * h"),
+            ("twir_mj/plants/mujoco_plant.py", "ti = t0 + i * h", "ti = t0 + (i - 1) * h"),
         ),
         (
             T + "test_an_input_switched_on_mid_period_acts_within_that_period",
@@ -68,7 +68,7 @@ PLANTED: tuple[Planted, ...] = (
         "P5",
         "analytic RK4 stages start one substep late",
         (
-            ("twir_mj/analytic_plant.py", "t = t0 + j * h", "t = t0 + (j + 1) * h"),
+            ("twir_mj/plants/analytic.py", "t = t0 + j * h", "t = t0 + (j + 1) * h"),
         ),
         (
             T + "test_an_input_switched_on_mid_period_acts_within_that_period",
@@ -79,11 +79,11 @@ PLANTED: tuple[Planted, ...] = (
         "d̂ logged from the previous instant",
         (
             (
-                "twir_mj/sim.py",
+                "twir_mj/sim/loop.py",
                 "        c0 = time.perf_counter()\n",
                 "        d_prev = controller.d_hat.copy()\n        c0 = time.perf_counter()\n",
             ),
-            ("twir_mj/sim.py", "log.command(k, u, controller.d_hat,", "log.command(k, u, d_prev,"),
+            ("twir_mj/sim/loop.py", "log.command(k, u, controller.d_hat,", "log.command(k, u, d_prev,"),
         ),
         (
             T + "test_observer_estimate_reacts_to_a_step_in_the_row_after_it_acts",
@@ -95,12 +95,12 @@ PLANTED: tuple[Planted, ...] = (
         "controller compensates with the previous instant's d̂",
         (
             (
-                "twir_mj/control.py",
+                "twir_mj/controllers/paper.py",
                 "        if not self._first:\n            self.d_hat = self.observer.update(x, self._u)",
                 "        d_prev = self.d_hat\n        if not self._first:\n            self.d_hat = self.observer.update(x, self._u)",
             ),
             (
-                "twir_mj/control.py",
+                "twir_mj/controllers/paper.py",
                 "self._u = self.law.command(t, x, ref) - self.d_hat",
                 "self._u = self.law.command(t, x, ref) - d_prev",
             ),
@@ -115,7 +115,7 @@ PLANTED: tuple[Planted, ...] = (
         "latency one period too long",
         (
             (
-                "twir_mj/conditions.py",
+                "twir_mj/sim/conditions.py",
                 "for _ in range(self.latency_periods))",
                 "for _ in range(self.latency_periods + 1))",
             ),
@@ -128,7 +128,7 @@ PLANTED: tuple[Planted, ...] = (
         "P9",
         "plant holds the command, not the applied torque",
         (
-            ("twir_mj/sim.py", "obs = env.advance(u_applied)", "obs = env.advance(u)"),
+            ("twir_mj/sim/loop.py", "obs = env.advance(u_applied)", "obs = env.advance(u)"),
         ),
         (
             T + "test_torque_limit_clips_what_the_plant_holds_not_what_is_logged_as_commanded",
@@ -140,7 +140,7 @@ PLANTED: tuple[Planted, ...] = (
         "controller not told the applied torque (run_loop skips note_applied)",
         (
             (
-                "twir_mj/sim.py",
+                "twir_mj/sim/loop.py",
                 "        controller.note_applied(u_applied)\n",
                 "        pass  # controller.note_applied(u_applied)\n",
             ),
@@ -155,7 +155,7 @@ PLANTED: tuple[Planted, ...] = (
         "P11",
         "u_applied logged one row late",
         (
-            ("twir_mj/sim.py", "log.u_applied[k] = u_applied", "log.u_applied[min(k + 1, n - 1)] = u_applied"),
+            ("twir_mj/sim/loop.py", "log.u_applied[k] = u_applied", "log.u_applied[min(k + 1, n - 1)] = u_applied"),
         ),
         (
             T + "test_torque_limit_clips_what_the_plant_holds_not_what_is_logged_as_commanded",
@@ -165,7 +165,7 @@ PLANTED: tuple[Planted, ...] = (
         "P12",
         "payload from the first t_k > t (not ≥)",
         (
-            ("twir_mj/conditions.py", "t >= self.payload.t - EVENT_TIME_TOL", "t > self.payload.t + EVENT_TIME_TOL"),
+            ("twir_mj/sim/conditions.py", "t >= self.payload.t - EVENT_TIME_TOL", "t > self.payload.t + EVENT_TIME_TOL"),
         ),
         (
             T + "test_payload_acts_from_the_first_control_instant_at_or_after_its_time",
@@ -175,7 +175,7 @@ PLANTED: tuple[Planted, ...] = (
         "P13",
         "friction change from the first t_k > t (not ≥)",
         (
-            ("twir_mj/conditions.py", "t >= fc.t - EVENT_TIME_TOL", "t > fc.t + EVENT_TIME_TOL"),
+            ("twir_mj/sim/conditions.py", "t >= fc.t - EVENT_TIME_TOL", "t > fc.t + EVENT_TIME_TOL"),
         ),
         (
             T + "test_friction_change_acts_from_the_first_control_instant_at_or_after_its_time",
@@ -186,7 +186,7 @@ PLANTED: tuple[Planted, ...] = (
         "push over (t_on, t_on + duration]",
         (
             (
-                "twir_mj/disturbances.py",
+                "twir_mj/signals/disturbances.py",
                 "on = self.t_on <= t < self.t_on + self.duration",
                 "on = self.t_on < t <= self.t_on + self.duration",
             ),
@@ -199,7 +199,7 @@ PLANTED: tuple[Planted, ...] = (
         "P15",
         "step torque over (t_on, t_off]",
         (
-            ("twir_mj/disturbances.py", "on = self.t_on <= t < self.t_off", "on = self.t_on < t <= self.t_off"),
+            ("twir_mj/signals/disturbances.py", "on = self.t_on <= t < self.t_off", "on = self.t_on < t <= self.t_off"),
         ),
         (
             T + "test_step_torque_is_logged_on_the_rows_of_its_half_open_interval",
@@ -209,7 +209,7 @@ PLANTED: tuple[Planted, ...] = (
         "P16",
         "reference sampled at t_{k+1}",
         (
-            ("twir_mj/env.py", "ref=self.reference(t),", "ref=self.reference(t + self.control_period),"),
+            ("twir_mj/sim/environment.py", "ref=self.reference(t),", "ref=self.reference(t + self.control_period),"),
         ),
         (
             T + "test_a_speed_ramp_reference_is_logged_at_t_k_and_acted_on_in_the_same_row",
@@ -221,7 +221,7 @@ PLANTED: tuple[Planted, ...] = (
         "circle turns the other way (consistently: ψ_d, ψ̇_d, ẋ_d)",
         (
             (
-                "twir_mj/scenario.py",
+                "twir_mj/scenario/schema.py",
                 "references.Circle(self.speed, self.yaw_rate,",
                 "references.Circle(self.speed, -self.yaw_rate,",
             ),
@@ -237,7 +237,7 @@ PLANTED: tuple[Planted, ...] = (
         "circle: ψ_d = ψ0 − ω t",
         (
             (
-                "twir_mj/references.py",
+                "twir_mj/signals/references.py",
                 "xd[S.PSI] = self.psi0 + self.yaw_rate * t",
                 "xd[S.PSI] = self.psi0 - self.yaw_rate * t",
             ),
@@ -252,7 +252,7 @@ PLANTED: tuple[Planted, ...] = (
         "speed profile: triangle peaks at max_speed",
         (
             (
-                "twir_mj/references.py",
+                "twir_mj/signals/references.py",
                 "return min(self.max_speed, float(np.sqrt(self.distance * self.max_accel)))",
                 "return self.max_speed",
             ),
@@ -266,7 +266,7 @@ PLANTED: tuple[Planted, ...] = (
         "speed profile: triangle peak √(2 d a)",
         (
             (
-                "twir_mj/references.py",
+                "twir_mj/signals/references.py",
                 "float(np.sqrt(self.distance * self.max_accel))",
                 "float(np.sqrt(2 * self.distance * self.max_accel))",
             ),
@@ -280,7 +280,7 @@ PLANTED: tuple[Planted, ...] = (
         "speed profile: deceleration ½ a → a",
         (
             (
-                "twir_mj/references.py",
+                "twir_mj/signals/references.py",
                 "s, v, acc = self.distance - 0.5 * a * rem**2, a * rem, -a",
                 "s, v, acc = self.distance - a * rem**2, a * rem, -a",
             ),
@@ -293,9 +293,9 @@ PLANTED: tuple[Planted, ...] = (
         "R6",
         "rounded square turns right (consistently)",
         (
-            ("twir_mj/references.py", "psi = self.psi0 + 0.5 * np.pi * n", "psi = self.psi0 - 0.5 * np.pi * n"),
+            ("twir_mj/signals/references.py", "psi = self.psi0 + 0.5 * np.pi * n", "psi = self.psi0 - 0.5 * np.pi * n"),
             (
-                "twir_mj/references.py",
+                "twir_mj/signals/references.py",
                 "            w = v / self.radius\n            psi += (r - self.side) / self.radius",
                 "            w = -v / self.radius\n            psi -= (r - self.side) / self.radius",
             ),
@@ -308,7 +308,7 @@ PLANTED: tuple[Planted, ...] = (
         "R7",
         "figure-eight amplitude 2.4 (not the zero of J0)",
         (
-            ("twir_mj/references.py", "J0_FIRST_ZERO = 2.404825557695773", "J0_FIRST_ZERO = 2.4"),
+            ("twir_mj/signals/references.py", "J0_FIRST_ZERO = 2.404825557695773", "J0_FIRST_ZERO = 2.4"),
         ),
         (
             "tests/test_references.py::test_figure_eight_heading_and_its_closing_amplitude",
@@ -319,7 +319,7 @@ PLANTED: tuple[Planted, ...] = (
         "M1",
         "final window 2 s",
         (
-            ("twir_mj/metrics.py", "FINAL_WINDOW = 1.0", "FINAL_WINDOW = 2.0"),
+            ("twir_mj/output/metrics.py", "FINAL_WINDOW = 1.0", "FINAL_WINDOW = 2.0"),
         ),
         (
             "tests/test_metrics.py::test_tracking_errors_rms_max_and_final_second",
@@ -330,7 +330,7 @@ PLANTED: tuple[Planted, ...] = (
         "final window excludes t_end − 1 s",
         (
             (
-                "twir_mj/metrics.py",
+                "twir_mj/output/metrics.py",
                 "tail = result.t >= result.t_end - window",
                 "tail = result.t > result.t_end - window",
             ),
@@ -344,7 +344,7 @@ PLANTED: tuple[Planted, ...] = (
         "torque rate not divided by T_s",
         (
             (
-                "twir_mj/metrics.py",
+                "twir_mj/output/metrics.py",
                 "du = np.diff(result.u, axis=0) / sc.control_period",
                 "du = np.diff(result.u, axis=0)",
             ),
@@ -357,7 +357,7 @@ PLANTED: tuple[Planted, ...] = (
         "M4",
         "d̂ error from t > 2 s",
         (
-            ("twir_mj/metrics.py", "after = result.t >= t_from", "after = result.t > t_from"),
+            ("twir_mj/output/metrics.py", "after = result.t >= t_from", "after = result.t > t_from"),
         ),
         (
             "tests/test_metrics.py::test_observer_error_counts_rows_from_2_s_on_over_both_wheels",
@@ -367,7 +367,7 @@ PLANTED: tuple[Planted, ...] = (
         "M5",
         "settling one row early",
         (
-            ("twir_mj/metrics.py", "return float(t[outside[-1] + 1])", "return float(t[outside[-1]])"),
+            ("twir_mj/output/metrics.py", "return float(t[outside[-1] + 1])", "return float(t[outside[-1]])"),
         ),
         (
             "tests/test_metrics.py::test_settling_times_of_known_errors",
@@ -378,7 +378,7 @@ PLANTED: tuple[Planted, ...] = (
         "θ settling band 0.02 rad",
         (
             (
-                "twir_mj/metrics.py",
+                "twir_mj/output/metrics.py",
                 '"theta": settling_time(result.t, e[:, S.THETA], 0.01)',
                 '"theta": settling_time(result.t, e[:, S.THETA], 0.02)',
             ),
@@ -391,7 +391,7 @@ PLANTED: tuple[Planted, ...] = (
         "M7",
         "NaN figures written as NaN",
         (
-            ("twir_mj/metrics.py", "return float(v) if math.isfinite(v) else None", "return float(v)"),
+            ("twir_mj/output/metrics.py", "return float(v) if math.isfinite(v) else None", "return float(v)"),
         ),
         (
             "tests/test_metrics.py::test_non_finite_figures_are_null_and_the_rest_stay",
@@ -402,7 +402,7 @@ PLANTED: tuple[Planted, ...] = (
         "max torque without abs",
         (
             (
-                "twir_mj/metrics.py",
+                "twir_mj/output/metrics.py",
                 '"max_abs_torque": finite(np.max(np.abs(result.u)))',
                 '"max_abs_torque": finite(np.max(result.u))',
             ),
@@ -416,7 +416,7 @@ PLANTED: tuple[Planted, ...] = (
         "W1",
         "observer A_d = I + T_s Aᵀ",
         (
-            ("twir_mj/control.py", "self.Ad = np.eye(NX) + Ts * A", "self.Ad = np.eye(NX) + Ts * A.T"),
+            ("twir_mj/controllers/paper.py", "self.Ad = np.eye(NX) + Ts * A", "self.Ad = np.eye(NX) + Ts * A.T"),
         ),
         (
             "tests/test_control.py::test_observer_initialisation_follows_the_algorithm",
@@ -426,7 +426,7 @@ PLANTED: tuple[Planted, ...] = (
         "W2",
         "observer B_d = 2 T_s B",
         (
-            ("twir_mj/control.py", "self.Bd = Ts * B", "self.Bd = 2 * Ts * B"),
+            ("twir_mj/controllers/paper.py", "self.Bd = Ts * B", "self.Bd = 2 * Ts * B"),
         ),
         (
             "tests/test_control.py::test_observer_initialisation_follows_the_algorithm",
@@ -436,7 +436,7 @@ PLANTED: tuple[Planted, ...] = (
         "W3",
         "torque force on x scaled by cos θ (invisible at θ = 0 and with u = 0)",
         (
-            ("twir_mj/model.py", "f_x = tau_sum / k.r", "f_x = tau_sum * c / k.r"),
+            ("twir_mj/model/equations.py", "f_x = tau_sum / k.r", "f_x = tau_sum * c / k.r"),
         ),
         (
             "tests/test_model.py::test_power_balance_wheel_torques_minus_viscous_friction",
@@ -447,7 +447,7 @@ PLANTED: tuple[Planted, ...] = (
         "tracking feedforward halved",
         (
             (
-                "twir_mj/control.py",
+                "twir_mj/controllers/paper.py",
                 "return self._pinv_b @ (self.A @ ref.x - ref.dx)",
                 "return self._pinv_b @ (self.A @ ref.x - ref.dx) * 0.5",
             ),

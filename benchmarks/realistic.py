@@ -31,10 +31,10 @@ CASES = ("case1", "case2", "case3", "case4_tracking")
 
 
 def run(args: tuple[str, dict, float]) -> dict:
-    from twir_mj.controller_specs import controller_spec
-    from twir_mj.metrics import summarize
-    from twir_mj.scenario import load_scenario, with_changes
-    from twir_mj.sim import simulate
+    from twir_mj.controllers.registry import controller_spec
+    from twir_mj.output.metrics import summarize
+    from twir_mj.scenario.schema import load_scenario, with_changes
+    from twir_mj.sim.loop import simulate
 
     name, changes, duration = args
     sc = load_scenario(ROOT / "scenarios" / "realistic" / f"{name}.yaml")

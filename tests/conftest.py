@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from twir_mj.scenario import load_scenario
-from twir_mj.sim import SimResult, simulate
+from twir_mj.scenario.schema import load_scenario
+from twir_mj.sim.loop import SimResult, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"

@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from twir_mj.baselines import HinfRelin, PDCascade, PDGains, hinf_gain
-from twir_mj.control import RefSample, lqr_gain
-from twir_mj.model import linear_ab, numeric_jacobian
-from twir_mj.params import PAPER
-from twir_mj.controller_specs import controller_spec
-from twir_mj.scenario import ScenarioError, build_controller, parse_scenario
-from twir_mj.sim import simulate
-from twir_mj.state import NX, S
+from twir_mj.controllers.baselines import HinfRelin, PDCascade, PDGains, hinf_gain
+from twir_mj.controllers.paper import RefSample, lqr_gain
+from twir_mj.model.equations import linear_ab, numeric_jacobian
+from twir_mj.model.params import PAPER
+from twir_mj.controllers.registry import controller_spec
+from twir_mj.scenario.schema import ScenarioError, build_controller, parse_scenario
+from twir_mj.sim.loop import simulate
+from twir_mj.model.state import NX, S
 
 A, B = linear_ab(PAPER)
 Q = np.diag([1.5, 3.0, 1.0, 2.0, 0.1, 0.2])

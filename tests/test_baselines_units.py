@@ -1,4 +1,4 @@
-"""The baseline laws (twir_mj/baselines.py) at unit level: no closed-loop run.
+"""The baseline laws (twir_mj/controllers/baselines.py) at unit level: no closed-loop run.
 
 Expected values come from the definitions worked out here (the PD cascade's law and its
 equivalent gain written term by term from docs/baselines.md), the H∞ Riccati theory (the game
@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from twir_mj.baselines import (
+from twir_mj.controllers.baselines import (
     DEFAULT_GAMMA,
     DEFAULT_HINF_Q,
     DEFAULT_HINF_R,
@@ -21,10 +21,10 @@ from twir_mj.baselines import (
     PDGains,
     hinf_gain,
 )
-from twir_mj.control import RefSample
-from twir_mj.model import linear_ab, numeric_jacobian
-from twir_mj.params import PAPER, Params
-from twir_mj.state import NX, S
+from twir_mj.controllers.paper import RefSample
+from twir_mj.model.equations import linear_ab, numeric_jacobian
+from twir_mj.model.params import PAPER, Params
+from twir_mj.model.state import NX, S
 
 A, B = linear_ab(PAPER)
 Q = np.diag([1.5, 3.0, 1.0, 2.0, 0.1, 0.2])

@@ -13,10 +13,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twir_mj.batch import MUJOCO_ENGINES, fast_path_reason, simulate_batch
+from twir_mj.batch.engine import MUJOCO_ENGINES, fast_path_reason, simulate_batch
 from twir_mj.resources import resolve_scenario
-from twir_mj.scenario import Scenario, load_scenario, shortened, with_changes
-from twir_mj.sim import SimResult, simulate
+from twir_mj.scenario.schema import Scenario, load_scenario, shortened, with_changes
+from twir_mj.sim.loop import SimResult, simulate
 
 
 def _shipped(name: str, duration: float, **changes: object) -> Scenario:
@@ -87,7 +87,7 @@ def test_a_robot_mujoco_resets_is_rerun_alone_and_both_engines_agree() -> None:
     scenarios = [base, blown, _shipped("sensor_noise", 0.08, control_period=0.0005)]
     singles = [simulate(s, "mujoco") for s in scenarios]
     assert singles[1].status == "diverged" and singles[1].reason.startswith("MuJoCo: ")
-    from twir_mj.batch_mujoco import ENGINES
+    from twir_mj.plants.mujoco_batch import ENGINES
 
     assert ENGINES == MUJOCO_ENGINES
     for engine in MUJOCO_ENGINES:

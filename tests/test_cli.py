@@ -158,7 +158,7 @@ def test_linearize_json(source: str, capsys) -> None:
 
 
 def test_every_shipped_scenario_validates() -> None:
-    from twir_mj.scenario import load_scenario
+    from twir_mj.scenario.schema import load_scenario
 
     names = sorted(p.stem for p in (ROOT / "scenarios").glob("paper_case*.yaml"))
     assert names == [

@@ -9,10 +9,10 @@ import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from twir_mj.commands.list import entries
-from twir_mj.compare import controller_for
-from twir_mj.controller_specs import controller_spec
+from twir_mj.studies.compare import controller_for
+from twir_mj.controllers.registry import controller_spec
 from twir_mj.resources import resolve_scenario
-from twir_mj.scenario import load_scenario
+from twir_mj.scenario.schema import load_scenario
 
 SHORT = {
     "description": "The scenario's own words, which no controller's entry repeats.",

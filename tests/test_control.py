@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from twir_mj.control import (
+from twir_mj.controllers.paper import (
     PAPER_K,
     PAPER_QC,
     PAPER_RC,
@@ -20,10 +20,10 @@ from twir_mj.control import (
     WithoutObserver,
     lqr_gain,
 )
-from twir_mj.model import linear_ab
-from twir_mj.params import PAPER
-from twir_mj.references import Circle
-from twir_mj.state import S
+from twir_mj.model.equations import linear_ab
+from twir_mj.model.params import PAPER
+from twir_mj.signals.references import Circle
+from twir_mj.model.state import S
 
 A, B = linear_ab(PAPER)
 

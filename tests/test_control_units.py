@@ -1,4 +1,4 @@
-"""twir_mj/control.py at unit level: the observer's bookkeeping, the controller compositions, the
+"""twir_mj/controllers/paper.py at unit level: the observer's bookkeeping, the controller compositions, the
 tracking law, and the robust observer (WithRobustObserver, traction_torque).
 
 Expected values are worked out here: a stub law whose torque is a known function of its inputs,
@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from twir_mj.control import (
+from twir_mj.controllers.paper import (
     PAPER_K,
     CompoundDisturbanceObserver,
     RefSample,
@@ -26,9 +26,9 @@ from twir_mj.control import (
     lqr_gain,
     traction_torque,
 )
-from twir_mj.model import linear_ab
-from twir_mj.params import PAPER
-from twir_mj.state import NX, S
+from twir_mj.model.equations import linear_ab
+from twir_mj.model.params import PAPER
+from twir_mj.model.state import NX, S
 
 A, B = linear_ab(PAPER)
 TS = 1e-3

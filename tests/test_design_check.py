@@ -12,14 +12,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twir_mj import baselines, control
-from twir_mj.control import CLOSED_LOOP_MARGIN, DesignError, check_design, designed_gain, lqr_gain
-from twir_mj.controller_specs import controller_spec
+from twir_mj.controllers import baselines
+from twir_mj.controllers import paper as control
+from twir_mj.controllers.paper import CLOSED_LOOP_MARGIN, DesignError, check_design, designed_gain, lqr_gain
+from twir_mj.controllers.registry import controller_spec
 from twir_mj.errors import ScenarioError
-from twir_mj.model import linear_ab, numeric_jacobian
-from twir_mj.params import PAPER
-from twir_mj.scenario import parse_scenario
-from twir_mj.state import NU, NX, S
+from twir_mj.model.equations import linear_ab, numeric_jacobian
+from twir_mj.model.params import PAPER
+from twir_mj.scenario.schema import parse_scenario
+from twir_mj.model.state import NU, NX, S
 
 A, B = linear_ab(PAPER)
 Q_ALL = np.eye(NX)
@@ -174,7 +175,7 @@ def test_an_explicit_gain_is_not_held_to_the_check() -> None:
     sc = parse_scenario(BASE | {"controller": {"kind": "lqr", "gain": {"K": zero}}, "initial_state": {"theta": 0.1}, "duration": 2.0})
     with pytest.raises(DesignError):
         check_design(A, B, Q_ALL, np.array(zero))  # what the check would say of it
-    from twir_mj.sim import simulate
+    from twir_mj.sim.loop import simulate
 
     assert simulate(sc, "analytic").status == "fell"
 

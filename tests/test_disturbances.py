@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from twir_mj.disturbances import PAPER_EQ46, Constant, Push, PushSum, Ramp, Sinusoid, Step, Sum
+from twir_mj.signals.disturbances import PAPER_EQ46, Constant, Push, PushSum, Ramp, Sinusoid, Step, Sum
 
 EDGE = 1e-9
 """A time just beside an edge [s]: far below any input's time scale, far above rounding."""

@@ -25,8 +25,8 @@ from twir_mj.envs.registration import MAX_EPISODE_STEPS
 from twir_mj.envs.spaces import REWARD_TERMS, period_cost_terms
 from twir_mj.errors import UsageError
 from twir_mj.resources import resolve_scenario
-from twir_mj.scenario import Scenario, parse_scenario
-from twir_mj.state import STATE_NAMES, S
+from twir_mj.scenario.schema import Scenario, parse_scenario
+from twir_mj.model.state import STATE_NAMES, S
 
 DEFAULT_SCALES = np.array([DEFAULT_INIT_NOISE[n] for n in STATE_NAMES])
 ALLOWED_WARNINGS = ("observation space minimum value is -infinity", "observation space maximum value is infinity")
@@ -347,8 +347,8 @@ def test_mujoco_model_and_data_pickle_and_step_bit_for_bit() -> None:
     """mujoco (4.x here) pickles MjModel and MjData whole: a copy steps as the original."""
     import mujoco
 
-    from twir_mj.mjcf import build_model
-    from twir_mj.params import PAPER
+    from twir_mj.plants.mjcf import build_model
+    from twir_mj.model.params import PAPER
 
     model = build_model(PAPER)
     data = mujoco.MjData(model)

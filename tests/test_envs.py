@@ -25,8 +25,8 @@ from twir_mj.envs import ENV_IDS, BalanceEnv, BalanceVectorEnv
 from twir_mj.envs.spaces import OBS_DIM, OBS_NAMES, RewardWeights, period_cost, reward_weights
 from twir_mj.errors import UsageError
 from twir_mj.resources import resolve_scenario
-from twir_mj.scenario import load_scenario, parse_scenario, shortened
-from twir_mj.state import S
+from twir_mj.scenario.schema import load_scenario, parse_scenario, shortened
+from twir_mj.model.state import S
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -57,7 +57,7 @@ def test_check_env_passes_in_residual_mode_with_action_repeat() -> None:
 
 _RENDER_SCRIPT = r"""
 import json, sys, warnings
-from twir_mj.render import select_backend
+from twir_mj.output.render import select_backend
 backend = select_backend()          # before mujoco is imported
 import gymnasium as gym, numpy as np
 import twir_mj.envs
@@ -276,9 +276,9 @@ def test_bad_arguments_are_one_line_errors() -> None:
 
 
 def test_mujoco_info_has_traction_and_slip() -> None:
-    from twir_mj.conditions import slip_distance
+    from twir_mj.sim.conditions import slip_distance
 
-    from twir_mj.conditions import LIFT_FORCE
+    from twir_mj.sim.conditions import LIFT_FORCE
 
     env = BalanceEnv(parse_scenario(_case("paper_case3", 0.3, plant={"friction": 0.05})), "mujoco", action_repeat=1)
     obs, info = env.reset()

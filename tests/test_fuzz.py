@@ -30,9 +30,9 @@ from hypothesis import strategies as st
 from pydantic import BaseModel
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from twir_mj.env import Environment
+from twir_mj.sim.environment import Environment
 from twir_mj.errors import ScenarioError
-from twir_mj.scenario import Scenario, build_controller, load_scenario
+from twir_mj.scenario.schema import Scenario, build_controller, load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = {p.stem: p.read_text(encoding="utf-8") for p in sorted((ROOT / "scenarios").glob("*.yaml"))}

@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from twir_mj.plots import LOG_SHAPES, OPTIONAL_SHAPES, PLOT_FILES
+from twir_mj.output.plots import LOG_SHAPES, OPTIONAL_SHAPES, PLOT_FILES
 
 FUZZ = settings(
     max_examples=90,

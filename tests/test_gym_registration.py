@@ -157,7 +157,7 @@ def test_fresh_install_without_gymnasium_starts_and_imports_twir_mj(installed_wh
         "import importlib.util, sys\n"
         "hooks = [f.__name__ for f in sys.meta_path if getattr(f, '__name__', '') == 'GymnasiumHook']\n"
         "assert importlib.util.find_spec('gymnasium') is None\n"
-        "import twir_mj.state\n"
+        "import twir_mj.model.state\n"
         "print(hooks)",
         cwd=tmp_path, py=str(py), env=_clean_env(),
     )

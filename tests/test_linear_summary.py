@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twir_mj.control import PAPER_K
-from twir_mj.model import linear_ab, linear_summary, state_space
-from twir_mj.params import PAPER, perturbed
-from twir_mj.state import INPUT_NAMES, STATE_NAMES, S
+from twir_mj.controllers.paper import PAPER_K
+from twir_mj.model.equations import linear_ab, linear_summary, state_space
+from twir_mj.model.params import PAPER, perturbed
+from twir_mj.model.state import INPUT_NAMES, STATE_NAMES, S
 
 
 @pytest.mark.parametrize("p", [PAPER, perturbed("case3")], ids=["paper", "case3"])

@@ -12,10 +12,10 @@ import pytest
 
 from twir_mj.cli import EXIT_BAD_INPUT, main
 from twir_mj.commands.linearize import format_eigenvalues, format_number
-from twir_mj.control import PAPER_K, PAPER_QC, PAPER_RC, lqr_gain
-from twir_mj.model import linear_ab
-from twir_mj.params import PAPER
-from twir_mj.state import INPUT_NAMES, STATE_NAMES
+from twir_mj.controllers.paper import PAPER_K, PAPER_QC, PAPER_RC, lqr_gain
+from twir_mj.model.equations import linear_ab
+from twir_mj.model.params import PAPER
+from twir_mj.model.state import INPUT_NAMES, STATE_NAMES
 
 
 def _json(capsys, *argv: str) -> dict:

@@ -14,10 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from twir_mj.metrics import estimate_error, estimate_settling_time, max_rate, settling_time, summarize
-from twir_mj.scenario import parse_scenario
-from twir_mj.sim import SimResult
-from twir_mj.state import S
+from twir_mj.output.metrics import estimate_error, estimate_settling_time, max_rate, settling_time, summarize
+from twir_mj.scenario.schema import parse_scenario
+from twir_mj.sim.loop import SimResult
+from twir_mj.model.state import S
 
 TS = 0.01
 N = 401  # rows t_0 … t_400

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from twir_mj.model import dynamics, energy, linear_ab, numeric_jacobian
-from twir_mj.params import PAPER, Params, perturbed
-from twir_mj.state import S
+from twir_mj.model.equations import dynamics, energy, linear_ab, numeric_jacobian
+from twir_mj.model.params import PAPER, Params, perturbed
+from twir_mj.model.state import S
 
 # Eq. (43)–(44) as printed. The paper truncates some entries (162.07 for 162.078) and rounds
 # others (107.159 for 107.1585), so each printed value must lie within one unit of its last

@@ -10,14 +10,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from twir_mj.linearize import mujoco_linearization
-from twir_mj.mjcf import NAMES, build_model
-from twir_mj.model import linear_ab
-from twir_mj.params import PAPER, Params, perturbed
-from twir_mj.scenario import parse_scenario
-from twir_mj.sensing import StateSensor, embed_state
-from twir_mj.sim import simulate
-from twir_mj.state import S
+from twir_mj.plants.linearize import mujoco_linearization
+from twir_mj.plants.mjcf import NAMES, build_model
+from twir_mj.model.equations import linear_ab
+from twir_mj.model.params import PAPER, Params, perturbed
+from twir_mj.scenario.schema import parse_scenario
+from twir_mj.plants.sensing import StateSensor, embed_state
+from twir_mj.sim.loop import simulate
+from twir_mj.model.state import S
 
 PARAMS = [PAPER, perturbed("case3")]
 IDS = ["nominal", "case3"]

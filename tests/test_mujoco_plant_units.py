@@ -1,4 +1,4 @@
-"""The MuJoCo plant (twir_mj/mujoco_plant.py) at unit level: a few physics steps each.
+"""The MuJoCo plant (twir_mj/plants/mujoco_plant.py) at unit level: a few physics steps each.
 
 Expected values: gravity vectors and payload bodies worked out by hand; statics (the wheels carry
 the weight, an accelerometer at rest reads +g); the physics-step arithmetic of `physics_steps`'s
@@ -16,12 +16,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from twir_mj import mujoco_plant
-from twir_mj.mjcf import NAMES, build_model
-from twir_mj.mujoco_plant import MujocoPlant, rest_height
-from twir_mj.params import PAPER, Params
-from twir_mj.plant_api import no_disturbance
-from twir_mj.state import NX, S
+from twir_mj.plants import mujoco_plant
+from twir_mj.plants.mjcf import NAMES, build_model
+from twir_mj.plants.mujoco_plant import MujocoPlant, rest_height
+from twir_mj.model.params import PAPER, Params
+from twir_mj.plants.api import no_disturbance
+from twir_mj.model.state import NX, S
 
 G = 9.81
 WEIGHT = (0.765 + 2 * 0.03) * G  # (M + 2m) g [N]
@@ -72,7 +72,7 @@ def test_rest_height_is_where_the_soft_contacts_carry_the_weight() -> None:
     assert 0.95 * PAPER.r < h < PAPER.r
     d = mujoco.MjData(m)
     vz = m.joint(NAMES.root_joint).dofadr[0] + 2
-    from twir_mj.sensing import embed_state
+    from twir_mj.plants.sensing import embed_state
 
     acc = []
     for z in (h - 1e-6, h, h + 1e-6):

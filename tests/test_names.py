@@ -10,10 +10,10 @@ import yaml
 
 from twir_mj.cli import main
 from twir_mj.commands.list import TOPICS, entries
-from twir_mj.controller_specs import CONTROLLER_KINDS
+from twir_mj.controllers.registry import CONTROLLER_KINDS
 from twir_mj.errors import EXIT_BAD_INPUT, EXIT_OK, ScenarioError
 from twir_mj.resources import resolve_scenario, scenarios_dir, shipped_scenarios, shipped_sweeps
-from twir_mj.scenario import load_scenario
+from twir_mj.scenario.schema import load_scenario
 
 
 def test_every_scenario_file_that_ships_has_a_name_and_no_sweep_is_one():

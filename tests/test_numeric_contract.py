@@ -122,7 +122,7 @@ def test_the_imu_sum_is_fsum_until_it_overflows() -> None:
     import math
     from collections import deque
 
-    from twir_mj.conditions import _sum
+    from twir_mj.sim.conditions import _sum
 
     small = deque([0.1, 0.2, 0.3, 1e-17])
     assert _sum(small) == math.fsum(small)
@@ -140,11 +140,11 @@ def test_absurd_weights_are_refused_without_a_runtime_warning(q: float, r: float
     whenever the gain was built: tests/test_fuzz.py's schema-shaped documents)."""
     import numpy as np
 
-    from twir_mj.control import DesignError, lqr_gain
+    from twir_mj.controllers.paper import DesignError, lqr_gain
     from twir_mj.errors import ScenarioError
-    from twir_mj.model import linear_ab
-    from twir_mj.params import PAPER
-    from twir_mj.scenario import parse_scenario
+    from twir_mj.model.equations import linear_ab
+    from twir_mj.model.params import PAPER
+    from twir_mj.scenario.schema import parse_scenario
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -163,7 +163,7 @@ def test_absurd_weights_are_refused_without_a_runtime_warning(q: float, r: float
 def test_a_payload_beyond_its_bound_is_refused_in_one_line(tmp_path: Path, capsys, key: str) -> None:
     """A payload is not a free value: its inertia (m h², the body's I2) must stay finite. 1e308 m
     overflowed l² in the parameters (exit 1); past MAX_PAYLOAD it is bad input, at it a result."""
-    from twir_mj.scenario import MAX_PAYLOAD
+    from twir_mj.scenario.schema import MAX_PAYLOAD
 
     for value, code in ((BIG, 2), (MAX_PAYLOAD, 0)):
         payload = {"mass": 1.0, "height": 0.1} | {key: value}

@@ -24,10 +24,11 @@ import numpy as np
 import pytest
 import yaml
 
-from twir_mj import outputs, plots
+from twir_mj.output import files as outputs
+from twir_mj.output import plots
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, main
-from twir_mj.reproduce import REPORT_FILES as REPRODUCE_FILES
-from twir_mj.validation.report import REPORT_FILES as VALIDATE_FILES
+from twir_mj.studies.reproduce.run import REPORT_FILES as REPRODUCE_FILES
+from twir_mj.studies.validation.report import REPORT_FILES as VALIDATE_FILES
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = {
@@ -53,15 +54,15 @@ def no_work(monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("the work started before the outputs were checked")
 
-    import twir_mj.compare
-    import twir_mj.reproduce
-    import twir_mj.sim
-    import twir_mj.validation
+    import twir_mj.studies.compare
+    import twir_mj.studies.reproduce.run
+    import twir_mj.sim.loop
+    import twir_mj.studies.validation
 
-    monkeypatch.setattr(twir_mj.sim, "simulate", forbidden)
-    monkeypatch.setattr(twir_mj.compare, "compare", forbidden)
-    monkeypatch.setattr(twir_mj.reproduce, "_run_all", forbidden)
-    monkeypatch.setattr(twir_mj.validation, "run_validation", forbidden)
+    monkeypatch.setattr(twir_mj.sim.loop, "simulate", forbidden)
+    monkeypatch.setattr(twir_mj.studies.compare, "compare", forbidden)
+    monkeypatch.setattr(twir_mj.studies.reproduce.run, "_run_all", forbidden)
+    monkeypatch.setattr(twir_mj.studies.validation, "run_validation", forbidden)
 
 
 def one_error_line(capsys) -> str:
@@ -127,10 +128,11 @@ def test_the_names_a_run_may_replace_are_the_names_twir_run_writes() -> None:
     run.py, plots.py and the describing files write, and nothing else (no glob, no folder)."""
     import re
 
-    from twir_mj import provenance, report_html
+    from twir_mj.output import provenance
+    from twir_mj.output import report_html
 
     src = ROOT / "twir_mj"
-    plot_names = set(re.findall(r'out / "([^"/]+)"', (src / "plots.py").read_text()))
+    plot_names = set(re.findall(r'out / "([^"/]+)"', (src / "output" / "plots.py").read_text()))
     run_names = set(re.findall(r'tmp / "([^"/]+)"', (src / "commands" / "run.py").read_text()))
     assert set(plots.PLOT_FILES) <= plot_names and {"path.png", "traction.png"} <= plot_names
     assert {"log.npz", "summary.json", "video.mp4"} <= run_names
@@ -162,12 +164,12 @@ def test_compare_replaces_its_own_files_and_keeps_the_users(tmp_path, scenario, 
 
 
 def test_compare_writes_both_files_or_neither(tmp_path, scenario, monkeypatch, capsys) -> None:
-    import twir_mj.compare
+    import twir_mj.studies.compare
 
     def broken_plot(results, path):
         raise RuntimeError("plot failed")
 
-    monkeypatch.setattr(twir_mj.compare, "plot_compare", broken_plot)
+    monkeypatch.setattr(twir_mj.studies.compare, "plot_compare", broken_plot)
     out = tmp_path / "cmp"
     assert main(argv_for("compare", str(out), scenario)) == EXIT_FAILURE
     assert not out.exists()  # compare.json (written first) did not stay alone
@@ -175,7 +177,7 @@ def test_compare_writes_both_files_or_neither(tmp_path, scenario, monkeypatch, c
 
 
 def test_reproduce_leaves_out_as_it_was_when_it_fails(tmp_path, monkeypatch) -> None:
-    import twir_mj.reproduce as rp
+    import twir_mj.studies.reproduce.run as rp
 
     def broken_report(*args, **kwargs):
         raise RuntimeError("report failed")
@@ -187,8 +189,8 @@ def test_reproduce_leaves_out_as_it_was_when_it_fails(tmp_path, monkeypatch) -> 
 
     monkeypatch.setattr(rp, "_run_all", lambda scenarios, plants, progress, jobs: {p: {} for p in plants})
     monkeypatch.setattr(rp, "evaluate_claims", lambda runs: ([], {}))
-    monkeypatch.setattr("twir_mj.reproduce_figures.write_figures", some_figures)
-    monkeypatch.setattr("twir_mj.reproduce_report.write_report", broken_report)
+    monkeypatch.setattr("twir_mj.studies.reproduce.figures.write_figures", some_figures)
+    monkeypatch.setattr("twir_mj.studies.reproduce.report.write_report", broken_report)
     out = tmp_path / "repro"
     out.mkdir()
     for name in REPRODUCE_FILES:

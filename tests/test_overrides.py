@@ -1,4 +1,4 @@
-"""`--set KEY=VALUE` and `--duration S` (twir_mj.overrides): the file's keys changed without a copy of
+"""`--set KEY=VALUE` and `--duration S` (twir_mj.scenario.overrides): the file's keys changed without a copy of
 the file, validated like the file, with errors that name the override that caused them."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import pytest
 import yaml
 
 from twir_mj.errors import ScenarioError
-from twir_mj.overrides import MAX_OVERRIDES, apply, load_with_overrides, parse_override, set_key
+from twir_mj.scenario.overrides import MAX_OVERRIDES, apply, load_with_overrides, parse_override, set_key
 from twir_mj.resources import resolve_scenario
-from twir_mj.scenario import load_scenario, parse_scenario
+from twir_mj.scenario.schema import load_scenario, parse_scenario
 
 CASE3 = resolve_scenario("paper_case3")
 

@@ -1,4 +1,4 @@
-"""The paper's §4 claims (twir_mj/claims.py, `CLAIMS`) on both plants: each claim, measured on the
+"""The paper's §4 claims (twir_mj/studies/reproduce/claims.py, `CLAIMS`) on both plants: each claim, measured on the
 full runs of the paper's cases, has the outcome the table documents — it holds, or, where the table
 names the plant in `fails_on`, it does not (with the table's reason)."""
 
@@ -8,17 +8,17 @@ from functools import lru_cache
 
 import pytest
 
-from twir_mj.claims import CLAIMS, COMPARATOR_RUN, Claim, Limit, Measured, evaluate
-from twir_mj.plant_api import PLANTS
+from twir_mj.studies.reproduce.claims import CLAIMS, COMPARATOR_RUN, Claim, Limit, Measured, evaluate
+from twir_mj.plants.api import PLANTS
 from twir_mj.resources import scenarios_dir
-from twir_mj.sim import SimResult, simulate
+from twir_mj.sim.loop import SimResult, simulate
 
 
 @lru_cache(maxsize=None)
 def _comparator_run(plant: str) -> SimResult:
     """The ref. [20] comparator (hinf_relin) on the case-4 circle, once per test process (slow: it
     re-solves its Riccati equation every period)."""
-    from twir_mj.reproduce import comparator_scenario
+    from twir_mj.studies.reproduce.run import comparator_scenario
 
     return simulate(comparator_scenario(), plant)
 

@@ -8,21 +8,21 @@ from pathlib import Path
 
 import pytest
 
-from twir_mj.analytic_plant import AnalyticPlant
+from twir_mj.plants.analytic import AnalyticPlant
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from twir_mj.env import Environment
+from twir_mj.sim.environment import Environment
 from twir_mj.errors import ScenarioError
-from twir_mj.params import DEFAULT_FRICTION, PAPER
-from twir_mj.plant_api import PLANT_CAPS, PLANTS, PlantCaps, check_plant_conditions
+from twir_mj.model.params import DEFAULT_FRICTION, PAPER
+from twir_mj.plants.api import PLANT_CAPS, PLANTS, PlantCaps, check_plant_conditions
 from twir_mj.resources import shipped_scenarios
-from twir_mj.scenario import load_scenario, with_changes
+from twir_mj.scenario.schema import load_scenario, with_changes
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE1 = load_scenario(ROOT / "scenarios" / "paper_case1.yaml")
 
 
 def test_the_capabilities_by_name_are_the_plant_classes_own() -> None:
-    from twir_mj.mujoco_plant import MujocoPlant
+    from twir_mj.plants.mujoco_plant import MujocoPlant
 
     assert set(PLANT_CAPS) == set(PLANTS)
     for name, cls in (("mujoco", MujocoPlant), ("analytic", AnalyticPlant)):

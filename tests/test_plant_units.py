@@ -1,4 +1,4 @@
-"""The analytic plant (twir_mj/analytic_plant.py) and `plants.make_plant` at unit level.
+"""The analytic plant (twir_mj/plants/analytic.py) and `plants.make_plant` at unit level.
 
 Slope, push and payload are checked against the generalized forces of the module docstring
 worked out here by hand: at rest the (x, θ) accelerations are M(θ)⁻¹ Q with the mass matrix
@@ -14,12 +14,12 @@ import math
 import numpy as np
 import pytest
 
-from twir_mj.analytic_plant import AnalyticPlant
-from twir_mj.mjcf import NAMES
-from twir_mj.params import PAPER, Params
-from twir_mj.plant_api import ConditionError, no_disturbance
+from twir_mj.plants.analytic import AnalyticPlant
+from twir_mj.plants.mjcf import NAMES
+from twir_mj.model.params import PAPER, Params
+from twir_mj.plants.api import ConditionError, no_disturbance
 from twir_mj.plants import PLANTS, make_plant
-from twir_mj.state import NX, S
+from twir_mj.model.state import NX, S
 
 G = 9.81
 M, m, l, r = 0.765, 0.03, 0.1, 0.033  # the paper's §4 values, typed here
@@ -83,7 +83,7 @@ def test_make_plant_by_name() -> None:
 
 def test_the_mujoco_plant_is_reached_lazily_through_plants() -> None:
     from twir_mj import plants
-    from twir_mj.mujoco_plant import MujocoPlant, rest_height
+    from twir_mj.plants.mujoco_plant import MujocoPlant, rest_height
 
     assert plants.MujocoPlant is MujocoPlant and plants.rest_height is rest_height
     with pytest.raises(AttributeError, match="module 'twir_mj.plants' has no attribute 'bogus'"):
@@ -322,8 +322,8 @@ def test_an_analytic_step_is_classical_rk4_on_eq5() -> None:
     """One period of the analytic plant (2 RK4 substeps, constant torques and disturbance) equals
     classical RK4 of `model.accelerations` (eq. 5) written out here, bit for bit: the plant's
     inlined stages do the same operations in the same order."""
-    from twir_mj.disturbances import Constant
-    from twir_mj.model import accelerations, coefficients
+    from twir_mj.signals.disturbances import Constant
+    from twir_mj.model.equations import accelerations, coefficients
 
     x0 = np.array([0.1, 0.3, 0.2, 0.4, -0.5, 0.25])
     u, dist = np.array([0.15, -0.05]), (0.2, -0.1)

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from twir_mj.disturbances import PAPER_EQ46, Step
-from twir_mj.model import dynamics
-from twir_mj.params import PAPER, Params
+from twir_mj.signals.disturbances import PAPER_EQ46, Step
+from twir_mj.model.equations import dynamics
+from twir_mj.model.params import PAPER, Params
 from twir_mj.plants import AnalyticPlant, make_plant, no_disturbance
-from twir_mj.scenario import parse_scenario
-from twir_mj.sim import simulate
-from twir_mj.state import S
+from twir_mj.scenario.schema import parse_scenario
+from twir_mj.sim.loop import simulate
+from twir_mj.model.state import S
 
 
 def test_rk4_matches_an_adaptive_reference_solution() -> None:

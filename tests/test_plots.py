@@ -14,7 +14,7 @@ import yaml
 import pytest
 
 from twir_mj.cli import main
-from twir_mj.plots import DPI, PLOT_FILES
+from twir_mj.output.plots import DPI, PLOT_FILES
 
 ROOT = Path(__file__).resolve().parent.parent
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -66,7 +66,7 @@ def test_plot_command_replots_a_trajectory_with_its_path(tmp_path: Path) -> None
 
 def test_plot_disturbance_figure_shows_true_and_estimate() -> None:
     """The disturbance figure has the paper's four panels (two wheels × zoom / full) with two lines each."""
-    from twir_mj import plots
+    from twir_mj.output import plots
 
     captured = {}
     real = plots.save_figure
@@ -97,7 +97,7 @@ def test_plot_disturbance_figure_shows_true_and_estimate() -> None:
 
 
 def test_importing_plots_loads_neither_mujoco_nor_pyplot() -> None:
-    code = "import sys, twir_mj.plots; print('mujoco' in sys.modules, 'matplotlib.pyplot' in sys.modules)"
+    code = "import sys, twir_mj.output.plots; print('mujoco' in sys.modules, 'matplotlib.pyplot' in sys.modules)"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["False", "False"]

@@ -1,4 +1,4 @@
-"""twir_mj.provenance: provenance.json's keys and types, git and MuJoCo handled without failing,
+"""twir_mj.output.provenance: provenance.json's keys and types, git and MuJoCo handled without failing,
 and scenario.yaml loading back as the same Scenario for every shipped scenario."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from twir_mj import provenance
-from twir_mj.scenario import load_scenario, parse_scenario, with_changes
+from twir_mj.output import provenance
+from twir_mj.scenario.schema import load_scenario, parse_scenario, with_changes
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted((ROOT / "scenarios").glob("*.yaml")) + sorted((ROOT / "scenarios" / "realistic").glob("*.yaml"))
@@ -79,7 +79,7 @@ def test_git_timeout_gives_null(monkeypatch: pytest.MonkeyPatch, tmp_path: Path)
 
 def test_collect_imports_no_mujoco() -> None:
     code = (
-        "import sys; from twir_mj import provenance; d = provenance.collect();"
+        "import sys; from twir_mj.output import provenance; d = provenance.collect();"
         "assert d['versions']['mujoco']; print('mujoco' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)

@@ -15,15 +15,15 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, SCENARIOS
-from twir_mj import control
-from twir_mj.conditions import Actuator, Motor, TractionLog, slip_distance, wheel_speeds
-from twir_mj.controller_specs import build_controller, controller_spec
-from twir_mj.env import Environment
-from twir_mj.metrics import summarize
-from twir_mj.params import PAPER, perturbed
-from twir_mj.scenario import load_scenario, shortened, with_changes
-from twir_mj.sim import run_loop, simulate
-from twir_mj.state import S
+from twir_mj.controllers import paper as control
+from twir_mj.sim.conditions import Actuator, Motor, TractionLog, slip_distance, wheel_speeds
+from twir_mj.controllers.registry import build_controller, controller_spec
+from twir_mj.sim.environment import Environment
+from twir_mj.output.metrics import summarize
+from twir_mj.model.params import PAPER, perturbed
+from twir_mj.scenario.schema import load_scenario, shortened, with_changes
+from twir_mj.sim.loop import run_loop, simulate
+from twir_mj.model.state import S
 
 REALISTIC = SCENARIOS / "realistic"
 CASES = ("case1", "case2", "case3", "case4_tracking")
@@ -63,9 +63,9 @@ def test_actuator_latency_then_motor_then_limit() -> None:
 
 
 def test_wheel_speeds_invert_the_embedding() -> None:
-    from twir_mj.mjcf import NAMES
-    from twir_mj.mujoco_plant import MujocoPlant
-    from twir_mj.sensing import embed_state
+    from twir_mj.plants.mjcf import NAMES
+    from twir_mj.plants.mujoco_plant import MujocoPlant
+    from twir_mj.plants.sensing import embed_state
 
     p = perturbed("case3")
     plant = MujocoPlant(p, friction=1.0)
@@ -96,7 +96,7 @@ def test_motor_key_is_validated() -> None:
 
 
 def test_contact_forces_carry_the_weight_at_rest() -> None:
-    from twir_mj.mujoco_plant import MujocoPlant
+    from twir_mj.plants.mujoco_plant import MujocoPlant
 
     for p in (PAPER, perturbed("case3")):
         plant = MujocoPlant(p, friction=0.8)
@@ -186,7 +186,7 @@ def test_robust_limits_hold_and_the_observer_integrates_the_applied_torque() -> 
 
 
 def test_reference_governor_keeps_the_setpoint_near() -> None:
-    from twir_mj.model import linear_ab
+    from twir_mj.model.equations import linear_ab
 
     law = control.StateFeedbackLaw(control.PAPER_K)
     obs = control.CompoundDisturbanceObserver(*linear_ab(PAPER), 0.001)
@@ -220,7 +220,7 @@ def test_realistic_case3_start_holds_traction() -> None:
 
 
 def test_compare_runs_on_realistic_case3() -> None:
-    from twir_mj.compare import compare
+    from twir_mj.studies.compare import compare
 
     metrics, _ = compare(realistic("case3", 0.5), ["lqr", "lqr_dob", "lqr_dob_robust"])
     assert list(metrics) == ["lqr", "lqr_dob", "lqr_dob_robust"]
@@ -302,7 +302,7 @@ def test_imu_estimate_follows_the_start_of_case3() -> None:
 
 
 def test_encoders_are_quantised() -> None:
-    from twir_mj.conditions import ImuConfig, ImuSensor
+    from twir_mj.sim.conditions import ImuConfig, ImuSensor
 
     imu = ImuSensor(ImuConfig(0.0, (0.0, 0.0, 0.0), 0.0, encoder_counts=100, speed_window=2), r=0.05, d=0.3, period=0.001)
     imu.reset(np.random.default_rng(0), np.zeros(6))
@@ -315,7 +315,7 @@ def test_encoders_are_quantised() -> None:
 
 
 def _exact_imu(**changes):
-    from twir_mj.conditions import ImuConfig, ImuSensor
+    from twir_mj.sim.conditions import ImuConfig, ImuSensor
 
     cfg = ImuConfig(**({"gyro_noise_std": 0.0, "gyro_bias": (0.0, 0.0, 0.0), "accel_noise_std": 0.0, "encoder_counts": 10**9} | changes))
     imu = ImuSensor(cfg, r=0.05, d=0.3, period=0.001)
@@ -353,7 +353,7 @@ def test_gyro_bias_is_calibrated_at_rest() -> None:
     assert x[S.DTHETA] == 0.0 and x[S.DPSI] == 0.0
     x = _exact_imu(gyro_bias=bias, gyro_calibration_time=0.0).measure(*rest)
     assert x[S.DTHETA] == bias[1] and x[S.DPSI] == pytest.approx(bias[2] * math.cos(0.0))
-    from twir_mj.conditions import ImuConfig, ImuSensor
+    from twir_mj.sim.conditions import ImuConfig, ImuSensor
 
     sigma, cal = 0.01, 0.25  # n = 250: σ/√n = 6.3e-4 rad/s
     imu = ImuSensor(ImuConfig(gyro_noise_std=sigma, gyro_bias=bias, gyro_calibration_time=cal), r=0.05, d=0.3, period=0.001)
@@ -366,8 +366,8 @@ def test_gyro_bias_is_calibrated_at_rest() -> None:
 
 
 def test_imu_measurement_leaves_the_physics_alone() -> None:
-    from twir_mj.mujoco_plant import MujocoPlant
-    from twir_mj.plant_api import no_disturbance
+    from twir_mj.plants.mujoco_plant import MujocoPlant
+    from twir_mj.plants.api import no_disturbance
 
     x0 = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])
     states = []

@@ -17,10 +17,10 @@ import pytest
 import yaml
 from scipy.special import jn_zeros, struve
 
-from twir_mj.references import J0_FIRST_ZERO, Circle, FigureEight, RoundedSquare, Setpoint, SpeedProfile
-from twir_mj.scenario import load_scenario, parse_scenario
-from twir_mj.sim import simulate
-from twir_mj.state import S
+from twir_mj.signals.references import J0_FIRST_ZERO, Circle, FigureEight, RoundedSquare, Setpoint, SpeedProfile
+from twir_mj.scenario.schema import load_scenario, parse_scenario
+from twir_mj.sim.loop import simulate
+from twir_mj.model.state import S
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 CASE4 = SCENARIOS / "paper_case4_tracking.yaml"

@@ -17,13 +17,13 @@ import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from twir_mj.errors import UsageError
-from twir_mj.outputs import PARTIAL_MARK
-from twir_mj.params import PAPER
-from twir_mj.plant_api import no_disturbance
+from twir_mj.output.files import PARTIAL_MARK
+from twir_mj.model.params import PAPER
+from twir_mj.plants.api import no_disturbance
 from twir_mj.plants import AnalyticPlant, MujocoPlant
-from twir_mj.scenario import parse_scenario
-from twir_mj.sim import simulate
-from twir_mj.state import NX, S
+from twir_mj.scenario.schema import parse_scenario
+from twir_mj.sim.loop import simulate
+from twir_mj.model.state import NX, S
 
 ROOT = Path(__file__).resolve().parent.parent
 BALANCE = {"reference": {"kind": "setpoint"}, "controller": {"kind": "lqr_dob"}, "initial_state": {"theta": 0.1}}
@@ -207,7 +207,7 @@ def test_a_summary_that_is_not_twirs_keeps_the_folder(tmp_path: Path, text: str,
 
 def test_a_huge_summary_is_not_read_whole(tmp_path: Path, capsys) -> None:
     """summary.json is read within bounds (readers.read_bounded): one over the bound is not twir's."""
-    from twir_mj.outputs import MAX_SUMMARY_BYTES
+    from twir_mj.output.files import MAX_SUMMARY_BYTES
 
     sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
     out = tmp_path / "o"
@@ -233,7 +233,7 @@ def test_a_link_of_a_runs_name_is_not_replaced(tmp_path: Path, capsys) -> None:
 
 def test_a_folder_filled_after_the_check_is_not_replaced(tmp_path: Path) -> None:
     """commit() checks again: a file put into the run folder during the run stays, and so does the old run."""
-    from twir_mj.outputs import RunDirectory
+    from twir_mj.output.files import RunDirectory
 
     sc = write(tmp_path / "s.yaml", BALANCE | {"duration": 0.05})
     out = tmp_path / "o"
@@ -279,7 +279,7 @@ def _complete_run(out: Path) -> dict:
     with np.load(out / "log.npz") as log:
         assert len(log["t"]) == summary["steps"]
     if "scenario.yaml" in names:  # the same run's scenario: its duration gives the log's rows
-        from twir_mj.scenario import load_scenario
+        from twir_mj.scenario.schema import load_scenario
 
         rows = load_scenario(out / "scenario.yaml").steps + 1
         assert rows == summary["steps"] if summary["status"] == "completed" else rows >= summary["steps"]
@@ -336,7 +336,7 @@ def test_a_signal_inside_commit_leaves_the_old_run_or_the_new_one(tmp_path: Path
     import os
     import shutil
 
-    from twir_mj import outputs
+    from twir_mj.output import files as outputs
 
     case = write(tmp_path / "c.yaml", BALANCE | {"duration": 0.05})
     out = tmp_path / "o"
@@ -382,7 +382,7 @@ def test_a_signal_inside_commit_leaves_the_old_run_or_the_new_one(tmp_path: Path
          "engine", "threads-0", "plant-unknown"],
 )
 def test_simulate_batch_names_a_wrong_argument(call, error: type, text: str) -> None:
-    from twir_mj.batch import simulate_batch
+    from twir_mj.batch.engine import simulate_batch
 
     sc = parse_scenario(BALANCE | {"duration": 0.01}, "s.yaml")
     args, kwargs = call(sc)
@@ -392,7 +392,7 @@ def test_simulate_batch_names_a_wrong_argument(call, error: type, text: str) -> 
 
 
 def test_simulate_batch_takes_any_iterable_of_scenarios_and_a_numpy_int() -> None:
-    from twir_mj.batch import simulate_batch
+    from twir_mj.batch.engine import simulate_batch
 
     sc = parse_scenario(BALANCE | {"duration": 0.01}, "s.yaml")
     results = simulate_batch((s for s in [sc, sc]), "analytic", threads=np.int64(1))

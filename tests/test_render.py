@@ -21,10 +21,10 @@ import dataclasses, json, sys
 import numpy as np
 import imageio_ffmpeg
 from pathlib import Path
-from twir_mj.render import VideoOptions, render_frames, select_backend, write_video
-from twir_mj.scenario import shortened
-from twir_mj.scenario import load_scenario
-from twir_mj.sim import simulate
+from twir_mj.output.render import VideoOptions, render_frames, select_backend, write_video
+from twir_mj.scenario.schema import shortened
+from twir_mj.scenario.schema import load_scenario
+from twir_mj.sim.loop import simulate
 
 scenario = shortened(load_scenario(sys.argv[1]), 1.0)
 result = simulate(scenario, "analytic")
@@ -34,7 +34,7 @@ frames = list(render_frames(log, params, options=opts))
 plain = list(render_frames(log, params, options=dataclasses.replace(opts, overlay=False)))
 seg = list(render_frames(log, params, options=opts, segmentation=True))
 import mujoco
-from twir_mj.mjcf import build_model
+from twir_mj.plants.mjcf import build_model
 model = build_model(params)
 def robot_mask(s):
     ids, types = s[..., 0], s[..., 1]
@@ -125,7 +125,7 @@ def test_overlay_text_is_drawn_by_pillow_without_missing_glyphs() -> None:
 
     import numpy as np
 
-    from twir_mj.render import _GREEK, draw_text, has_glyphs, overlay_font, overlay_lines
+    from twir_mj.output.render import _GREEK, draw_text, has_glyphs, overlay_font, overlay_lines
 
     img = np.full((60, 200, 3), 128, np.uint8)
     box = draw_text(img, ["t 1.25 s", "psi +0.5"], 2, 2, size=12)
@@ -158,7 +158,7 @@ def test_backend_is_chosen_automatically_without_mujoco_gl(tmp_path: Path) -> No
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     script = (
         "import json, os, sys\n"
-        "from twir_mj import render\n"
+        "from twir_mj.output import render\n"
         "before = 'mujoco' in sys.modules\n"
         "probes = {'egl': render.probe_backend('egl'), 'osmesa': render.probe_backend('osmesa')}\n"
         "chosen = render.select_backend()\n"
@@ -171,7 +171,7 @@ def test_backend_is_chosen_automatically_without_mujoco_gl(tmp_path: Path) -> No
     done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert done.returncode == 0, done.stderr[-2000:]
     r = json.loads(done.stdout.strip().splitlines()[-1])
-    assert r["before"] is False  # importing twir_mj.render loads no mujoco
+    assert r["before"] is False  # importing twir_mj.output.render loads no mujoco
     assert r["chosen"] == r["env"] == ("egl" if r["egl"] else "osmesa")
     assert r["std"] > 0
     out = tmp_path / "auto.mp4"
@@ -193,7 +193,7 @@ def test_mujoco_imported_without_mujoco_gl_is_a_one_line_error() -> None:
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")}
     script = (
         "import mujoco\n"
-        "from twir_mj import render\n"
+        "from twir_mj.output import render\n"
         "try:\n"
         "    print('chose', render.select_backend())\n"
         "except render.BackendError as exc:\n"
@@ -213,9 +213,9 @@ def test_simulating_then_rendering_in_one_process_works_headless(tmp_path: Path)
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY", "TWIR_MJ_DEFAULT_GL")}
     script = (
         "import sys\n"
-        "from twir_mj.scenario import load_scenario, shortened\n"
-        "from twir_mj.sim import simulate\n"
-        "from twir_mj.render import VideoOptions, render_result\n"
+        "from twir_mj.scenario.schema import load_scenario, shortened\n"
+        "from twir_mj.sim.loop import simulate\n"
+        "from twir_mj.output.render import VideoOptions, render_result\n"
         "r = simulate(shortened(load_scenario(sys.argv[1]), 0.2), 'mujoco')\n"
         "print(render_result(r, __import__('pathlib').Path(sys.argv[2]), VideoOptions(width=64, height=48, fps=10)))\n"
     )
@@ -278,7 +278,7 @@ def test_contact_sheet_holds_n_evenly_spaced_frames_with_their_times(tmp_path: P
 
 
 def test_sheet_layout_and_times() -> None:
-    from twir_mj.render import contact_sheet, sheet_columns, sheet_times
+    from twir_mj.output.render import contact_sheet, sheet_columns, sheet_times
 
     assert [sheet_columns(n) for n in (1, 3, 4, 5, 6, 8, 9, 12, 13)] == [1, 3, 4, 3, 3, 4, 3, 4, 4]
     np.testing.assert_allclose(sheet_times(5.0, 6), [0, 1, 2, 3, 4, 5])
@@ -305,7 +305,7 @@ BAD_RENDER = [
 
 @pytest.mark.parametrize("argv, says", BAD_RENDER, ids=[" ".join(a) or "no -o" for a, _ in BAD_RENDER])
 def test_bad_render_output_exits_2_in_one_line_before_running(tmp_path: Path, monkeypatch, argv, says, capsys) -> None:
-    from twir_mj import sim
+    from twir_mj.sim import loop as sim
     from twir_mj.cli import main
 
     monkeypatch.chdir(tmp_path)
@@ -333,7 +333,7 @@ def test_output_is_deprecated_but_works_and_warns_once(tmp_path: Path) -> None:
 def test_duration_sets_the_duration_as_in_twir_run(monkeypatch, tmp_path: Path, capsys) -> None:
     """`--duration S` is `--set duration=S` in render (and view) as in run: longer than the
     scenario's own is allowed (no silent clamp); what is run is what is rendered."""
-    from twir_mj import render as render_mod
+    from twir_mj.output import render as render_mod
     from twir_mj.cli import main
 
     seen = []
@@ -342,7 +342,7 @@ def test_duration_sets_the_duration_as_in_twir_run(monkeypatch, tmp_path: Path, 
         seen.append(scenario)
         raise RuntimeError("stop before running")
 
-    monkeypatch.setattr("twir_mj.sim.simulate", simulate)
+    monkeypatch.setattr("twir_mj.sim.loop.simulate", simulate)
     monkeypatch.setattr(render_mod, "check_video", lambda options, flag="--": None)  # no GL needed here
     yaml_path = tmp_path / "short.yaml"
     yaml_path.write_text("duration: 0.2\nreference: {kind: setpoint}\ncontroller: {kind: lqr}\n", encoding="utf-8")

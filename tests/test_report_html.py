@@ -1,4 +1,4 @@
-"""twir_mj.report_html: one self-contained index.html per output folder — its structure (every
+"""twir_mj.output.report_html: one self-contained index.html per output folder — its structure (every
 figure inline, the tables' values, the scenario and provenance, escaping, nothing fetched from a
 network) and a real headless Chromium that opens it (figures loaded, no console error, not blank).
 
@@ -22,9 +22,10 @@ from pathlib import Path
 import pytest
 from conftest import chromium_binary, open_in_chromium
 
-from twir_mj import provenance, report_html
+from twir_mj.output import provenance
+from twir_mj.output import report_html
 from twir_mj.cli import main
-from twir_mj.scenario import load_scenario, with_changes
+from twir_mj.scenario.schema import load_scenario, with_changes
 
 ROOT = Path(__file__).resolve().parent.parent
 HOSTILE = "<script>alert('pwned')</script> & \"quoted\" </pre><img src=x onerror=alert(1)>"
@@ -138,7 +139,7 @@ def test_video_embedded_under_the_limit_else_linked(tmp_path: Path) -> None:
 
 def test_page_written_in_a_runs_temporary_folder(run_folder: Path, tmp_path: Path) -> None:
     """Written before outputs.RunDirectory moves the folder into place: the page names the final folder."""
-    from twir_mj.outputs import RunDirectory
+    from twir_mj.output.files import RunDirectory
 
     directory = RunDirectory(tmp_path / "final_run")
     with directory as partial:

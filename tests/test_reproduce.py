@@ -13,10 +13,10 @@ import pytest
 
 from conftest import assert_page_shows_its_figures
 
-from twir_mj import reproduce as rp
-from twir_mj.claims import CLAIMS, COMPARATOR_RUN, claim
+from twir_mj.studies.reproduce import run as rp
+from twir_mj.studies.reproduce.claims import CLAIMS, COMPARATOR_RUN, claim
 from twir_mj.errors import UsageError
-from twir_mj.reproduce_figures import FIG_CAPTIONS
+from twir_mj.studies.reproduce.figures import FIG_CAPTIONS
 
 COMPARATOR_CLAIMS = {c.key for c in CLAIMS if COMPARATOR_RUN in c.runs}
 PAPER_CLAIMS = tuple(c.key for c in CLAIMS if c.key not in COMPARATOR_CLAIMS)
@@ -109,7 +109,7 @@ def test_report_shows_its_figures_in_place(reproduction) -> None:
 
 
 def test_figures_section_shows_only_the_figures_written() -> None:
-    from twir_mj.reproduce_report import figures_section
+    from twir_mj.studies.reproduce.report import figures_section
 
     lines = figures_section(["mujoco", "analytic"], ["analytic/fig4_states.png"])
     assert [ln for ln in lines if ln.startswith("![")] == [
@@ -133,12 +133,12 @@ def test_reproduction_folder_describes_itself(reproduction, tmp_path) -> None:
 
 
 def test_provenance_is_collected_when_none_is_given(tmp_path, monkeypatch) -> None:
-    from twir_mj import provenance
+    from twir_mj.output import provenance
 
     monkeypatch.setattr(rp, "_run_all", lambda scenarios, plants, progress, workers: {p: {} for p in plants})
     monkeypatch.setattr(rp, "evaluate_claims", lambda runs: ([], {p: {} for p in runs}))
     monkeypatch.setattr(provenance, "collect", lambda argv=None: {"collected": True})
-    monkeypatch.setattr("twir_mj.reproduce_figures.write_figures", lambda rs, out: [])
+    monkeypatch.setattr("twir_mj.studies.reproduce.figures.write_figures", lambda rs, out: [])
     rp.reproduce(tmp_path / "r", ["analytic"], comparator=False)
     assert json.loads((tmp_path / "r" / "provenance.json").read_text()) == {"collected": True}
     assert "No figure was written." in (tmp_path / "r" / "report.md").read_text(encoding="utf-8")
@@ -172,7 +172,7 @@ def test_bad_input_is_a_usage_error(tmp_path, plants, workers, match) -> None:
 
 
 def test_comparator_scenario_is_the_case4_circle_with_hinf_relin() -> None:
-    from twir_mj.scenario import load_scenario
+    from twir_mj.scenario.schema import load_scenario
 
     sc = rp.comparator_scenario()
     base = load_scenario(rp.SCENARIO_DIR / rp.COMPARATOR_BASE)

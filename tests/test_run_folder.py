@@ -14,12 +14,13 @@ import numpy as np
 import pytest
 
 from conftest import assert_page_shows_its_figures
-from twir_mj import plots, report_html
+from twir_mj.output import plots
+from twir_mj.output import report_html
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, main
-from twir_mj.outputs import read_log
-from twir_mj.overrides import load_with_overrides
+from twir_mj.output.files import read_log
+from twir_mj.scenario.overrides import load_with_overrides
 from twir_mj.resources import resolve_scenario
-from twir_mj.scenario import load_scenario
+from twir_mj.scenario.schema import load_scenario
 
 RUN_FOLDER = {"log.npz", "summary.json", "scenario.yaml", "provenance.json", "index.html"}
 

@@ -18,8 +18,8 @@ import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, main
 from twir_mj.errors import ScenarioError
-from twir_mj.scenario import MAX_PERIODS, load_scenario, parse_scenario
-from twir_mj.yaml_input import LOADERS, MAX_BYTES, MAX_DEPTH, MAX_NODES, parse_yaml
+from twir_mj.scenario.schema import MAX_PERIODS, load_scenario, parse_scenario
+from twir_mj.scenario.yaml_input import LOADERS, MAX_BYTES, MAX_DEPTH, MAX_NODES, parse_yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = {
@@ -354,7 +354,7 @@ def test_lqr_weights_must_make_the_design_solvable(weights: dict, key: str, expe
 
 
 def test_solvable_lqr_weights_validate_and_build() -> None:
-    from twir_mj.scenario import build_controller
+    from twir_mj.scenario.schema import build_controller
 
     sc = parse_scenario(with_(controller={"kind": "lqr", "gain": {"lqr": {"Q": [4, 3, 20, 3.5, 0.001, 0.9], "R": [1, 1]}}}))
     assert build_controller(sc.controller, sc.control_period) is not None

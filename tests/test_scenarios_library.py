@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 import yaml
 
-from twir_mj.params import PAPER
+from twir_mj.model.params import PAPER
 from twir_mj.plants import AnalyticPlant, ConditionError, MujocoPlant, payload_params
-from twir_mj.references import FigureEight, RoundedSquare, SpeedProfile
-from twir_mj.scenario import load_scenario, parse_scenario
-from twir_mj.sim import simulate
-from twir_mj.state import NX, S
+from twir_mj.signals.references import FigureEight, RoundedSquare, SpeedProfile
+from twir_mj.scenario.schema import load_scenario, parse_scenario
+from twir_mj.sim.loop import simulate
+from twir_mj.model.state import NX, S
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 LIBRARY = (
@@ -293,7 +293,7 @@ def test_trajectory_scenarios_are_tracked_on_mujoco() -> None:
 
 
 def test_unknown_condition_keys_are_rejected() -> None:
-    from twir_mj.scenario import ScenarioError
+    from twir_mj.scenario.schema import ScenarioError
 
     base = {"duration": 1.0, "reference": {"kind": "setpoint"}, "controller": {"kind": "lqr"}}
     with pytest.raises(ScenarioError, match="environment.slope.angel"):

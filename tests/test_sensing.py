@@ -1,4 +1,4 @@
-"""MuJoCo state ↔ paper state (twir_mj/sensing.py) at unit level, against quantities built here:
+"""MuJoCo state ↔ paper state (twir_mj/plants/sensing.py) at unit level, against quantities built here:
 
 - wrap_angle against its definition [−π, π) at and beside the edges;
 - heading_roll_pitch on quaternions multiplied out by hand (Hamilton product written here) from
@@ -16,10 +16,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from twir_mj.mjcf import NAMES, build_model
-from twir_mj.params import PAPER, Params
-from twir_mj.sensing import StateSensor, embed_state, heading_roll_pitch, wrap_angle
-from twir_mj.state import NX, S
+from twir_mj.plants.mjcf import NAMES, build_model
+from twir_mj.model.params import PAPER, Params
+from twir_mj.plants.sensing import StateSensor, embed_state, heading_roll_pitch, wrap_angle
+from twir_mj.model.state import NX, S
 
 OTHER = Params(r=0.05, d=0.3, M=1.0, l=0.12)  # a robot unlike the paper's: r and d matter
 

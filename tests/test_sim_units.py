@@ -1,4 +1,4 @@
-"""The closed loop `twir_mj.sim` at unit level: `run_loop` on a stub environment and a stub
+"""The closed loop `twir_mj.sim.loop` at unit level: `run_loop` on a stub environment and a stub
 controller whose every value is a known function of the row index k, so each logged row, each
 call and each termination branch is checked against values written out here by hand; then
 `simulate` on a few periods of each plant (what it copies out of the loop into a SimResult).
@@ -9,13 +9,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twir_mj.analytic_plant import AnalyticPlant
-from twir_mj.control import RefSample
-from twir_mj.env import Observation, Termination
-from twir_mj.params import PAPER
-from twir_mj.scenario import parse_scenario
-from twir_mj.sim import SimResult, run_loop, simulate
-from twir_mj.state import S
+from twir_mj.plants.analytic import AnalyticPlant
+from twir_mj.controllers.paper import RefSample
+from twir_mj.sim.environment import Observation, Termination
+from twir_mj.model.params import PAPER
+from twir_mj.scenario.schema import parse_scenario
+from twir_mj.sim.loop import SimResult, run_loop, simulate
+from twir_mj.model.state import S
 
 TS = 0.01  # [s] the stub's control period
 

@@ -18,8 +18,8 @@ import yaml
 from conftest import assert_page_shows_its_figures
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, build_parser, main
-from twir_mj.overrides import load_with_overrides
-from twir_mj.scenario import load_scenario
+from twir_mj.scenario.overrides import load_with_overrides
+from twir_mj.scenario.schema import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = {
@@ -94,14 +94,14 @@ def test_compare_without_out_writes_nothing(tmp_path, monkeypatch, capsys) -> No
 @pytest.mark.parametrize("broken", ["provenance.write", "provenance.write_scenario", "report_html.write_index"])
 def test_compare_folder_is_whole_or_absent_when_a_description_fails(broken, tmp_path, monkeypatch, capsys) -> None:
     """The new files are written in the same staging: a failure in any leaves no folder at all."""
-    import twir_mj.provenance
-    import twir_mj.report_html
+    import twir_mj.output.provenance
+    import twir_mj.output.report_html
 
     def fail(*args, **kwargs):
         raise RuntimeError(f"{broken} failed")
 
     module, name = broken.split(".")
-    monkeypatch.setattr({"provenance": twir_mj.provenance, "report_html": twir_mj.report_html}[module], name, fail)
+    monkeypatch.setattr({"provenance": twir_mj.output.provenance, "report_html": twir_mj.output.report_html}[module], name, fail)
     scenario = tmp_path / "short.yaml"
     scenario.write_text(yaml.safe_dump(SHORT, allow_unicode=True), encoding="utf-8")
     assert main(_compare_argv(scenario, tmp_path / "cmp")) == EXIT_FAILURE
@@ -157,12 +157,12 @@ def _fake_reproduce(calls: list[dict]):
 
 
 def test_reproduce_takes_workers_and_the_old_jobs_with_a_warning(tmp_path, monkeypatch, capsys) -> None:
-    import twir_mj.reproduce
-    import twir_mj.sweep_exec
+    import twir_mj.studies.reproduce.run
+    import twir_mj.studies.sweep.executors
 
     calls: list[dict] = []
-    monkeypatch.setattr(twir_mj.reproduce, "reproduce", _fake_reproduce(calls))
-    monkeypatch.setattr(twir_mj.sweep_exec, "usable_cpus", lambda: 8)
+    monkeypatch.setattr(twir_mj.studies.reproduce.run, "reproduce", _fake_reproduce(calls))
+    monkeypatch.setattr(twir_mj.studies.sweep.executors, "usable_cpus", lambda: 8)
     assert main(["reproduce", "--workers", "3", "--plant", "analytic", "-o", str(tmp_path / "r")]) == EXIT_OK
     assert "deprecated" not in capsys.readouterr().err
     assert main(["reproduce", "--jobs", "2", "--plant", "analytic", "-o", str(tmp_path / "r")]) == EXIT_OK
@@ -175,12 +175,12 @@ def test_reproduce_takes_workers_and_the_old_jobs_with_a_warning(tmp_path, monke
 
 
 def test_reproduce_workers_are_capped_at_the_cpus(monkeypatch, tmp_path, capsys) -> None:
-    import twir_mj.reproduce
-    import twir_mj.sweep_exec
+    import twir_mj.studies.reproduce.run
+    import twir_mj.studies.sweep.executors
 
     calls: list[dict] = []
-    monkeypatch.setattr(twir_mj.reproduce, "reproduce", _fake_reproduce(calls))
-    monkeypatch.setattr(twir_mj.sweep_exec, "usable_cpus", lambda: 2)
+    monkeypatch.setattr(twir_mj.studies.reproduce.run, "reproduce", _fake_reproduce(calls))
+    monkeypatch.setattr(twir_mj.studies.sweep.executors, "usable_cpus", lambda: 2)
     assert main(["reproduce", "--workers", "16", "-o", str(tmp_path / "r")]) == EXIT_OK
     assert main(["reproduce", "-o", str(tmp_path / "r")]) == EXIT_OK
     assert [c["workers"] for c in calls] == [2, 2]
@@ -189,9 +189,9 @@ def test_reproduce_workers_are_capped_at_the_cpus(monkeypatch, tmp_path, capsys)
 
 @pytest.mark.parametrize("flag", ["--workers", "--jobs"])
 def test_reproduce_refuses_no_workers_in_one_line(flag, tmp_path, monkeypatch, capsys) -> None:
-    import twir_mj.reproduce
+    import twir_mj.studies.reproduce.run
 
-    monkeypatch.setattr(twir_mj.reproduce, "reproduce", _fake_reproduce(calls := []))
+    monkeypatch.setattr(twir_mj.studies.reproduce.run, "reproduce", _fake_reproduce(calls := []))
     assert main(["reproduce", flag, "0", "-o", str(tmp_path / "r")]) == EXIT_BAD_INPUT
     err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("twir: warning:")]
     assert err == ["twir: error: --workers: expected a positive number of processes (got 0)"]
@@ -211,9 +211,9 @@ def test_compare_progress_is_plain_lines_off_a_terminal_and_none_when_quiet(comp
 
 
 def test_reproduce_progress_is_plain_lines_off_a_terminal_and_none_when_quiet(tmp_path, monkeypatch, capsys) -> None:
-    import twir_mj.reproduce
+    import twir_mj.studies.reproduce.run
 
-    monkeypatch.setattr(twir_mj.reproduce, "reproduce", _fake_reproduce([]))
+    monkeypatch.setattr(twir_mj.studies.reproduce.run, "reproduce", _fake_reproduce([]))
     assert main(["reproduce", "-o", str(tmp_path / "r")]) == EXIT_OK
     lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("reproduce: ")]
     assert [ln.split(" (", 1)[1].split(")")[0] for ln in lines] == ["1/3 run", "2/3 run", "3/3 run"], lines
@@ -223,7 +223,7 @@ def test_reproduce_progress_is_plain_lines_off_a_terminal_and_none_when_quiet(tm
 
 def test_reproduce_counts_every_run(monkeypatch) -> None:
     """_run_all reports (0, n) first, then (k, n) after the k-th run, in this process and in a pool."""
-    import twir_mj.reproduce as rp
+    import twir_mj.studies.reproduce.run as rp
 
     monkeypatch.setattr(rp, "_simulate", lambda sc, plant: RuntimeError("not run"))
     scenarios = [load_scenario(ROOT / "scenarios" / f"paper_case{i}.yaml") for i in (1, 2)]

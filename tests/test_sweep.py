@@ -15,11 +15,11 @@ import pytest
 import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from twir_mj.control import PAPER_K
-from twir_mj.model import linear_ab
-from twir_mj.params import PAPER, Perturbation
-from twir_mj.stability import closed_loop_matrix, spectral_radius
-from twir_mj.sweep import RESULTS_FILE, SweepSpec, expand, read_results, run_sweep
+from twir_mj.controllers.paper import PAPER_K
+from twir_mj.model.equations import linear_ab
+from twir_mj.model.params import PAPER, Perturbation
+from twir_mj.model.stability import closed_loop_matrix, spectral_radius
+from twir_mj.studies.sweep.spec import RESULTS_FILE, SweepSpec, expand, read_results, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 TS = 1e-3
@@ -119,7 +119,7 @@ def test_linear_theory_puts_the_observer_loop_boundary_between_150_and_300_perce
 
 @pytest.mark.parametrize("name", ["case3_uncertainty", "case3_mass_com", "monte_carlo"])
 def test_shipped_sweeps_load_and_expand(name: str) -> None:
-    from twir_mj.sweep import load_sweep
+    from twir_mj.studies.sweep.spec import load_sweep
 
     spec, base, _ = load_sweep(ROOT / "scenarios" / "sweeps" / f"{name}.yaml")
     assert len(expand(spec)) >= 40 and base["name"] == "paper_case3"
@@ -209,7 +209,7 @@ def _state(pid: int) -> str:
 def test_a_map_cell_holds_every_run_of_the_axes_it_does_not_show() -> None:
     """Two axes on the map, a third beside them: a cell of 3 runs is completed when all 3 are,
     MIXED when 1 of 3 is (label 1/3 and that run's final |x|), and fell when none is."""
-    from twir_mj.sweep_report import MIXED, STATUS_CODES, map_cells
+    from twir_mj.studies.sweep.report import MIXED, STATUS_CODES, map_cells
 
     def row(x: float, y: float, z: float, status: str, fx: float = 0.01) -> dict:
         return {"controller": "lqr_dob", "values": {"a": x, "b": y, "c": z}, "status": status,

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from twir_mj.sweep import MAX_LINE_BYTES, RESULTS_FILE, expand, load_sweep, read_results, run_sweep, validate_runs
+from twir_mj.studies.sweep.spec import MAX_LINE_BYTES, RESULTS_FILE, expand, load_sweep, read_results, run_sweep, validate_runs
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE1 = str(ROOT / "scenarios" / "paper_case1.yaml")
@@ -118,7 +118,7 @@ def test_an_aliased_string_under_many_axes_is_refused_in_milliseconds(tmp_path: 
 
 
 def test_workers_are_capped_at_the_usable_cpus_and_the_cap_is_said(tmp_path: Path, capsys, monkeypatch) -> None:
-    import twir_mj.sweep_exec as sx
+    import twir_mj.studies.sweep.executors as sx
 
     sizes: list[int] = []
 
@@ -154,7 +154,7 @@ def test_a_value_out_of_range_for_every_run_is_refused_and_the_report_copes_with
     path = sweep_file(tmp_path, controllers=["lqr_dob"],
                       grid={"plant.perturbation_scale.M": [0.0, 20.0], "plant.perturbation_scale.l": [0.0, 1.0]})
     refused(capsys, sweep(path, tmp_path / "o"), "grid.plant.perturbation_scale.M:", "less than or equal to 10")
-    from twir_mj.sweep_report import write_report
+    from twir_mj.studies.sweep.report import write_report
 
     kx, ky = "plant.perturbation_scale.M", "plant.perturbation_scale.l"
     rows = [
@@ -199,7 +199,7 @@ def test_a_damaged_line_is_skipped_with_one_warning_and_its_run_is_run_again(tmp
 
 
 def expand_of(path: Path, plant: str = "analytic"):
-    from twir_mj.sweep import context_digest
+    from twir_mj.studies.sweep.spec import context_digest
 
     spec, base, _ = load_sweep(path)
     return expand(spec, context_digest(base, spec, plant))
@@ -247,7 +247,7 @@ def test_identical_runs_are_refused(tmp_path: Path, capsys, over: dict) -> None:
 def test_every_run_is_validated_with_each_controller_design_solved_once(tmp_path: Path, monkeypatch) -> None:
     """A random sweep of 2,000 runs on an LQR-designed gain: every run's scenario validated, the
     design (~12 ms) solved once, not per run."""
-    import twir_mj.control as control
+    import twir_mj.controllers.paper as control
 
     calls = []
     lqr_gain = control.lqr_gain
@@ -304,8 +304,8 @@ def test_a_seed_axis_with_sensor_noise_or_a_scale_of_a_real_perturbation_is_a_sw
 
 
 def test_the_seed_matters_exactly_where_something_draws_random_numbers() -> None:
-    from twir_mj.scenario import load_scenario, with_changes
-    from twir_mj.sweep import draws_random_numbers, simulation_digest
+    from twir_mj.scenario.schema import load_scenario, with_changes
+    from twir_mj.studies.sweep.spec import draws_random_numbers, simulation_digest
 
     sc = load_scenario(CASE1)
     assert not draws_random_numbers(sc)

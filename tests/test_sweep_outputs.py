@@ -17,11 +17,11 @@ import yaml
 from conftest import assert_page_shows_its_figures
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from twir_mj.control import PAPER_K
-from twir_mj.controller_specs import CONTROLLER_KINDS, build_controller, controller_spec
-from twir_mj.scenario import load_scenario
-from twir_mj.sweep import FINGERPRINT_FILE, RESULTS_FILE, SWEEP_COPY, read_results
-from twir_mj.sweep_report import AXIS_FIGURE, theory_loop
+from twir_mj.controllers.paper import PAPER_K
+from twir_mj.controllers.registry import CONTROLLER_KINDS, build_controller, controller_spec
+from twir_mj.scenario.schema import load_scenario
+from twir_mj.studies.sweep.spec import FINGERPRINT_FILE, RESULTS_FILE, SWEEP_COPY, read_results
+from twir_mj.studies.sweep.report import AXIS_FIGURE, theory_loop
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE1 = str(ROOT / "scenarios" / "paper_case1.yaml")
@@ -83,8 +83,8 @@ def test_the_theory_applies_to_each_kind_whose_sampled_loop_it_models(kind: str)
     if kind in ("lqr", "lqr_dob", "tracking", "tracking_dob"):
         np.testing.assert_array_equal(K, PAPER_K)
     if kind == "pd_cascade_dob":  # its equivalent gain: the law's own Jacobian near upright
-        from twir_mj.baselines import PDCascade
-        from twir_mj.references import RefSample
+        from twir_mj.controllers.baselines import PDCascade
+        from twir_mj.signals.references import RefSample
 
         law, h = PDCascade(), 1e-6
         ref = RefSample(np.zeros(6), np.zeros(6))
@@ -100,7 +100,7 @@ def test_a_robust_kind_without_its_q_filter_is_the_observer_loop_again() -> None
 
 def test_the_boundary_is_drawn_on_every_map_the_theory_applies_to_and_not_applicable_is_said(
         tmp_path: Path, monkeypatch) -> None:
-    import twir_mj.sweep_report as report
+    import twir_mj.studies.sweep.report as report
 
     drawn: dict[str, bool] = {}
     real = report._map
@@ -242,8 +242,8 @@ def test_set_overrides_the_base_enters_the_fingerprint_and_is_refused_on_a_key_t
 
 
 def test_one_dotted_key_implementation() -> None:
-    import twir_mj.sweep as sweep_module
-    from twir_mj import overrides
+    import twir_mj.studies.sweep.spec as sweep_module
+    from twir_mj.scenario import overrides
 
     assert not hasattr(sweep_module, "_set_key") and sweep_module.set_key is overrides.set_key
 

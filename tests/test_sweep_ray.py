@@ -20,8 +20,8 @@ import ray  # not importorskip: scripts/setup.sh --dev installs the cluster extr
 import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, main
-from twir_mj.sweep import RESULTS_FILE, read_results, run_sweep
-from twir_mj.sweep_exec import runtime_env
+from twir_mj.studies.sweep.spec import RESULTS_FILE, read_results, run_sweep
+from twir_mj.studies.sweep.executors import runtime_env
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -1,6 +1,6 @@
 """Timing inside a control period, pinned to the row.
 
-The convention (README, "Conventions"; twir_mj.env, twir_mj.sim): row k of every logged array is
+The convention (README, "Conventions"; twir_mj.sim.environment, twir_mj.sim.loop): row k of every logged array is
 the control instant t_k = k T_s. At t_k the events due (payload, friction change) are applied,
 the plant is sensed (x_true, x), the controller reads x_k, updates its observer with the torque
 applied over [t_{k−1}, t_k), and returns u_k; the actuator turns u_k into u_applied_k (latency,
@@ -26,12 +26,12 @@ import math
 import numpy as np
 import pytest
 
-from twir_mj.analytic_plant import AnalyticPlant
-from twir_mj.env import Environment
-from twir_mj.params import PAPER
-from twir_mj.scenario import Scenario, parse_scenario
-from twir_mj.sim import SimResult, run_loop, simulate
-from twir_mj.state import S
+from twir_mj.plants.analytic import AnalyticPlant
+from twir_mj.sim.environment import Environment
+from twir_mj.model.params import PAPER
+from twir_mj.scenario.schema import Scenario, parse_scenario
+from twir_mj.sim.loop import SimResult, run_loop, simulate
+from twir_mj.model.state import S
 
 TS = 0.001  # [s] the control period of every scenario here
 PLANTS = ["mujoco", "analytic"]

@@ -1,6 +1,6 @@
-"""Cross-validation (twir_mj.validation, `twir validate`): MuJoCo against the paper's analytic model.
+"""Cross-validation (twir_mj.studies.validation, `twir validate`): MuJoCo against the paper's analytic model.
 
-Every bound is a named tolerance of twir_mj.validation (twir_mj/validation/checks.py; its docstring derives it from the physics);
+Every bound is a named tolerance of twir_mj.studies.validation (twir_mj/studies/validation/checks.py; its docstring derives it from the physics);
 the mutation tests show the checks catch a 20 % error in the wheel damping or the body inertia.
 Expensive runs are shared through module-scoped fixtures; closed-loop runs are shortened to the
 start transient (1 s), where the largest differences between the plants occur.
@@ -19,14 +19,14 @@ import numpy as np
 import pytest
 from conftest import assert_page_shows_its_figures
 
-from twir_mj import validation as V
+from twir_mj.studies import validation as V
 from twir_mj.cli import EXIT_BAD_INPUT, main
-from twir_mj.mjcf import NAMES, build_model, build_spec
-from twir_mj.model import linear_ab
-from twir_mj.params import PAPER, perturbed
+from twir_mj.plants.mjcf import NAMES, build_model, build_spec
+from twir_mj.model.equations import linear_ab
+from twir_mj.model.params import PAPER, perturbed
 from twir_mj.plants import MujocoPlant, no_disturbance
-from twir_mj.scenario import load_scenario, shortened
-from twir_mj.state import S
+from twir_mj.scenario.schema import load_scenario, shortened
+from twir_mj.model.state import S
 
 PARAM_SETS = ("none", "case3")
 MUTATION = 1.2
@@ -231,7 +231,7 @@ def test_odometry_over_reads_by_the_rolling_radius_deficit() -> None:
     sc = shortened(load_scenario(V.paper_cases()[0]), 6.0)
     p = sc.plant.params()
     sc_plant = V.ContactRecorder(p)
-    from twir_mj.sim import simulate
+    from twir_mj.sim.loop import simulate
 
     res = simulate(sc, sc_plant)
     odo = V.odometry_vs_path(res.t, res.x, res.pos_xy)

@@ -14,10 +14,10 @@ import pytest
 from twir_mj.commands import view
 from twir_mj.errors import EXIT_BAD_INPUT, BadInput, UsageError
 from twir_mj.resources import resolve_scenario
-from twir_mj.scenario import load_scenario, shortened
-from twir_mj.sim import simulate
-from twir_mj.state import S
-from twir_mj.viewer import (
+from twir_mj.scenario.schema import load_scenario, shortened
+from twir_mj.sim.loop import simulate
+from twir_mj.model.state import S
+from twir_mj.envs.viewer import (
     KEY_DOWN,
     KEY_EQUAL,
     KEY_MINUS,
@@ -87,7 +87,7 @@ def test_bad_input_before_the_display(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_set_seed_and_duration_reach_the_viewer_as_in_twir_run(monkeypatch: pytest.MonkeyPatch) -> None:
     """--duration sets the duration (a longer one than the file's is not clamped), as in run and
     render; --set and --seed are applied."""
-    from twir_mj import viewer
+    from twir_mj.envs import viewer
 
     seen = {}
 
@@ -245,7 +245,7 @@ def _fake_viewer(monkeypatch: pytest.MonkeyPatch, frames: int, script: dict[int,
 
     import mujoco.viewer
 
-    from twir_mj import viewer
+    from twir_mj.envs import viewer
 
     real = inspect.signature(mujoco.viewer.launch_passive)
     made: list[_FakeHandle] = []
@@ -269,7 +269,7 @@ def _shown(handle: _FakeHandle, label: str) -> str:
 def test_run_viewer_plays_the_run_into_the_window(monkeypatch: pytest.MonkeyPatch) -> None:
     import mujoco
 
-    from twir_mj.viewer import run_viewer
+    from twir_mj.envs.viewer import run_viewer
 
     made = _fake_viewer(monkeypatch, frames=24)  # 24 frames at 60 fps: 0.4 s at 1×, the run is 0.05 s
     ended = run_viewer(_case3(0.05), speed=1.0)
@@ -283,7 +283,7 @@ def test_run_viewer_plays_the_run_into_the_window(monkeypatch: pytest.MonkeyPatc
 
 def test_run_viewer_keys_reach_the_session(monkeypatch: pytest.MonkeyPatch) -> None:
     """Keys pressed in the window (the key callback): → steps while paused, = doubles the speed."""
-    from twir_mj.viewer import run_viewer
+    from twir_mj.envs.viewer import run_viewer
 
     made = _fake_viewer(monkeypatch, frames=6, script={1: [KEY_RIGHT, KEY_RIGHT, KEY_RIGHT], 3: [KEY_EQUAL]})
     assert run_viewer(_case3(0.2), speed=0.5, paused=True) == ""  # the window closed first
@@ -294,7 +294,7 @@ def test_run_viewer_keys_reach_the_session(monkeypatch: pytest.MonkeyPatch) -> N
 def test_run_viewer_on_macos_without_mjpython_is_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
     import mujoco.viewer
 
-    from twir_mj.viewer import run_viewer
+    from twir_mj.envs.viewer import run_viewer
 
     made = _fake_viewer(monkeypatch, frames=1)
     monkeypatch.setattr(sys, "platform", "darwin")

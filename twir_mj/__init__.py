@@ -13,10 +13,44 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 # MuJoCo fixes its OpenGL backend when it is first imported. On a machine without a display its
 # default (GLFW) cannot render, so a program that simulates and then renders in one process
 # (a notebook, the Gymnasium env's rgb_array) would fail; headless, default to EGL, marked as our
-# default so that twir_mj.render.select_backend may still choose OSMesa before MuJoCo is loaded.
+# default so that twir_mj.output.render.select_backend may still choose OSMesa before MuJoCo is loaded.
 _headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 if "MUJOCO_GL" not in os.environ and _headless and "mujoco" not in sys.modules:
     os.environ["MUJOCO_GL"] = "egl"
     os.environ["TWIR_MJ_DEFAULT_GL"] = "egl"
 
 __version__ = "0.1.0"
+
+
+# --- The public face (issue 18): lazily, so that `import twir_mj` loads neither MuJoCo nor the
+# library until a name is used. Old dotted module names (twir_mj.sim as a module, twir_mj.control,
+# …) are aliased to their new places for one release by twir_mj._moved, with a DeprecationWarning.
+from twir_mj import _moved as _moved  # noqa: E402  (standard library only)
+
+_moved.install()
+
+_PUBLIC: dict[str, str] = {
+    "load_scenario": "twir_mj.scenario.schema",
+    "simulate": "twir_mj.sim.loop",
+    "simulate_batch": "twir_mj.batch.engine",
+    "Environment": "twir_mj.sim.environment",
+    "make_plant": "twir_mj.plants",
+    "build_model": "twir_mj.plants.mjcf",
+    "Params": "twir_mj.model.params",
+}
+"""The user's API at the root: name → the module that holds it (imported on first use)."""
+__all__ = [*_PUBLIC, "__version__"]
+
+
+def __getattr__(name: str) -> object:
+    if name in _PUBLIC:
+        import importlib
+
+        value = getattr(importlib.import_module(_PUBLIC[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'twir_mj' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_PUBLIC))

@@ -17,7 +17,7 @@ from twir_mj.commands import compare, linearize, plot, render, reproduce, run, s
 from twir_mj.commands import list as list_
 from twir_mj.errors import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, BadInput, UsageError
 from twir_mj.progress import set_quiet
-from twir_mj.provenance import set_command
+from twir_mj.output.provenance import set_command
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "UsageError"]
 

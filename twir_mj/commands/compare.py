@@ -11,7 +11,7 @@ from pathlib import Path
 
 from twir_mj.commands.options import add_out, add_plant, add_scenario
 from twir_mj.commands.options import load_scenario_arg
-from twir_mj.controller_specs import CONTROLLER_KINDS
+from twir_mj.controllers.registry import CONTROLLER_KINDS
 from twir_mj.errors import EXIT_OK, UsageError
 
 __all__ = ["add_parser", "parse_kinds"]
@@ -41,10 +41,11 @@ def parse_kinds(text: str) -> list[str]:
 def _run(args: argparse.Namespace) -> int:
     from contextlib import nullcontext
 
-    from twir_mj import provenance, report_html
+    from twir_mj.output import provenance
+    from twir_mj.output import report_html
     from twir_mj.commands.list import entries
-    from twir_mj.compare import COMPARE_JSON, COMPARE_PNG, compare, plot_compare, table
-    from twir_mj.outputs import RunDirectory, write_json
+    from twir_mj.studies.compare import COMPARE_JSON, COMPARE_PNG, compare, plot_compare, table
+    from twir_mj.output.files import RunDirectory, write_json
     from twir_mj.progress import Progress
 
     started = provenance.collect()  # the command line and versions, as the command starts

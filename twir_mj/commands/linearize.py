@@ -4,10 +4,10 @@ The linear model ẋ = A x + B u at the upright equilibrium, labelled: A (6×6) 
 state names (x, theta, psi, dx, dtheta, dpsi) on rows and columns and the input names (tau_L,
 tau_R) on B's columns; the eigenvalues of A (open loop) and of A − BK (closed loop) for the gain
 chosen; the rank of the controllability matrix [B, AB, …, A⁵B]. `--json` prints the same with
-names (`twir_mj.model.linear_summary`; each eigenvalue as a [re, im] pair).
+names (`twir_mj.model.equations.linear_summary`; each eigenvalue as a [re, im] pair).
 
 `--plant mujoco` (the default, as in every command): MuJoCo's own step differentiated
-(`twir_mj.linearize.mujoco_linearization`: soft contacts, so B is about 0.2 % off eq. 44);
+(`twir_mj.plants.linearize.mujoco_linearization`: soft contacts, so B is about 0.2 % off eq. 44);
 `--plant analytic`: the closed form of eq. (13), which is the printed eq. (43)–(44).
 `--gain paper_eq45` (default): eq. (45) as printed (`control.PAPER_K`); `--gain lqr`: the LQR gain
 of §4's stated Q_c, R_c designed on the A, B shown (it is not eq. 45: docs/paper_notes.md).
@@ -22,7 +22,7 @@ from typing import Any
 
 from twir_mj.commands.options import deprecated_flag
 from twir_mj.errors import EXIT_OK, UsageError
-from twir_mj.plant_api import PLANTS
+from twir_mj.plants.api import PLANTS
 
 __all__ = ["add_parser", "GAINS", "format_number", "format_matrix", "format_eigenvalues", "json_summary"]
 
@@ -108,19 +108,19 @@ def json_summary(summary: dict[str, Any], **context: Any) -> dict[str, Any]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from twir_mj.control import PAPER_K, PAPER_QC, PAPER_RC, lqr_gain
-    from twir_mj.model import linear_summary
-    from twir_mj.params import PERTURBATIONS, perturbed
+    from twir_mj.controllers.paper import PAPER_K, PAPER_QC, PAPER_RC, lqr_gain
+    from twir_mj.model.equations import linear_summary
+    from twir_mj.model.params import PERTURBATIONS, perturbed
 
     if args.perturbation not in PERTURBATIONS:
         raise UsageError(f"--perturbation: expected one of {', '.join(PERTURBATIONS)} (got {args.perturbation!r})")
     p = perturbed(args.perturbation)
     if args.plant == "analytic":
-        from twir_mj.model import linear_ab
+        from twir_mj.model.equations import linear_ab
 
         A, B = linear_ab(p)
     else:
-        from twir_mj.linearize import mujoco_linearization
+        from twir_mj.plants.linearize import mujoco_linearization
 
         A, B = mujoco_linearization(p)
     K = PAPER_K if args.gain == "paper_eq45" else lqr_gain(A, B, PAPER_QC, PAPER_RC)

@@ -42,7 +42,7 @@ def entries(topic: str) -> list[tuple[str, str]]:
     if topic in ("scenarios", "sweeps"):
         from twir_mj.readers import read_bounded
         from twir_mj.resources import shipped_scenarios, shipped_sweeps
-        from twir_mj.yaml_input import MAX_BYTES, parse_yaml
+        from twir_mj.scenario.yaml_input import MAX_BYTES, parse_yaml
 
         def fail(key: str, expected: str) -> ValueError:
             return ValueError(f"{key}: {expected}")
@@ -58,11 +58,11 @@ def entries(topic: str) -> list[tuple[str, str]]:
             rows.append((name, _first_line(str(text))))
         return rows
     if topic == "controllers":
-        from twir_mj.controller_specs import CONTROLLER_KINDS, SPECS
+        from twir_mj.controllers.registry import CONTROLLER_KINDS, SPECS
 
         return sorted((kind, _first_line(spec.__doc__)) for kind, spec in zip(CONTROLLER_KINDS, SPECS))
     if topic == "robots":
-        from twir_mj.params import PAPER, PERTURBATIONS
+        from twir_mj.model.params import PAPER, PERTURBATIONS
 
         p = PAPER
         rows = [("paper", f"the paper's robot (§4): M = {p.M} kg, m = {p.m} kg, l = {p.l} m, d = {p.d} m, r = {p.r} m, C = {p.C}")]

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-from twir_mj.plant_api import PLANTS
+from twir_mj.plants.api import PLANTS
 
 __all__ = [
     "add_plant", "add_scenario", "load_scenario_arg", "add_out", "add_workers", "add_seed", "deprecated_flag",
@@ -15,7 +15,7 @@ __all__ = [
 ]
 
 FOLLOW_CAMERA = "follow"
-"""The default camera: follows the robot (twir_mj.render)."""
+"""The default camera: follows the robot (twir_mj.output.render)."""
 
 
 def add_plant(parser: argparse.ArgumentParser, default: str | None = "mujoco") -> None:
@@ -39,7 +39,7 @@ def add_scenario(parser: argparse.ArgumentParser, *, duration_help: str | None =
 def load_scenario_arg(args: argparse.Namespace):
     """The Scenario that `add_scenario`'s arguments name: the file or shipped name, with --set,
     --seed and --duration applied and validated like the file (ScenarioError: exit 2, one line)."""
-    from twir_mj.overrides import load_with_overrides
+    from twir_mj.scenario.overrides import load_with_overrides
     from twir_mj.resources import resolve_scenario
 
     return load_with_overrides(resolve_scenario(args.scenario), args.overrides, duration=getattr(args, "duration", None),
@@ -94,7 +94,7 @@ def add_video_options(p: argparse.ArgumentParser | argparse._ArgumentGroup, pref
 
 def video_options(args: argparse.Namespace, prefix: str = ""):
     """The VideoOptions the video flags (with `prefix`, e.g. video_) describe, not yet validated."""
-    from twir_mj.render import VideoOptions
+    from twir_mj.output.render import VideoOptions
 
     g = lambda k: getattr(args, prefix + k)  # noqa: E731
     return VideoOptions(camera=g("camera"), width=g("width"), height=g("height"), fps=g("fps"), quality=g("quality"))

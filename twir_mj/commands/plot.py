@@ -17,8 +17,8 @@ from twir_mj.errors import EXIT_OK
 
 __all__ = ["add_parser", "GENERATOR_MARK", "written_by_twir", "stage_index"]
 
-GENERATOR_MARK = b'<meta name="generator" content="twir_mj.report_html">'
-"""What every page twir_mj.report_html writes holds in its <head>."""
+GENERATOR_MARK = b'<meta name="generator" content="twir_mj.output.report_html">'
+"""What every page twir_mj.output.report_html writes holds in its <head>."""
 _HEAD_BYTES = 4096
 """How much of an index.html is read to find GENERATOR_MARK [bytes]."""
 
@@ -30,7 +30,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def written_by_twir(page: Path) -> bool:
-    """Whether the file `page` is a page twir_mj.report_html wrote (GENERATOR_MARK in its head)."""
+    """Whether the file `page` is a page twir_mj.output.report_html wrote (GENERATOR_MARK in its head)."""
     try:
         with open(page, "rb") as fh:
             return GENERATOR_MARK in fh.read(_HEAD_BYTES)
@@ -47,8 +47,8 @@ def stage_index(directory: Path, staged: Path) -> Path | None:
     import shutil
     import tempfile
 
-    from twir_mj.outputs import PARTIAL_MARK, write_atomic
-    from twir_mj.report_html import INDEX_HTML, render_index
+    from twir_mj.output.files import PARTIAL_MARK, write_atomic
+    from twir_mj.output.report_html import INDEX_HTML, render_index
 
     directory, staged = Path(directory), Path(staged)
     current = directory / INDEX_HTML
@@ -75,8 +75,8 @@ def stage_index(directory: Path, staged: Path) -> Path | None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from twir_mj.outputs import RUN_FILES, RunDirectory
-    from twir_mj.plots import load_run, plot_run
+    from twir_mj.output.files import RUN_FILES, RunDirectory
+    from twir_mj.output.plots import load_run, plot_run
 
     directory = Path(args.dir)
     log, summary = load_run(directory)

@@ -1,6 +1,6 @@
 """`twir render SCENARIO -o FILE.mp4|FILE.gif [--frames N -o FILE.png] [--camera NAME] [--width W] [--height H] [--fps F]`.
 
-Runs the scenario (either plant) and renders its log off-screen (`twir_mj.render`): an H.264
+Runs the scenario (either plant) and renders its log off-screen (`twir_mj.output.render`): an H.264
 mp4, a GIF (one palette for the clip; at most 50 frames/s), or with `--frames N` a PNG contact
 sheet of N frames evenly spaced from t = 0 to the end of the run, each showing its time. The
 output (name, suffix, folder) and the video options are checked before the run.
@@ -35,8 +35,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from twir_mj.progress import progress_bar
-    from twir_mj.render import check_render_output, check_video, render_result, select_backend, sheet_times
-    from twir_mj.sim import simulate
+    from twir_mj.output.render import check_render_output, check_video, render_result, select_backend, sheet_times
+    from twir_mj.sim.loop import simulate
 
     if args.out is None:
         raise UsageError(f"-o/--out: required: the {OUT_HELP}")

@@ -2,7 +2,7 @@
 
 DIR (default `reproduction` in the working directory; the committed one is regenerated with
 `--out renders`) gets report.md, results.json, each plant's figures, provenance.json and index.html,
-moved in at the end (`twir_mj.reproduce.reproduce`)."""
+moved in at the end (`twir_mj.studies.reproduce.run.reproduce`)."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def _workers(asked: int | None) -> int:
     """The worker processes to use: `asked` (UsageError if < 1), capped at the usable CPUs (with a
     note on stderr), or DEFAULT_WORKERS capped likewise."""
-    from twir_mj.sweep_exec import usable_cpus
+    from twir_mj.studies.sweep.executors import usable_cpus
 
     cpus = usable_cpus()
     if asked is None:
@@ -49,10 +49,10 @@ def _workers(asked: int | None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from twir_mj import provenance
-    from twir_mj.plant_api import PLANTS
+    from twir_mj.output import provenance
+    from twir_mj.plants.api import PLANTS
     from twir_mj.progress import Progress
-    from twir_mj.reproduce import reproduce
+    from twir_mj.studies.reproduce.run import reproduce
 
     started = provenance.collect()  # the command line and versions, as the command starts
     workers = _workers(args.workers)

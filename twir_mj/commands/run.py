@@ -45,25 +45,25 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def _video_flags_without_video(args: argparse.Namespace) -> list[str]:
     """The video flags given a value other than their default while --video is not given."""
-    from twir_mj.render import VideoOptions
+    from twir_mj.output.render import VideoOptions
 
     default = VideoOptions()
     return [f"--{k}" for k in VIDEO_FLAGS if getattr(args, k) != getattr(default, k)]
 
 
 def _run(args: argparse.Namespace) -> int:
-    from twir_mj import provenance
-    from twir_mj.metrics import summarize
-    from twir_mj.outputs import RunDirectory, write_json, write_log
+    from twir_mj.output import provenance
+    from twir_mj.output.metrics import summarize
+    from twir_mj.output.files import RunDirectory, write_json, write_log
     from twir_mj.progress import progress_bar
-    from twir_mj.report_html import write_index
-    from twir_mj.sim import simulate
+    from twir_mj.output.report_html import write_index
+    from twir_mj.sim.loop import simulate
 
     started = provenance.collect()  # at the start: the command line, versions, the time it began
     scenario = load_scenario_arg(args)  # the file or shipped name, with --set (and --duration) applied
     options = None
     if args.video:
-        from twir_mj.render import check_video
+        from twir_mj.output.render import check_video
 
         options = video_options(args)
         check_video(options)
@@ -81,12 +81,12 @@ def _run(args: argparse.Namespace) -> int:
         write_json(tmp / "summary.json", summary)
         notes = []
         if options is not None:
-            from twir_mj.render import render_result
+            from twir_mj.output.render import render_result
 
             n = render_result(result, tmp / "video.mp4", options, label="video")
             notes.append(f"  video: {out / 'video.mp4'} ({n} frames)")
         if args.plots:
-            from twir_mj.plots import plot_run
+            from twir_mj.output.plots import plot_run
 
             paths = plot_run(result.arrays(), summary, tmp)
             notes.append(f"  plots: {', '.join(p.name for p in paths)}")

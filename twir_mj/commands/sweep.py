@@ -36,14 +36,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from twir_mj import provenance
-    from twir_mj.outputs import check_output_folder
+    from twir_mj.output import provenance
+    from twir_mj.output.files import check_output_folder
     from twir_mj.progress import Progress
-    from twir_mj.report_html import write_index
-    from twir_mj.sweep import (RESULTS_FILE, context_digest, expand, first_valid_scenarios, load_sweep,
+    from twir_mj.output.report_html import write_index
+    from twir_mj.studies.sweep.spec import (RESULTS_FILE, context_digest, expand, first_valid_scenarios, load_sweep,
                                parse_overrides, record_files, run_kinds, run_sweep)
-    from twir_mj.sweep_exec import usable_cpus
-    from twir_mj.sweep_report import write_report
+    from twir_mj.studies.sweep.executors import usable_cpus
+    from twir_mj.studies.sweep.report import write_report
 
     started = provenance.collect()
     if args.workers is not None and args.workers < 1:
@@ -89,7 +89,7 @@ def _run(args: argparse.Namespace) -> int:
     first = next(iter(scenarios.values()), None)  # the plant and period the theory is drawn for
     plant = first.plant.model_dump(exclude_unset=True) if first is not None else None
     period = first.control_period if first is not None else 1e-3
-    from twir_mj.scenario import build_controller
+    from twir_mj.scenario.schema import build_controller
 
     controllers = {k: build_controller(s.controller, s.control_period) for k, s in scenarios.items()}
     about = [f"Base scenario: {Path(base_source).name}" + (f", with --set {', '.join(args.overrides)}" if args.overrides

@@ -30,12 +30,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from twir_mj import provenance, report_html
-    from twir_mj.outputs import RunDirectory
-    from twir_mj.params import PERTURBATIONS
+    from twir_mj.output import provenance
+    from twir_mj.output import report_html
+    from twir_mj.output.files import RunDirectory
+    from twir_mj.model.params import PERTURBATIONS
     from twir_mj.progress import progress_bar
-    from twir_mj.validation import print_table, run_validation, write_report
-    from twir_mj.validation.report import REPORT_FILES
+    from twir_mj.studies.validation import print_table, run_validation, write_report
+    from twir_mj.studies.validation.report import REPORT_FILES
 
     started = provenance.collect()  # the command line and versions, as the command starts
     if args.perturbation == "all":

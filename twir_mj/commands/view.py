@@ -2,7 +2,7 @@
 
 Live at `--speed` × real time (1: real time; 0.25: four times slower), the reference and the
 observer's estimate drawn in the scene; Space pauses, → steps one control period while paused,
-↑/↓ push the robot, -/= halve/double the speed (twir_mj.viewer). The MuJoCo plant only (the
+↑/↓ push the robot, -/= halve/double the speed (twir_mj.envs.viewer). The MuJoCo plant only (the
 viewer shows MuJoCo's own simulation). Without a display: exit 2 with one line that suggests
 `twir render SCENARIO -o clip.mp4`.
 """
@@ -27,7 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from twir_mj.viewer import check_speed, require_display, run_viewer
+    from twir_mj.envs.viewer import check_speed, require_display, run_viewer
 
     check_speed(args.speed)
     scenario = load_scenario_arg(args)  # the file or shipped name, with --set, --seed and --duration applied

@@ -63,7 +63,7 @@ from twir_mj.envs.spaces import (
     reward_weights,
 )
 from twir_mj.errors import UsageError
-from twir_mj.scenario import Scenario, load_scenario, parse_scenario, shortened
+from twir_mj.scenario.schema import Scenario, load_scenario, parse_scenario, shortened
 
 __all__ = [
     "BalanceEnv",
@@ -198,7 +198,7 @@ class BalanceEnv(gym.Env[Array, Array]):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise UsageError(f"render_mode: expected None or one of {', '.join(RENDER_MODES)} (got {render_mode!r})")
         if render_mode == "rgb_array":  # before anything imports mujoco: it reads MUJOCO_GL then
-            from twir_mj.render import select_backend
+            from twir_mj.output.render import select_backend
 
             select_backend()
         self.scenario = load_task_scenario(scenario, duration)
@@ -233,7 +233,7 @@ class BalanceEnv(gym.Env[Array, Array]):
 
     @property
     def environment(self) -> Any:
-        """The robot's `twir_mj.env.Environment` (its plant, reference, conditions)."""
+        """The robot's `twir_mj.sim.environment.Environment` (its plant, reference, conditions)."""
         return self._robot.env
 
     @property
@@ -290,7 +290,7 @@ class BalanceEnv(gym.Env[Array, Array]):
             gym.logger.warn("BalanceEnv.render: no render_mode was given (use render_mode='rgb_array')")
             return None
         if self._view is None:
-            from twir_mj.envs.frames import OffscreenView
+            from twir_mj.output.frames import OffscreenView
 
             self._view = OffscreenView(self.scenario, self.environment.plant, *self._render_args)
         r, obs = self._robot, self._robot.obs

@@ -11,7 +11,7 @@
   np.allclose, and the loggers' means.) The analytic plant has no contact model: there the
   info's traction and wheel_load are None.
 - slip [m]: odometry against the floor path, (x(t_k) − x(t_0)) − s(t_k), where x is the
-  odometry distance of the true state (r(½(φ_L + φ_R) + θ), `twir_mj.sensing`) and
+  odometry distance of the true state (r(½(φ_L + φ_R) + θ), `twir_mj.plants.sensing`) and
   s = Σ Δp · (cos ψ, sin ψ) the path of the axle midpoint p (`pos_xy`) along the heading ψ at
   the start of each period: the signed form of summary.json's slip_distance
   (`conditions.slip_distance`), accumulated period by period. Zero for rolling without slip; on
@@ -24,8 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.conditions import LIFT_FORCE
-from twir_mj.state import S
+from twir_mj.sim.conditions import LIFT_FORCE
+from twir_mj.model.state import S
 
 __all__ = ["traction_ratio", "SlipTracker"]
 

@@ -1,7 +1,7 @@
 """The engines of the Gymnasium environments: `Robot` (one robot, `BalanceEnv`) and `RobotBatch`
 (n robots stepped together, `BalanceVectorEnv` and `twir view`).
 
-Both drive `twir_mj.env.Environment`s (the step-level seam: each robot's plant, reference,
+Both drive `twir_mj.sim.environment.Environment`s (the step-level seam: each robot's plant, reference,
 disturbances, sensor, actuator and timed events). `Robot` uses the scenario's own controller
 object, as `simulate` does; `RobotBatch` does the rest on (n, …) arrays: the controller
 (`batch_control`), the torques from the actions, the reward, the terminations, slip and traction.
@@ -9,7 +9,7 @@ Their numbers go through the same functions (`spaces`, `contact`), on (1, …) a
 robot i of a batch is a `Robot` bit for bit — checked in tests/test_envs.py against Gymnasium's
 SyncVectorEnv of single environments, so the two implementations check each other.
 
-Each robot follows `twir_mj.sim.run_loop`'s order exactly, so that with the residual at zero an
+Each robot follows `twir_mj.sim.loop.run_loop`'s order exactly, so that with the residual at zero an
 episode is `simulate`'s run, bit for bit: at every control instant t_k the environment observes;
 a diverged robot stops there; otherwise the controller steps on the sensed state (at the instant
 it is observed, so that d̂_k and the base torque are known with the observation), and a fallen
@@ -27,15 +27,15 @@ from typing import Any, Sequence, Union
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.env import FALL_PITCH, Environment, Observation
-from twir_mj.controller_specs import build_controller
-from twir_mj.batch_control import batch_controller
+from twir_mj.sim.environment import FALL_PITCH, Environment, Observation
+from twir_mj.controllers.registry import build_controller
+from twir_mj.controllers.batched import batch_controller
 from twir_mj.envs.contact import SlipTracker, traction_ratio
 from twir_mj.envs.initial import InitNoise, episode_scenario
 from twir_mj.envs.spaces import REWARD_FALL, REWARD_TERMS, RewardWeights, observations, period_cost_and_terms, torques
 from twir_mj.errors import UsageError
-from twir_mj.scenario import Scenario
-from twir_mj.state import NU, NX, S
+from twir_mj.scenario.schema import Scenario
+from twir_mj.model.state import NU, NX, S
 
 __all__ = ["Robot", "RobotBatch", "INFO_KEYS"]
 

@@ -3,7 +3,7 @@
 `reset(seed=s)` draws the start x0 + δ, δ from `InitNoise` (uniform in ±scale, or Gaussian of
 standard deviation scale, per state component, in the paper state's units), from a stream of its
 own, `init_rng(s)` (numpy's SeedSequence(s, spawn_key=(INIT_STREAM,))): independent of the
-sensor noise, which `twir_mj.env.Environment.reset` draws from default_rng(s), so with the noise
+sensor noise, which `twir_mj.sim.environment.Environment.reset` draws from default_rng(s), so with the noise
 off (`init_noise=0`) every episode is what it was without it, `simulate`'s run bit for bit.
 
 The default (DEFAULT_INIT_NOISE, uniform): 1 cm, 5 mrad of pitch, 10 mrad of heading and 0.01 in
@@ -25,8 +25,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.errors import UsageError
-from twir_mj.scenario import InitialState, Scenario
-from twir_mj.state import NX, STATE_NAMES
+from twir_mj.scenario.schema import InitialState, Scenario
+from twir_mj.model.state import NX, STATE_NAMES
 
 __all__ = [
     "DEFAULT_INIT_NOISE",

@@ -55,8 +55,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from twir_mj.control import PAPER_QC, PAPER_RC
-from twir_mj.state import INPUT_NAMES, NU, NX, STATE_NAMES
+from twir_mj.controllers.paper import PAPER_QC, PAPER_RC
+from twir_mj.model.state import INPUT_NAMES, NU, NX, STATE_NAMES
 
 __all__ = [
     "OBS_NAMES",

@@ -7,7 +7,7 @@
 
 Each robot is what `BalanceEnv` is (same observation, action, reward, info, seeding): the N
 robots are one `twir_mj.envs.core.RobotBatch`, whose controller and bookkeeping run on (N, …)
-arrays while each robot's `twir_mj.env.Environment` advances its own plant. Robot i of this
+arrays while each robot's `twir_mj.sim.environment.Environment` advances its own plant. Robot i of this
 environment equals `gymnasium.vector.SyncVectorEnv` of N `BalanceEnv`s, observation for
 observation, bit for bit (tests/test_envs.py), and is faster per step
 (benchmarks/bench_vector_env.py; docs/gymnasium.md has the measured ratio).
@@ -57,7 +57,7 @@ from twir_mj.envs.spaces import (
     observation_space,
 )
 from twir_mj.errors import UsageError
-from twir_mj.scenario import Scenario
+from twir_mj.scenario.schema import Scenario
 
 __all__ = ["BalanceVectorEnv"]
 
@@ -108,7 +108,7 @@ class BalanceVectorEnv(VectorEnv):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise UsageError(f"render_mode: expected None or one of {', '.join(RENDER_MODES)} (got {render_mode!r})")
         if render_mode == "rgb_array":
-            from twir_mj.render import select_backend
+            from twir_mj.output.render import select_backend
 
             select_backend()
         self.autoreset_mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
@@ -281,7 +281,7 @@ class BalanceVectorEnv(VectorEnv):
         """With render_mode="rgb_array", one frame per robot."""
         if self.render_mode is None:
             return None
-        from twir_mj.envs.frames import OffscreenView
+        from twir_mj.output.frames import OffscreenView
 
         b = self._batch
         frames = []

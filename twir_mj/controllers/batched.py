@@ -1,0 +1,138 @@
+"""The scenario's controller for n robots at once, on (n, …) arrays.
+
+`batch_controller(spec, Ts, n)` builds the controller of `spec` (`build_controller`, on the
+nominal model) and, for the paper's laws — state feedback (31) and tracking (33/39), each with or
+without the compound observer (§3.2): kinds lqr, lqr_dob, tracking, tracking_dob — runs its
+arithmetic for all robots together: the same matrices and the same operations as
+`twir_mj.controllers.paper`, row by row (numpy's stacked matrix–vector products are the 2-D ones applied to
+each row), so robot i's torques are bit for bit those of its own controller object. Other kinds
+(hinf_relin, pd_cascade, pd_cascade_dob) keep one controller object per robot behind the same
+interface.
+
+Interface (robots selected by an index array `rows`, or by `ix`: a slice or an index array):
+    reset(rows, x0)              forget the past of robots `rows` (x0: (m, 6) first sensed states)
+    step(ix, t, x, x_ref, dx_ref) -> u (m, 2)   the torques at t_k (t: (m,) times)
+    note_applied(ix, u_applied)  the torques the motors hold over the coming period
+    d_hat                        (n, 2) the current estimates (zeros without an observer)
+"""
+
+from __future__ import annotations
+
+from typing import Any, Union
+
+import numpy as np
+from numpy.typing import NDArray
+
+from twir_mj.controllers import paper as control
+from twir_mj.controllers.registry import build_controller
+from twir_mj.model.state import NU, NX
+
+__all__ = ["batch_controller", "BatchLinearController", "PerRobotControllers"]
+
+Array = NDArray[np.float64]
+Rows = NDArray[np.intp]
+Index = Union[slice, Rows]
+
+
+def _matvec(M: Array, V: Array) -> Array:
+    """M @ v for each row v of V (m, k): (m, M.shape[0]), each row as the 2-D product gives it."""
+    return np.matmul(M, V[:, :, None])[:, :, 0]
+
+
+class BatchLinearController:
+    """The paper's laws with or without the compound observer, for n robots (module docstring)."""
+
+    def __init__(self, prototype: Any, n: int) -> None:
+        law = prototype.law
+        self.name = prototype.name
+        self.n = n
+        self._neg_K = -law.K  # `-K @ e` in control.py is (−K) @ e
+        self._tracking = isinstance(law, control.TrackingLaw)
+        if self._tracking:
+            self._A, self._pinv_b = law.A, law._pinv_b
+        obs = prototype.observer
+        self._observer = obs is not None
+        if self._observer:
+            self._Ad, self._Bd, self._pinv = obs.Ad, obs.Bd, obs._pinv
+        self.d_hat = np.zeros((n, NU))
+        self._u = np.zeros((n, NU))
+        self._x_prev = np.zeros((n, NX))
+        self._first = np.ones(n, dtype=bool)
+
+    @staticmethod
+    def supports(prototype: Any) -> bool:
+        """True for the controllers this class reproduces exactly."""
+        law, obs = getattr(prototype, "law", None), getattr(prototype, "observer", None)
+        if type(law) not in (control.StateFeedbackLaw, control.TrackingLaw):
+            return False
+        if type(prototype) is control.WithoutObserver:
+            return obs is None
+        return type(prototype) is control.WithObserver and type(obs) is control.CompoundDisturbanceObserver
+
+    def reset(self, rows: Rows, x0: Array) -> None:
+        self.d_hat[rows] = 0.0
+        self._u[rows] = 0.0
+        self._x_prev[rows] = x0
+        self._first[rows] = True
+
+    def step(self, ix: Index, t: Array, x: Array, x_ref: Array, dx_ref: Array) -> Array:
+        u = _matvec(self._neg_K, x - x_ref)
+        if self._tracking:
+            u = u - _matvec(self._pinv_b, _matvec(self._A, x_ref) - dx_ref)
+        if not self._observer:
+            return u
+        first = self._first[ix]
+        if not first.any():  # every robot past t_0: the observer's update (eq. 16, 24)
+            z = _matvec(self._Ad, self._x_prev[ix]) + _matvec(self._Bd, self._u[ix])
+            self.d_hat[ix] = _matvec(self._pinv, x - z)
+            self._x_prev[ix] = x
+        elif not first.all():
+            update = np.arange(self.n)[ix][~first]
+            xs = x[~first]
+            z = _matvec(self._Ad, self._x_prev[update]) + _matvec(self._Bd, self._u[update])
+            self.d_hat[update] = _matvec(self._pinv, xs - z)
+            self._x_prev[update] = xs
+        self._first[ix] = False
+        u = u - self.d_hat[ix]
+        self._u[ix] = u
+        return u
+
+    def note_applied(self, ix: Index, u_applied: Array) -> None:
+        if self._observer:
+            self._u[ix] = u_applied
+
+
+class PerRobotControllers:
+    """One controller object per robot, behind the batch interface (any controller kind)."""
+
+    def __init__(self, spec: Any, Ts: float, n: int, first: Any | None = None) -> None:
+        self.controllers = [first if (i == 0 and first is not None) else build_controller(spec, Ts) for i in range(n)]
+        self.name = self.controllers[0].name
+        self.n = n
+        self.d_hat = np.zeros((n, NU))
+
+    def reset(self, rows: Rows, x0: Array) -> None:
+        for j, i in enumerate(rows):
+            self.controllers[i].reset(x0[j])
+            self.d_hat[i] = self.controllers[i].d_hat
+
+    def step(self, ix: Index, t: Array, x: Array, x_ref: Array, dx_ref: Array) -> Array:
+        rows = np.arange(self.n)[ix]
+        u = np.empty((len(rows), NU))
+        for j, i in enumerate(rows):  # fresh arrays, as `simulate` hands its controller
+            c = self.controllers[i]
+            u[j] = c.step(float(t[j]), x[j].copy(), control.RefSample(x_ref[j].copy(), dx_ref[j].copy()))
+            self.d_hat[i] = c.d_hat
+        return u
+
+    def note_applied(self, ix: Index, u_applied: Array) -> None:
+        for j, i in enumerate(np.arange(self.n)[ix]):
+            self.controllers[i].note_applied(u_applied[j].copy())
+
+
+def batch_controller(spec: Any, Ts: float, n: int) -> BatchLinearController | PerRobotControllers:
+    """The controller of `spec` (a scenario's `controller`) for n robots (see the module docstring)."""
+    prototype = build_controller(spec, Ts)
+    if BatchLinearController.supports(prototype):
+        return BatchLinearController(prototype, n)
+    return PerRobotControllers(spec, Ts, n, first=prototype)

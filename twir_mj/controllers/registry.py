@@ -1,0 +1,349 @@
+"""The controller registry: one spec per controller kind, each validating its own options and
+building its controller (`.build(Ts, nominal)`), in one discriminated union `ControllerSpec`.
+
+To add a controller kind: write its law (a `control.Law`) in its own module, and one spec class
+here (a `kind` literal, its options with units, `build`), added to `SPECS`. The YAML key, the
+CLI's `--controllers` and `twir compare` follow from `CONTROLLER_KINDS`. Every controller is
+built on the *nominal* parameters, never on the plant's.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Annotated, Any, ClassVar, Literal, Union
+
+import numpy as np
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Strict, Tag, TypeAdapter, model_validator
+from pydantic_core import PydanticCustomError
+
+from twir_mj.controllers import baselines
+from twir_mj.controllers import paper as control
+from twir_mj.model.equations import linear_ab, numeric_jacobian
+from twir_mj.model.params import PAPER, Params
+
+__all__ = [
+    "ControllerSpec",
+    "SPECS",
+    "CONTROLLER_KINDS",
+    "KIND_OPTIONS",
+    "GAIN_TAGS",
+    "GainSpec",
+    "controller_spec",
+    "build_controller",
+    "resolve_gain",
+    "options_set",
+    "Finite",
+    "PositiveFloat",
+    "NonNegFloat",
+    "StrictStr",
+    "listlike",
+]
+
+# Scalars are strict: a YAML `true` is not 1, `"7"` is not 7 (an int is still a float). Strictness
+# is per scalar, not model-wide: a strict model would refuse a YAML list for a tuple.
+Finite = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+PositiveFloat = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Strict(), Field(ge=0, allow_inf_nan=False)]
+StrictStr = Annotated[str, Strict()]
+
+
+def _listlike(value: Any) -> Any:
+    """A fixed-length value is a list (a tuple from Python): not a set, whose order is arbitrary."""
+    if not isinstance(value, (list, tuple)):
+        raise PydanticCustomError("tuple_type", "Input should be a list")
+    return value
+
+
+listlike = BeforeValidator(_listlike)
+"""Annotate a tuple with it to accept only a list or a tuple (pydantic's lax mode takes sets)."""
+
+Six = Annotated[tuple[Finite, Finite, Finite, Finite, Finite, Finite], listlike]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+@lru_cache(maxsize=1)
+def _upright_ab() -> tuple[np.ndarray, np.ndarray]:
+    """The nominal A, B of eq. (13) at the upright equilibrium: what every gain is designed on."""
+    return linear_ab(PAPER)
+
+
+@lru_cache(maxsize=1)
+def _upright_jacobian() -> tuple[np.ndarray, np.ndarray]:
+    """The nominal numeric Jacobians at the upright equilibrium (HinfRelin's K0)."""
+    return numeric_jacobian(PAPER)
+
+
+class LqrWeights(_Strict):
+    """Diagonals of Q_c (6, state, ≥ 0) and R_c (2, input, > 0) of eq. (40)."""
+
+    Q: Annotated[tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat], listlike]
+    R: Annotated[tuple[PositiveFloat, PositiveFloat], listlike]
+
+
+class LqrGainSpec(_Strict):
+    lqr: LqrWeights
+
+    @model_validator(mode="after")
+    def _stabilising(self) -> "LqrGainSpec":
+        """The design is made now, on the nominal model it will be built on, and held to what it
+        means (`control.check_design`: (A, B) stabilisable, (A, Q^½) detectable, a finite gain,
+        A − BK stable by `control.CLOSED_LOOP_MARGIN`); weights that pass the field checks can
+        still fail it (Q = 0, Q without ψ), whether or not this machine's LAPACK raises."""
+        try:
+            control.lqr_gain(*_upright_ab(), np.diag(self.lqr.Q), np.diag(self.lqr.R))
+        except control.DesignError as exc:
+            raise ValueError(f"lqr: expected Q, R for which the LQR design stabilises the upright robot ({exc.why})") from None
+        return self
+
+
+class ExplicitGainSpec(_Strict):
+    """A 2×6 gain given as it is. It is not designed, so it is not held to `control.check_design`:
+    a K (or paper_eq45) that does not stabilise the nominal model is a legitimate experiment (the
+    run ends `fell` or `diverged`, a true result), not bad input; only its values must be finite."""
+
+    K: Annotated[tuple[Six, Six], listlike]
+
+
+GAIN_TAGS = ("gain=name", "gain=lqr", "gain=K")
+"""The tags pydantic puts in an error's location inside `gain` (dropped from the key shown)."""
+
+
+def _gain_shape(value: Any) -> str | None:
+    """Which form of gain `value` is written in, by its shape (so an error names that form's needs)."""
+    if isinstance(value, str):
+        return "gain=name"
+    if isinstance(value, dict):
+        return "gain=lqr" if "lqr" in value else "gain=K" if "K" in value else None
+    return {LqrGainSpec: "gain=lqr", ExplicitGainSpec: "gain=K"}.get(type(value))
+
+
+GAIN_FORMS = "paper_eq45, {lqr: {Q: [6 numbers], R: [2 numbers]}} or {K: [[6 numbers], [6 numbers]]}"
+
+GainSpec = Annotated[
+    Union[
+        Annotated[Literal["paper_eq45"], Tag("gain=name")],
+        Annotated[LqrGainSpec, Tag("gain=lqr")],
+        Annotated[ExplicitGainSpec, Tag("gain=K")],
+    ],
+    Discriminator(_gain_shape, custom_error_type="gain_form", custom_error_message=f"expected {GAIN_FORMS}"),
+]
+"""paper_eq45 (the printed eq. 45), {lqr: {Q, R}} (diagonals) or {K: 2×6}, chosen by shape."""
+
+
+def resolve_gain(spec: GainSpec, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """The 2×6 gain K: eq. (45) as printed, an explicit K, or LQR from diag(Q), diag(R)."""
+    if spec == "paper_eq45":
+        return control.PAPER_K.copy()
+    if isinstance(spec, ExplicitGainSpec):
+        return np.array(spec.K, dtype=float)
+    if isinstance(spec, LqrGainSpec):
+        return control.lqr_gain(A, B, np.diag(spec.lqr.Q), np.diag(spec.lqr.R))
+    raise TypeError(f"not a gain spec: {spec!r}")
+
+
+def _compensated(law: control.Law, with_observer: bool, kind: str, Ts: float, nominal: Params) -> control.Controller:
+    if not with_observer:
+        return control.WithoutObserver(law, kind)
+    A, B = linear_ab(nominal)
+    return control.WithObserver(law, control.CompoundDisturbanceObserver(A, B, Ts), kind)
+
+
+class _GainLawSpec(_Strict):
+    """The paper's laws: `gain` (paper_eq45, {lqr: {Q, R}} or {K})."""
+
+    gain: GainSpec = "paper_eq45"
+
+    def _law(self, A: np.ndarray, B: np.ndarray, K: np.ndarray) -> control.Law:
+        return control.StateFeedbackLaw(K)
+
+    def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
+        A, B = linear_ab(nominal)
+        law = self._law(A, B, resolve_gain(self.gain, A, B))
+        return _compensated(law, self.with_observer, self.kind, Ts, nominal)  # type: ignore[attr-defined]
+
+
+class LqrSpec(_GainLawSpec):
+    """u = −K(x − x_d) (eq. 31 without the observer)."""
+
+    kind: Literal["lqr"]
+    with_observer: ClassVar[bool] = False
+
+
+class LqrDobSpec(_GainLawSpec):
+    """u = −K(x − x_d) − d̂ (eq. 31)."""
+
+    kind: Literal["lqr_dob"]
+    with_observer: ClassVar[bool] = True
+
+
+class TrackingSpec(_GainLawSpec):
+    """Tracking law (33) without the observer."""
+
+    kind: Literal["tracking"]
+    with_observer: ClassVar[bool] = False
+
+    def _law(self, A: np.ndarray, B: np.ndarray, K: np.ndarray) -> control.Law:
+        return control.TrackingLaw(K, A, B)
+
+
+class TrackingDobSpec(TrackingSpec):
+    """Tracking law with the observer (39)."""
+
+    kind: Literal["tracking_dob"]  # type: ignore[assignment]
+    with_observer: ClassVar[bool] = True
+
+
+class HinfRelinSpec(_Strict):
+    """H∞ state feedback re-linearised along the run (ref. [20], `baselines.HinfRelin`).
+
+    Q (6, diag), R (2, diag), gamma (attenuation level, γ² > max R), relinearize_every (control
+    periods between re-linearisations).
+    """
+
+    kind: Literal["hinf_relin"]
+    Q: Annotated[
+        tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat], listlike
+    ] = baselines.DEFAULT_HINF_Q
+    R: Annotated[tuple[PositiveFloat, PositiveFloat], listlike] = baselines.DEFAULT_HINF_R
+    # γ → ∞ is the LQR design: at 10⁶ it is there to 1e-12; hinf_gain squares γ (10¹⁵⁵² raises)
+    gamma: Annotated[PositiveFloat, Field(le=1e6)] = baselines.DEFAULT_GAMMA
+    relinearize_every: Annotated[int, Strict(), Field(ge=1)] = 1
+
+    @model_validator(mode="after")
+    def _gamma_above_r(self) -> "HinfRelinSpec":
+        r_max = max(self.R)
+        if not self.gamma * self.gamma > r_max:
+            raise ValueError(f"gamma: expected gamma² > max(R) = {r_max:g} (got {self.gamma!r})")
+        try:  # the gain K0 at x_e = 0, as HinfRelin.__init__ computes it (control.check_design)
+            baselines.hinf_design(*_upright_jacobian(), np.diag(self.Q), np.diag(self.R), self.gamma)
+        except control.DesignError as exc:
+            raise ValueError(f"expected Q, R, gamma for which the H∞ design stabilises the upright robot ({exc.why})") from None
+        return self
+
+    def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
+        law = baselines.HinfRelin(
+            np.diag(self.Q), np.diag(self.R), self.gamma, nominal, relinearize_every=self.relinearize_every
+        )
+        return control.WithoutObserver(law, self.kind)
+
+
+_PD = baselines.PDGains()
+
+
+class PDCascadeSpec(_Strict):
+    """PD cascade (`baselines.PDCascade`); gains as in baselines.PDGains (SI units)."""
+
+    kind: Literal["pd_cascade"]
+    kp_theta: Finite = _PD.kp_theta
+    kd_theta: Finite = _PD.kd_theta
+    kp_x: Finite = _PD.kp_x
+    kd_x: Finite = _PD.kd_x
+    kp_psi: Finite = _PD.kp_psi
+    kd_psi: Finite = _PD.kd_psi
+    theta_ref_limit: PositiveFloat = _PD.theta_ref_limit
+    with_observer: ClassVar[bool] = False
+
+    def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
+        gains = baselines.PDGains(**{f: getattr(self, f) for f in baselines.PDGains.__slots__})
+        return _compensated(baselines.PDCascade(gains), self.with_observer, self.kind, Ts, nominal)
+
+
+class PDCascadeDobSpec(PDCascadeSpec):
+    """PD cascade with the compound observer: u = u_PD − d̂."""
+
+    kind: Literal["pd_cascade_dob"]  # type: ignore[assignment]
+    with_observer: ClassVar[bool] = True
+
+
+class LqrDobRobustSpec(_GainLawSpec):
+    """Eq. (31) with the observer made fit for a real floor (`control.WithRobustObserver`, its
+    reasons in docs/realistic.md): u = sat_m(sat_f(−K(x − x_d)) − Q[d̂]).
+
+    q_bandwidth [rad/s]: first-order low-pass on the estimate (null: none); estimate_limit
+    [N·m]: bound of the filtered estimate (null: none); traction_mu: the friction coefficient
+    assumed on board, the law's torque kept inside μ (M + 2m) g r / 2 per wheel on the nominal
+    parameters (null: no traction limit); torque_limit [N·m]: bound of the total command (null:
+    none); position_error_limit [m], heading_error_limit [rad]: the setpoint seen by the law kept
+    that close to x, ψ (a reference governor; null: none). All null: lqr_dob, torque for torque.
+    """
+
+    kind: Literal["lqr_dob_robust"]
+    q_bandwidth: PositiveFloat | None = 100.0
+    estimate_limit: PositiveFloat | None = 1.0
+    traction_mu: PositiveFloat | None = 0.8
+    torque_limit: PositiveFloat | None = None
+    position_error_limit: PositiveFloat | None = 0.3
+    heading_error_limit: PositiveFloat | None = 0.1
+
+    def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
+        A, B = linear_ab(nominal)
+        law = self._law(A, B, resolve_gain(self.gain, A, B))
+        mu = self.traction_mu
+        traction = None if mu is None else control.traction_torque(nominal.M + 2 * nominal.m, nominal.g, nominal.r, mu)
+        return control.WithRobustObserver(
+            law,
+            control.CompoundDisturbanceObserver(A, B, Ts),
+            self.kind,
+            Ts,
+            q_bandwidth=self.q_bandwidth,
+            estimate_limit=self.estimate_limit,
+            traction_limit=traction,
+            torque_limit=self.torque_limit,
+            position_error_limit=self.position_error_limit,
+            heading_error_limit=self.heading_error_limit,
+        )
+
+
+class TrackingDobRobustSpec(LqrDobRobustSpec):
+    """Tracking law (39) with the robust compensation of lqr_dob_robust (same options)."""
+
+    kind: Literal["tracking_dob_robust"]  # type: ignore[assignment]
+
+    def _law(self, A: np.ndarray, B: np.ndarray, K: np.ndarray) -> control.Law:
+        return control.TrackingLaw(K, A, B)
+
+
+SPECS: tuple[type[_Strict], ...] = (
+    LqrSpec,
+    LqrDobSpec,
+    TrackingSpec,
+    TrackingDobSpec,
+    HinfRelinSpec,
+    PDCascadeSpec,
+    PDCascadeDobSpec,
+    LqrDobRobustSpec,
+    TrackingDobRobustSpec,
+)
+"""Every controller kind's spec: the registry."""
+
+ControllerSpec = Annotated[Union[SPECS], Field(discriminator="kind")]  # type: ignore[valid-type]
+"""The `controller:` mapping of a scenario: one of SPECS, chosen by `kind`."""
+
+CONTROLLER_KINDS: tuple[str, ...] = tuple(spec.model_fields["kind"].annotation.__args__[0] for spec in SPECS)
+"""Controller names, the same in YAML and on the command line."""
+
+KIND_OPTIONS: dict[str, tuple[str, ...]] = {
+    kind: tuple(f for f, info in spec.model_fields.items() if f != "kind")
+    for kind, spec in zip(CONTROLLER_KINDS, SPECS)
+}
+"""Options each controller kind accepts in its YAML mapping (besides `kind`)."""
+
+_ADAPTER: TypeAdapter[Any] = TypeAdapter(ControllerSpec)
+
+
+def controller_spec(**data: Any) -> Any:
+    """A validated controller spec from keyword options, e.g. controller_spec(kind="lqr_dob")."""
+    return _ADAPTER.validate_python(data)
+
+
+def build_controller(spec: Any, Ts: float, nominal: Params = PAPER) -> control.Controller:
+    """The controller `spec` describes, built on the nominal model (never the plant's parameters)."""
+    return spec.build(Ts, nominal)
+
+
+def options_set(spec: Any) -> dict[str, Any]:
+    """The options a file set (besides kind)."""
+    return {k: getattr(spec, k) for k in spec.model_fields_set - {"kind"}}

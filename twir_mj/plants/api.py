@@ -1,0 +1,156 @@
+"""What the closed loop needs from a plant: the `Plant` interface, its input signals and names.
+
+Both plants (`twir_mj.plants.mujoco_plant.MujocoPlant`, `twir_mj.plants.analytic.AnalyticPlant`) take,
+over one control period, a held torque command u [N·m] plus an input disturbance d(t) [N·m]
+the controller does not see, and an optional horizontal push on the body; they report the paper
+state afterwards. This module imports neither MuJoCo nor a plant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Callable, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from twir_mj.errors import BadInput, ScenarioError
+from twir_mj.model.params import DEFAULT_FRICTION, Params
+
+if TYPE_CHECKING:
+    from twir_mj.scenario.schema import Scenario
+
+__all__ = ["Plant", "DisturbanceFn", "PushFn", "ConditionError", "payload_params", "no_disturbance", "PLANTS",
+           "PlantCaps", "PLANT_CAPS", "check_plant_conditions"]
+
+Vector = NDArray[np.float64]
+
+DisturbanceFn = Callable[[float], Vector]
+"""Input disturbance at time t [s] → [d_L, d_R] [N·m], added to the wheel torques."""
+
+PushFn = Callable[[float], Vector]
+"""Horizontal force on the body at time t [s] → world (F_x, F_y) [N], at the body's CoM."""
+
+PLANTS = ("mujoco", "analytic")
+"""Plant names, the same in code (`twir_mj.plants.make_plant`) and on the command line."""
+
+
+@dataclass(frozen=True)
+class PlantCaps:
+    """What a plant can represent (the `Plant` attributes of the same names)."""
+
+    can_slip: bool
+    measures_contact: bool
+    has_imu: bool
+
+
+PLANT_CAPS = {
+    "mujoco": PlantCaps(can_slip=True, measures_contact=True, has_imu=True),
+    "analytic": PlantCaps(can_slip=False, measures_contact=False, has_imu=False),
+}
+"""Each plant's capabilities by name, known without building it (so without loading MuJoCo);
+tests/test_plant_conditions.py checks them against the plant classes."""
+
+
+def check_plant_conditions(scenario: "Scenario", plant: "str | Plant | PlantCaps", label: str | None = None) -> None:
+    """Every rule "this plant cannot represent that condition of the scenario", in one place (the
+    closed loop, `twir_mj.sim.environment.Environment`, and a sweep's up-front validation both call it):
+
+    - environment.friction_change on a plant that never slips;
+    - sensor.model imu on a plant without an IMU;
+    - plant.friction written in the scenario (pydantic's `model_fields_set`: every scenario has a
+      default) on a plant that never slips: the run would ignore it, a silently wrong result. A
+      friction equal to the default (DEFAULT_FRICTION) is accepted: it is what every resolved
+      scenario.yaml writes back (`twir run DIR/scenario.yaml` must rerun an analytic run), and it
+      changes nothing.
+
+    `plant`: a plant's name (PLANTS), a built plant or its capabilities; `label` names it in the
+    message (default: its name, or its class's). An unknown name is left to `make_plant`.
+    Raises ScenarioError (source: the scenario's name) naming the scenario key at fault.
+    """
+    if isinstance(plant, str):
+        caps = PLANT_CAPS.get(plant)
+        if caps is None:
+            return
+        label = label or plant
+    elif isinstance(plant, PlantCaps):
+        caps, label = plant, label or "this"
+    else:
+        caps = PlantCaps(bool(plant.can_slip), bool(plant.measures_contact), bool(plant.has_imu))
+        label = label or type(plant).__name__
+    env = scenario.environment
+    if env.friction_change is not None and not caps.can_slip:
+        raise ScenarioError(scenario.name, "environment.friction_change",
+                            f"expected --plant mujoco (the {label} plant never slips)")
+    if scenario.sensor.model == "imu" and not caps.has_imu:
+        raise ScenarioError(scenario.name, "sensor.model", f"expected --plant mujoco for imu (the {label} plant has no IMU)")
+    friction = scenario.plant.friction
+    if "friction" in scenario.plant.model_fields_set and friction != DEFAULT_FRICTION and not caps.can_slip:
+        raise ScenarioError(scenario.name, "plant.friction", f"expected --plant mujoco, or no friction (the {label} "
+                            f"plant never slips: a friction of {friction:g} would change nothing)")
+
+
+class ConditionError(BadInput):
+    """A condition (friction change, …) this plant cannot represent; says which plant can (exit 2)."""
+
+
+def no_disturbance(t: float) -> Vector:
+    """d(t) = 0 [N·m]."""
+    return np.zeros(2)
+
+
+def payload_params(p: Params, mass: float, height: float) -> Params:
+    """The body with a payload of `mass` [kg] at `height` [m] above the axle: the paper's body of
+    mass M + m_p with CoM at (M l + m_p h)/(M + m_p) (derived inertias follow from M and l)."""
+    M = p.M + mass
+    return replace(p, M=M, l=(p.M * p.l + mass * height) / M)
+
+
+class Plant(Protocol):
+    """Everything the closed loop (`twir_mj.sim.environment.Environment`) uses of a plant."""
+
+    params: Params
+    """The plant's true parameters (a payload changes them); never shown to a controller."""
+    failure_reason: str
+    """Why the state stopped being finite (e.g. MuJoCo's warning), "" while it is."""
+    can_slip: bool
+    """Whether wheel–floor friction is modelled (so a friction change means something)."""
+    measures_contact: bool
+    """Whether `contact_forces` measures the wheels' contact forces (MuJoCo) or has none (analytic)."""
+    has_imu: bool
+    """Whether the plant can read an IMU and wheel encoders (`enable_imu`, `imu_reading`)."""
+
+    def reset(self, x0: Vector) -> None:
+        """Place the robot at paper state x0 (rolling without slip) at t = 0, on a level floor."""
+
+    def sense(self) -> Vector:
+        """The current paper state [x, θ, ψ, ẋ, θ̇, ψ̇], shape (6,); NaN once diverged."""
+
+    def position_xy(self) -> Vector:
+        """World position of the axle midpoint on the floor [m], shape (2,)."""
+
+    def advance(
+        self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None
+    ) -> None:
+        """Hold torque u over [t0, t0 + duration], adding disturbance(t) to it and pushing with push(t)."""
+
+    def set_slope(self, angle: float, direction: float = 0.0) -> None:
+        """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
+
+    def set_friction(self, mu: float) -> None:
+        """Wheel–floor sliding friction from now on; ConditionError where `can_slip` is False."""
+
+    def add_payload(self, mass: float, height: float) -> None:
+        """Fix a payload of `mass` [kg] at `height` [m] above the axle from now on (payload_params)."""
+
+    def contact_forces(self) -> Vector:
+        """Each wheel's (normal, |tangential|) contact force [N], shape (2, 2); ConditionError where
+        `measures_contact` is False."""
+        ...
+
+    def enable_imu(self) -> None:
+        """Read the IMU from now on; ConditionError where `has_imu` is False."""
+
+    def imu_reading(self) -> tuple[Vector, Vector, Vector]:
+        """Accelerometer [m/s²] (3,), gyro [rad/s] (3,), wheel hinge angles [rad] (2,)."""
+        ...

@@ -1,0 +1,311 @@
+"""The MuJoCo plant for n robots at once, on MuJoCo's own batch (`mujoco.batch.Batch`).
+
+`MujocoBatch` takes n `MujocoPlant`s (reset, with `physics_steps` set) and advances a subset of
+them by one control period with what `MujocoPlant.advance` computes. The plant's call sequence
+per physics step i of the period is: write the controls u + d(t0 + i h) (and the push, on the
+chassis' xfrc_applied), mj_step2 (actuation, acceleration, constraints and noslip, the
+acceleration sensors, integration), mj_step1 (positions, velocities and their sensors of the new
+state). Here each robot is one simulation of a persistent Batch (its own MjData and warm start);
+its row starts as the plant's state after reset (mjSTATE_INTEGRATION) and `Batch.forward`
+recomputes the plant's reset mj_forward. Physics step i is `Batch.step(ids, 1, mjSTAGE_VEL)` after
+the controls and pushes of step i are written into the rows: a persistent batch continues from the
+velocity stage of its last call, so each step is mj_step2 then mj_step1, as in the plant, and
+qpos, qvel, the warm start and sensordata stay the single run's bit for bit (tests/test_batch.py;
+the integrator is implicitfast, whose mj_step2 integrates as mj_step). The Batch runs its C
+threads (`threads`, the calling one included), so no Python runs per robot and physics step.
+
+After a period the sensordata (`Batch.bind("sensordata")`) holds the paper state's sensors of the
+new state and the wheels' contact sensors of the period's last physics step (mj_step1 leaves
+acceleration-stage sensors alone): `sense` reads the paper state for all robots together
+(`sensing.StateSensor.read`'s arithmetic on (m,) arrays, atan2 and asin from math, the heading
+unwrapped from each robot's last reading), and `contact` the forces of
+`MujocoPlant.contact_forces` (`mujoco_plant.wheel_contact_forces`). A robot whose MuJoCo counted
+a simulation-changing warning (`mujoco_plant.SIMULATION_CHANGING_WARNINGS`, from the batch's
+warning counters) or raised an error (`mujoco.batch.SimulationError`) is returned by `advance`:
+the caller re-runs it alone, where the plant says why (its reason in summary.json).
+
+`MujocoPoolBatch` is the previous engine (one MjData per robot, mj_step1/mj_step2 from Python on
+a thread pool), kept for the side-by-side figure of benchmarks/bench_batch.py; it gives the same
+bits.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import Future, ThreadPoolExecutor
+
+import mujoco
+import mujoco.batch
+import numpy as np
+from numpy.typing import NDArray
+
+from twir_mj.signals.sampling import cos, sin
+from twir_mj.plants.mjcf import NAMES
+from twir_mj.plants.mujoco_plant import (
+    SIMULATION_CHANGING_WARNINGS,
+    MujocoPlant,
+    contact_sensor_addresses,
+)
+from twir_mj.model.state import NU, NX, S
+
+__all__ = ["ENGINES", "MujocoBatch", "MujocoPoolBatch"]
+
+Array = NDArray[np.float64]
+Rows = NDArray[np.intp]
+
+_CHANGING_LIST = [int(w) for w in SIMULATION_CHANGING_WARNINGS]
+_WARNING_COUNT = 1  # mjWarningStat as Batch.warning's last axis: (lastinfo, number)
+_STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
+_STAGE_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)
+_INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
+_NORMAL, _TANGENTIAL = 0, 1  # the columns of a wheel's contact forces (MujocoPlant.contact_forces)
+# the quaternion (w, x, y, z)'s products of `_Sensing.sense`: xy wz xx zz yz wx xz wy yy
+_W, _X, _Y, _Z = range(4)
+_PRODUCT_LEFT = [_X, _W, _X, _Z, _Y, _W, _X, _W, _Y]
+_PRODUCT_RIGHT = [_Y, _Z, _X, _Z, _Z, _X, _Z, _Y, _Y]
+_XY, _WZ, _XX, _ZZ, _YZ, _WX, _XZ, _WY, _YY = range(9)
+# the axes' terms: y_b = (2(xy − wz), 1 − 2(xx + zz), 2(yz + wx)), z_b = (2(xz + wy), 2(yz − wx), 1 − 2(xx + yy))
+_YB0, _YB1, _YB2, _ZB0, _ZB1, _ZB2 = range(6)  # the columns of the axes buffer
+_AXES_SUMS, _SUM_LEFT, _SUM_RIGHT = [_YB1, _YB2, _ZB0, _ZB2], [_XX, _YZ, _XZ, _XX], [_ZZ, _WX, _WY, _YY]
+_AXES_DIFFS, _DIFF_LEFT, _DIFF_RIGHT = [_YB0, _ZB1], [_XY, _YZ], [_WZ, _WX]
+_AXES_FROM_ONE = [_YB1, _ZB2]  # 1 − 2(…)
+
+ENGINES = ("batch", "pool")
+"""MuJoCo engines of the batched path: "batch" (`MujocoBatch`), "pool" (`MujocoPoolBatch`)."""
+
+
+class _SensorLayout:
+    """Addresses in sensordata of what `sensing.StateSensor` and the wheels' contact sensors read
+    (models/twir.xml's sensors)."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        def adr(name: str) -> int:
+            return int(model.sensor(name).adr[0])
+
+        self.quat = adr(NAMES.quat_sensor)
+        self.gyro = adr(NAMES.gyro_sensor)
+        self.axle = adr(NAMES.axle_pos_sensor)
+        self.phi_l, self.phi_r = adr(NAMES.left_angle_sensor), adr(NAMES.right_angle_sensor)
+        self.dphi_l, self.dphi_r = adr(NAMES.left_speed_sensor), adr(NAMES.right_speed_sensor)
+        self.contact = contact_sensor_addresses(model)  # left, right: (normal, tangent 1, tangent 2)
+        self.key = (self.quat, self.gyro, self.axle, self.phi_l, self.phi_r, self.dphi_l, self.dphi_r, *self.contact, model.nsensordata)
+
+
+class _Sensing:
+    """What both engines read from the robots' sensordata rows `self.sd` (n, nsensordata)."""
+
+    sd: Array
+    layout: _SensorLayout
+    radius: Array
+    contact: Array
+
+    def _setup(self, plants: list[MujocoPlant]) -> None:
+        models = [p.model for p in plants]
+        if len({_SensorLayout(m).key for m in models}) != 1:
+            raise ValueError("the robots' models have different sensor layouts")
+        self.layout = _SensorLayout(models[0])
+        self.radius = np.array([p.params.r for p in plants])
+        self.contact = np.zeros((len(plants), 2, 2))  # per wheel (L, R): normal, |tangential| [N]
+
+    def _read_contacts(self, rows: Rows | slice) -> None:
+        """contact[rows] from the contact sensors of sensordata: `wheel_contact_forces`
+        (`MujocoPlant._measure_contacts`) on arrays, math.hypot per robot (numpy's hypot may
+        differ in the last bit; 0.0 + a hypot is the hypot, never −0)."""
+        sd = self.sd[rows]
+        hypot = math.hypot
+        for w, adr in enumerate(self.layout.contact):
+            self.contact[rows, w, _NORMAL] = 0.0 + sd[:, adr]
+            self.contact[rows, w, _TANGENTIAL] = list(map(hypot, sd[:, adr + 1].tolist(), sd[:, adr + 2].tolist()))
+
+    def sense(self, rows: Rows | slice, psi_prev: Array) -> tuple[Array, Array]:
+        """Paper states (m, 6) and axle positions (m, 2) [m] of robots `rows` from their
+        sensordata, the heading unwrapped from psi_prev (m,) [rad] (`StateSensor.read`)."""
+        L = self.layout
+        sd = self.sd[rows]
+        # the body axes y_b, z_b of the quaternion (sensing.heading_roll_pitch), the same products,
+        # sums and doublings gathered into a few calls
+        q = sd[:, L.quat : L.quat + 4]
+        p = q[:, _PRODUCT_LEFT] * q[:, _PRODUCT_RIGHT]  # xy wz xx zz yz wx xz wy yy
+        axes = np.empty((sd.shape[0], 6))  # before doubling: xy−wz, xx+zz, yz+wx, xz+wy, yz−wx, xx+yy
+        axes[:, _AXES_SUMS] = p[:, _SUM_LEFT] + p[:, _SUM_RIGHT]
+        axes[:, _AXES_DIFFS] = p[:, _DIFF_LEFT] - p[:, _DIFF_RIGHT]
+        axes = 2 * axes
+        axes[:, _AXES_FROM_ONE] = 1 - axes[:, _AXES_FROM_ONE]
+        yb0, yb1, yb2, zb0, zb1, zb2 = (axes[:, c] for c in (_YB0, _YB1, _YB2, _ZB0, _ZB1, _ZB2))
+        # math's atan2 and asin (numpy's differ in the last bit); fmax/fmin clamp as Python's
+        # max(-1.0, min(1.0, v)), NaN to 1.0 included
+        atan2, asin = math.atan2, math.asin
+        psi_raw = np.array(list(map(atan2, (-yb0).tolist(), yb1.tolist())))
+        roll = np.array(list(map(asin, np.fmax(-1.0, np.fmin(1.0, yb2)).tolist())))
+        forward = cos(psi_raw) * zb0 + sin(psi_raw) * zb1
+        cos_roll = cos(roll)
+        theta = np.array(list(map(atan2, (cos_roll * forward).tolist(), zb2.tolist())))
+        psi = psi_prev + (np.remainder(psi_raw - psi_prev + math.pi, 2 * math.pi) - math.pi)  # sensing.wrap_angle
+        wx, wy, wz = sd[:, L.gyro], sd[:, L.gyro + 1], sd[:, L.gyro + 2]
+        ct, st = cos(theta), sin(theta)
+        dpsi = (ct * wz - st * wx) / cos_roll
+        dtheta = wy - dpsi * sin(roll)
+        phi = 0.5 * (sd[:, L.phi_l] + sd[:, L.phi_r])
+        dphi = 0.5 * (sd[:, L.dphi_l] + sd[:, L.dphi_r])
+        r = self.radius[rows]
+        out = np.empty((sd.shape[0], NX))
+        out[:, S.X] = r * (phi + theta)
+        out[:, S.THETA] = theta
+        out[:, S.PSI] = psi
+        out[:, S.DX] = r * (dphi + dtheta)
+        out[:, S.DTHETA] = dtheta
+        out[:, S.DPSI] = dpsi
+        return out, sd[:, L.axle : L.axle + NU].copy()
+
+
+class MujocoBatch(_Sensing):
+    """n MuJoCo robots on one persistent `mujoco.batch.Batch` (module docstring), stepped on
+    `threads` C threads (the calling one included)."""
+
+    def __init__(self, plants: list[MujocoPlant], threads: int = 2) -> None:
+        self._setup(plants)
+        self.n = n = len(plants)
+        models = [p.model for p in plants]
+        self.batch = mujoco.batch.Batch(models[0], n, max(1, int(threads)), persistent=True)
+        self.batch.set_models(models)  # each robot on its plant's model (parameters, timestep)
+        state = self.batch.state
+        for i, p in enumerate(plants):  # the plant's state after reset, then its mj_forward
+            mujoco.mj_getState(p.model, p.data, state[i], _INTEGRATION)
+        self.batch.forward(None, _STAGE_ACC)
+        self.sd = self.batch.bind("sensordata")  # live, read-only
+        self.ctrl = self.batch.bind("ctrl")
+        self.xfrc = self.batch.bind("xfrc_applied")
+        self.warning = self.batch.warning
+        ids = {(int(p._ctrl_l), int(p._ctrl_r)) for p in plants}
+        chassis = {int(p._chassis) for p in plants}
+        if len(ids) != 1 or len(chassis) != 1:
+            raise ValueError("the robots' models have different actuator or body layouts")
+        self.ctrl_ids = list(ids.pop())
+        self.ctrl_pair = self.ctrl_ids == [0, 1] and self.ctrl.shape[1] == NU  # ctrl[:] = (u + d)
+        self.chassis = chassis.pop()
+        self.substeps = np.array([p._steps for p in plants], dtype=np.intp)
+        self.uniform = bool(np.all(self.substeps == self.substeps[0]))
+        # a warning the plant counted before (its reset's mj_forward): the batch's own counters start at 0
+        self.warned_before = np.array([any(p.data.warning[w].number > 0 for w in _CHANGING_LIST) for p in plants])
+        self._read_contacts(slice(None))
+
+    def close(self) -> None:
+        """Nothing to stop: the Batch's threads live with it."""
+
+    def _write_ctrl(self, rows: Rows | slice, c: Array) -> None:
+        if self.ctrl_pair:
+            self.ctrl[rows] = c
+        else:
+            cl, cr = self.ctrl_ids
+            self.ctrl[rows, cl] = c[:, 0]
+            self.ctrl[rows, cr] = c[:, 1]
+
+    def advance(self, rows: Rows, cmd: Array, push: Array | None, pushed: NDArray[np.bool_]) -> list[int]:
+        """One control period of robots `rows` (m,; sorted): cmd (m, substeps, 2) the wheel
+        controls u + d(t0 + i h) [N·m] per physics step, push None or (m, substeps, 2) the pushes
+        [N] of the robots `pushed` (m,). Returns the robots whose MuJoCo counted a
+        simulation-changing warning or raised an error (sorted)."""
+        every = len(rows) == self.n
+        failed: set[int] = set()
+        pushed_rows = rows[pushed] if push is not None else rows[:0]
+        steps = int(self.substeps[0]) if self.uniform else int(self.substeps[rows].max()) if len(rows) else 0
+        for s in range(steps):
+            if self.uniform:  # every robot of the call takes this step
+                j: Rows | slice = slice(None)
+                ids = rows
+            else:
+                j = np.flatnonzero(self.substeps[rows] > s)
+                ids = rows[j]
+            if failed:
+                keep = ~np.isin(ids, list(failed))
+                j, ids = np.flatnonzero(keep) if isinstance(j, slice) else j[keep], ids[keep]
+            if not len(ids):
+                break
+            whole = every and len(ids) == self.n
+            self._write_ctrl(slice(None) if whole else ids, cmd[j, s])
+            if len(pushed_rows):
+                on = pushed[j]
+                self.xfrc[ids[on], self.chassis, :2] = push[j, s][on]  # type: ignore[index]
+            try:
+                self.batch.step(None if whole else ids, 1, _STAGE_VEL)
+            except mujoco.batch.SimulationError as e:  # those kept their state; the others ran
+                failed.update(int(i) for i in e.ids)
+        if len(pushed_rows):
+            self.xfrc[pushed_rows, self.chassis] = 0.0
+        ix: Rows | slice = slice(None) if every else rows
+        counts = self.warning[ix, :, _WARNING_COUNT] if every else self.warning[rows, :, _WARNING_COUNT]
+        warned = counts[:, _CHANGING_LIST].any(axis=1) | self.warned_before[ix]  # since the plant's reset
+        bad = sorted(failed.union(rows[warned].tolist())) if (failed or warned.any()) else []
+        self._read_contacts(ix)
+        return bad
+
+
+class MujocoPoolBatch(_Sensing):
+    """n MuJoCo robots, one MjData each, stepped with mj_step2/mj_step1 from Python on a pool of
+    `threads` threads (1: the calling one only): the previous engine (module docstring)."""
+
+    def __init__(self, plants: list[MujocoPlant], threads: int = 2) -> None:
+        self._setup(plants)
+        self.n = len(plants)
+        self.models = [p.model for p in plants]
+        self.datas = [p.data for p in plants]
+        self.ctrls = [d.ctrl for d in self.datas]  # live views, made once
+        self.xfrcs = [d.xfrc_applied[p._chassis] for p, d in zip(plants, self.datas)]
+        self.sensordata = [d.sensordata for d in self.datas]
+        self.warnings = [d.warning.number for d in self.datas]
+        self.ctrl_ids = [(p._ctrl_l, p._ctrl_r) for p in plants]
+        # ctrl[:] = (u + d) in one write where the wheels are the model's only actuators, in order
+        self.ctrl_pair = [ids == (0, 1) and m.nu == NU for ids, m in zip(self.ctrl_ids, self.models)]
+        self.substeps = np.array([p._steps for p in plants], dtype=np.intp)
+        self.sd = np.array(self.sensordata)  # sensordata after the last period
+        self._read_contacts(slice(None))
+        self.threads = max(1, int(threads))
+        self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
+
+    def close(self) -> None:
+        """Stop the thread pool."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def _work(self, rows: list[tuple[int, int]], cmd: Array, push: Array | None, pushed: list[bool], out: list[int]) -> None:
+        """Advance robots `rows` (positions j in the call's arrays, robot ids) by one period."""
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+        for j, i in rows:
+            m, d, ctrl = self.models[i], self.datas[i], self.ctrls[i]
+            cl, cr = self.ctrl_ids[i]
+            n = int(self.substeps[i])
+            c = cmd[j]
+            xfrc = self.xfrcs[i] if pushed[j] else None
+            pair = self.ctrl_pair[i]
+            for s in range(n):
+                if pair:
+                    ctrl[:] = c[s]
+                else:
+                    ctrl[cl] = c[s, 0]
+                    ctrl[cr] = c[s, 1]
+                if xfrc is not None:
+                    xfrc[:2] = push[j, s]  # type: ignore[index]
+                step2(m, d)
+                step1(m, d)
+            if xfrc is not None:
+                xfrc[:] = 0.0
+            counts = self.warnings[i].tolist()
+            if any(counts) and any(counts[w] for w in _CHANGING_LIST):
+                out.append(i)
+            self.sd[i] = self.sensordata[i]
+
+    def advance(self, rows: Rows, cmd: Array, push: Array | None, pushed: NDArray[np.bool_]) -> list[int]:
+        """As `MujocoBatch.advance`."""
+        work = list(zip(range(len(rows)), rows.tolist()))
+        flags = pushed.tolist()
+        parts = [work[t :: self.threads] for t in range(self.threads)]
+        outs: list[list[int]] = [[] for _ in parts]
+        futures: list[Future[None]] = []
+        if self._pool is not None:
+            futures = [self._pool.submit(self._work, parts[t], cmd, push, flags, outs[t]) for t in range(1, len(parts))]
+        self._work(parts[0], cmd, push, flags, outs[0])
+        for f in futures:
+            f.result()
+        self._read_contacts(rows)
+        return sorted(i for o in outs for i in o)

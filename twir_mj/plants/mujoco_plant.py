@@ -1,0 +1,307 @@
+"""The MuJoCo plant: the MJCF robot (models/twir.xml) built for a parameter set, stepped by MuJoCo.
+
+Input torques d(t) and pushes are sampled at the start of every physics step (the timestep in
+models/twir.xml). Conditions:
+- push(t): data.xfrc_applied on the chassis, a horizontal world-frame force at its CoM.
+- set_slope(angle, direction): gravity tilted by `angle` (the floor stays the world's xy plane,
+  so θ is measured from the floor normal).
+- set_friction(mu): the wheel and floor geoms' sliding friction (MuJoCo takes the larger).
+- add_payload(mass, height): the chassis' mass, CoM and inertias become plant_api.payload_params'.
+
+Traction (`contact_forces`): the wheel–floor contact forces of the last physics step of each
+control period, per wheel (normal, |tangential|) [N], read from each wheel's contact sensor
+(models/twir.xml: the contact-frame force, the values mj_contactForce gives) right after that
+step, so the batched engine (`twir_mj.plants.mujoco_batch`) reads the same numbers from sensordata. They
+change nothing of the simulation.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Callable
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from twir_mj.plants.mjcf import DEFAULT_FRICTION, NAMES, build_model
+from twir_mj.model.params import Params
+from twir_mj.signals.disturbances import no_disturbance, pair_sampler
+from twir_mj.plants.api import DisturbanceFn, PushFn, payload_params
+
+SET_CONST_FIELDS = (
+    "body_subtreemass", "body_invweight0", "dof_invweight0", "dof_M0", "dof_length",
+    "actuator_acc0", "cam_poscom0", "light_poscom0", "bvh_aabb",
+)
+"""The model fields `mujoco.mj_setConst` derives from the masses (those it changed for a payload on
+this model), restored with the masses by reset()."""
+from twir_mj.plants.sensing import StateSensor, embed_state
+from twir_mj.model.state import NX, S
+
+__all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "contact_sensor_addresses", "rest_height", "wheel_contact_forces"]
+
+Vector = NDArray[np.float64]
+
+SIMULATION_CHANGING_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+    mujoco.mjtWarning.mjWARN_CONTACTFULL,
+    mujoco.mjtWarning.mjWARN_CNSTRFULL,
+)
+"""MuJoCo warnings after which the simulation is not the one asked for: a reset state, zeroed
+controls, dropped contacts or constraints. Any of them ends the run as diverged."""
+
+
+_log = logging.getLogger("twir_mj.mujoco")
+_last_mujoco_warning: list[str] = [""]
+
+
+def _on_mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings go to the `twir_mj.mujoco` logger instead of stderr and MUJOCO_LOG.TXT;
+    a diverged run reports the last one as its reason."""
+    _last_mujoco_warning[0] = message.strip()
+    _log.info("%s", message.strip())
+
+
+mujoco.set_mju_user_warning(_on_mujoco_warning)
+
+
+class MujocoPlant:
+    """The MJCF robot (models/twir.xml) in MuJoCo, built for parameter set `params`."""
+
+    def __init__(
+        self, params: Params, model: mujoco.MjModel | None = None, *, friction: float = DEFAULT_FRICTION
+    ) -> None:
+        self.params = params
+        self.model = build_model(params, friction=friction) if model is None else model
+        self.data = mujoco.MjData(self.model)
+        self.sensor = StateSensor(self.model, params)
+        self.rest_height = rest_height(self.model, params)
+        self._ctrl_l = int(self.model.actuator(NAMES.left_wheel).id)
+        self._ctrl_r = int(self.model.actuator(NAMES.right_wheel).id)
+        self._chassis = int(self.model.body(NAMES.chassis).id)
+        self._contact_adr = contact_sensor_addresses(self.model)
+        self._contact = np.zeros((2, 2))  # per wheel (L, R): normal, |tangential| [N]
+        self.imu_enabled = False  # enable_imu(): measure the accelerometer once per period
+        self._imu_site = int(self.model.site(NAMES.imu_site).id)
+        self._accel = np.zeros(3)
+        self._acc6 = np.zeros(6)
+        self.diverged = False
+        self.failure_reason = ""
+        self._nominal_timestep = float(self.model.opt.timestep)
+        self._period, self._steps = math.nan, 0
+        self._d_src: object = None  # the disturbance that _d_pair samples
+        self._d_pair: Callable[[float], tuple[float, float]] = no_disturbance
+        self._params0 = params
+        self._as_built = {  # what conditions change, restored by reset()
+            name: getattr(self.model, name).copy()
+            for name in ("body_mass", "body_ipos", "body_inertia", "geom_friction", *SET_CONST_FIELDS)
+        }
+        self._gravity0 = self.model.opt.gravity.copy()
+
+    can_slip = True
+    """Wheel–floor contact with friction: the wheels can slip."""
+
+    def __getstate__(self) -> dict[str, object]:
+        """For pickle and deepcopy: everything (MjModel and MjData pickle whole) but the cached
+        d(t) sampler, a closure of `disturbances.pair_sampler` that pickle cannot take; the next
+        advance() rebuilds it from its disturbance (the same function of t, so the same bits)."""
+        state = self.__dict__.copy()
+        state["_d_src"], state["_d_pair"] = None, no_disturbance
+        return state
+    measures_contact = True
+    """contact_forces() reads MuJoCo's contact forces."""
+    has_imu = True
+    """The MJCF carries an IMU site (accelerometer, gyro) and wheel encoders."""
+
+    def set_slope(self, angle: float, direction: float = 0.0) -> None:
+        """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
+        g = self.params.g
+        self.model.opt.gravity[:] = (
+            -g * math.sin(angle) * math.cos(direction),
+            -g * math.sin(angle) * math.sin(direction),
+            -g * math.cos(angle),
+        )
+        mujoco.mj_forward(self.model, self.data)  # the bias forces of mj_step1 change with gravity
+
+    def set_friction(self, mu: float) -> None:
+        """Wheel–floor sliding friction coefficient, from now on (MuJoCo takes the larger of the pair)."""
+        for name in (NAMES.wheel_collision(NAMES.left_wheel), NAMES.wheel_collision(NAMES.right_wheel), NAMES.floor):
+            self.model.geom_friction[self.model.geom(name).id, 0] = mu
+        mujoco.mj_forward(self.model, self.data)  # mj_step1's contacts carry the friction
+
+    def add_payload(self, mass: float, height: float) -> None:
+        """Fix a payload to the body from now on (see the module docstring)."""
+        p = payload_params(self.params, mass, height)
+        b = self._chassis
+        self.model.body_mass[b] = p.M
+        self.model.body_ipos[b] = (0.0, 0.0, p.l)
+        self.model.body_inertia[b] = (p.I1, p.I2, p.I3)
+        self.params = p
+        # the constants MuJoCo derives from the masses (the contacts' regularisation weights
+        # body_invweight0/dof_invweight0, …) as a model compiled with this body has them;
+        # mj_setConst works in qpos0, so the state is kept aside and put back
+        state = np.empty(mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION))
+        mujoco.mj_getState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_setConst(self.model, self.data)
+        mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def timestep(self) -> float:
+        """Physics timestep [s]."""
+        return float(self.model.opt.timestep)
+
+    def reset(self, x0: Vector) -> None:
+        """Place the robot at x0 on the plant as built: conditions of an earlier run (slope,
+        payload, friction change) are undone."""
+        for name, value in self._as_built.items():
+            getattr(self.model, name)[:] = value
+        self.model.opt.gravity[:] = self._gravity0
+        self.params = self._params0
+        mujoco.mj_resetData(self.model, self.data)
+        _last_mujoco_warning[0] = ""
+        self.data.qpos[:], self.data.qvel[:] = embed_state(self.model, self.params, x0, self.rest_height)
+        mujoco.mj_forward(self.model, self.data)
+        self._measure_contacts()
+        if self.imu_enabled:
+            self._measure_accel()
+        self.sensor.reset(float(x0[S.PSI]))
+        self.diverged = False
+        self.failure_reason = ""
+
+    def sense(self) -> Vector:
+        """Paper state; all NaN once MuJoCo reported a warning that changed the simulation."""
+        if self.diverged:
+            return np.full(NX, np.nan)
+        return self.sensor.read(self.data)
+
+    def position_xy(self) -> Vector:
+        return self.sensor.axle_xy(self.data)
+
+    def physics_steps(self, duration: float) -> int:
+        """Physics steps in `duration` [s]: the fewest whose length, duration / n, is at most the
+        model's timestep (models/twir.xml); the model's timestep is set to that length, so any
+        control period is simulated exactly (1 ms: two steps of 0.5 ms, as written)."""
+        if duration != self._period:
+            n = max(1, math.ceil(duration / self._nominal_timestep * (1 - 1e-12)))
+            self.model.opt.timestep = self._nominal_timestep if n * self._nominal_timestep == duration else duration / n
+            self._period, self._steps = duration, n
+        return self._steps
+
+    def advance(
+        self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None
+    ) -> None:
+        n = self.physics_steps(duration)
+        model, data = self.model, self.data
+        ctrl = data.ctrl
+        xfrc = data.xfrc_applied[self._chassis]
+        h = model.opt.timestep
+        # MuJoCo's control-callback pattern: data holds mj_step1's positions, velocities and
+        # sensors of the current state (from reset's mj_forward or the previous step); the
+        # controls are set, mj_step2 finishes the step, mj_step1 prepares the next one. Together
+        # they are mj_step, and the sensors are valid after the period with no extra mj_forward.
+        if disturbance is not self._d_src:  # d(t) as two floats, bit for bit (built once per object)
+            self._d_src, self._d_pair = disturbance, pair_sampler(disturbance)
+        d_pair = self._d_pair
+        for i in range(n):
+            ti = t0 + i * h
+            d0, d1 = d_pair(ti)
+            ctrl[self._ctrl_l] = u[0] + d0
+            ctrl[self._ctrl_r] = u[1] + d1
+            if push is not None:
+                xfrc[:2] = push(ti)
+            mujoco.mj_step2(model, data)
+            if i == n - 1:
+                self._measure_contacts()
+                if self.imu_enabled:
+                    self._measure_accel()
+            self._after_step()
+            mujoco.mj_step1(model, data)
+        if push is not None:
+            xfrc[:] = 0.0
+        # MuJoCo resets the state (bad qpos, qvel, qacc) or zeroes the controls (bad ctrl) and
+        # counts a warning: the simulation is no longer the one asked for, so the run has diverged.
+        if not self.diverged:
+            for w in SIMULATION_CHANGING_WARNINGS:
+                if data.warning[w].number > 0:
+                    self.diverged = True
+                    self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0] or w.name}"
+                    break
+        self._after_period()
+
+    def contact_forces(self) -> Vector:
+        """Wheel–floor contact forces of the last physics step, shape (2, 2): rows left, right
+        wheel; columns normal force and |tangential| force [N] (zeros: the wheel has no contact)."""
+        return self._contact.copy()
+
+    def enable_imu(self) -> None:
+        """Measure the accelerometer from now on (`imu_reading`); off by default (it costs an
+        mj_rnePostConstraint per period and the paper's runs read the exact state)."""
+        self.imu_enabled = True
+
+    def imu_reading(self) -> tuple[Vector, Vector, Vector]:
+        """What the robot's own sensors read, without their errors: the IMU site's specific force
+        [m/s²] (accelerometer: linear acceleration minus gravity, site frame; from the last physics
+        step of the period), its angular velocity [rad/s] (gyro, site frame) and the two wheels'
+        hinge angles relative to the chassis [rad] (the encoders' shafts), each shape (3,), (3,), (2,)."""
+        sd = self.data.sensordata
+        s = self.sensor
+        return self._accel.copy(), np.array(sd[s._gyro]), np.array([sd[s._phi_l], sd[s._phi_r]])
+
+    def _measure_accel(self) -> None:
+        mujoco.mj_rnePostConstraint(self.model, self.data)  # cacc, with the world's at −gravity
+        mujoco.mj_objectAcceleration(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._imu_site, self._acc6, 1)
+        self._accel[:] = self._acc6[3:]
+
+    def _measure_contacts(self) -> None:
+        """The wheel–floor contact forces of the current data (after mj_step2 or mj_forward), from
+        the wheels' contact sensors (`wheel_contact_forces`)."""
+        sd = self.data.sensordata
+        c = self._contact
+        for w, adr in enumerate(self._contact_adr):
+            c[w] = wheel_contact_forces(sd[adr : adr + 3].tolist())
+
+    def _after_step(self) -> None:
+        """Hook called after every physics step (after mj_step2: the new state, with the contacts
+        and forces the step computed), before the next mj_step1 (none here)."""
+
+    def _after_period(self) -> None:
+        """Hook called at the end of every advance(), with the sensors of the new state (none here)."""
+
+
+def contact_sensor_addresses(model: mujoco.MjModel) -> tuple[int, int]:
+    """Where in sensordata the left and right wheels' contact sensors (models/twir.xml) start."""
+    return (
+        int(model.sensor(NAMES.left_contact_sensor).adr[0]),
+        int(model.sensor(NAMES.right_contact_sensor).adr[0]),
+    )
+
+
+def wheel_contact_forces(force: list[float]) -> tuple[float, float]:
+    """(normal, |tangential|) [N] of a contact sensor's contact-frame force (normal, tangent 1,
+    tangent 2) [N]: zeros without a contact; as the sums over the wheel's contacts from zero."""
+    return 0.0 + force[0], 0.0 + math.hypot(force[1], force[2])
+
+
+def rest_height(model: mujoco.MjModel, params: Params, iterations: int = 60) -> float:
+    """Axle height [m] at which the soft wheel contacts carry the robot's weight (upright, at rest).
+
+    MuJoCo's contacts are soft, so at rest the wheels sink slightly below the floor; starting
+    there avoids a drop transient. Found by bisection on the vertical acceleration of the chassis.
+    """
+    data = mujoco.MjData(model)
+    vz = int(model.joint(NAMES.root_joint).dofadr[0]) + 2
+    lo, hi = params.r - 0.05 * params.r, params.r + 0.01 * params.r
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        data.qpos[:], data.qvel[:] = embed_state(model, params, np.zeros(NX), mid)
+        mujoco.mj_forward(model, data)
+        if data.qacc[vz] > 0:  # pushed up: too deep
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)

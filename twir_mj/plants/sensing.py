@@ -1,0 +1,132 @@
+"""MuJoCo state ↔ paper state [x, θ, ψ, ẋ, θ̇, ψ̇] (eq. 4), at any heading and over many turns.
+
+What the robot measures, as a real one would:
+- θ, ψ and their rates from the IMU site on the chassis (orientation quaternion and body-frame
+  gyro), with the orientation written R = Rz(ψ) Rx(φ) Ry(θ) (heading, roll, pitch): ψ is the
+  direction of the axle, θ the tilt of the body in the heading plane, defined for any pitch
+  (a fallen robot reads |θ| > π/2) and singular only with the axle vertical; ψ is unwrapped
+  between readings, so it keeps counting over many turns;
+- x and ẋ from wheel odometry: x = r (½(φ_L + φ_R) + θ), where φ are the hinge angles of the
+  wheels relative to the chassis, so x is the distance rolled along the heading. With rolling
+  without slip it equals the axle's path length; slip shows as a difference (see `axle_xy`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from twir_mj.plants.mjcf import NAMES
+from twir_mj.model.params import Params
+from twir_mj.model.state import NX, S
+
+__all__ = ["StateSensor", "wrap_angle", "heading_roll_pitch", "embed_state"]
+
+Vector = NDArray[np.float64]
+
+
+def wrap_angle(a: float) -> float:
+    """Angle wrapped into [−π, π)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def heading_roll_pitch(quat: Vector) -> tuple[float, float, float]:
+    """(ψ, φ, θ) of a unit quaternion [w, x, y, z] with R = Rz(ψ) Rx(φ) Ry(θ).
+
+    ψ ∈ (−π, π] from the axle direction y_b = (−sψ cφ, cψ cφ, sφ); θ ∈ (−π, π] from the body
+    axis z_b = Rz(ψ) (sθ, −sφ cθ, cφ cθ): θ = atan2(cφ f·z_b, e_z·z_b), f = (cψ, sψ, 0).
+    """
+    w, x, y, z = quat
+    yb = (2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x))
+    zb = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+    psi = math.atan2(-yb[0], yb[1])
+    roll = math.asin(max(-1.0, min(1.0, yb[2])))
+    forward = math.cos(psi) * zb[0] + math.sin(psi) * zb[1]
+    return psi, roll, math.atan2(math.cos(roll) * forward, zb[2])
+
+
+class StateSensor:
+    """Reads the paper state from the named sensors of a MuJoCo model (see models/twir.xml)."""
+
+    def __init__(self, model: mujoco.MjModel, params: Params) -> None:
+        self._r = params.r
+
+        def adr(name: str) -> slice:
+            s = model.sensor(name)
+            return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
+
+        self._quat = adr(NAMES.quat_sensor)
+        self._gyro = adr(NAMES.gyro_sensor)
+        self._axle_pos = adr(NAMES.axle_pos_sensor)
+        self._phi_l = int(model.sensor(NAMES.left_angle_sensor).adr[0])
+        self._phi_r = int(model.sensor(NAMES.right_angle_sensor).adr[0])
+        self._dphi_l = int(model.sensor(NAMES.left_speed_sensor).adr[0])
+        self._dphi_r = int(model.sensor(NAMES.right_speed_sensor).adr[0])
+        self._psi = 0.0
+
+    def reset(self, psi0: float) -> None:
+        """Start unwrapping the heading at ψ0 [rad] (the heading the robot was placed at)."""
+        self._psi = psi0
+
+    def read(self, data: mujoco.MjData) -> Vector:
+        """Paper state from `data.sensordata` (valid after mj_forward or mj_step), shape (6,)."""
+        sd = data.sensordata
+        psi_raw, roll, theta = heading_roll_pitch(sd[self._quat])
+        self._psi += wrap_angle(psi_raw - self._psi)
+        wx, wy, wz = sd[self._gyro]  # body-frame angular velocity [rad/s]
+        # ω_b = ψ̇ (−sθ cφ, sφ, cθ cφ) + φ̇ (cθ, 0, sθ) + θ̇ (0, 1, 0), solved for ψ̇ and θ̇.
+        ct, st = math.cos(theta), math.sin(theta)
+        dpsi = (ct * wz - st * wx) / math.cos(roll)
+        dtheta = wy - dpsi * math.sin(roll)
+        phi = 0.5 * (sd[self._phi_l] + sd[self._phi_r])
+        dphi = 0.5 * (sd[self._dphi_l] + sd[self._dphi_r])
+        x = np.empty(NX)
+        x[S.X] = self._r * (phi + theta)
+        x[S.THETA] = theta
+        x[S.PSI] = self._psi
+        x[S.DX] = self._r * (dphi + dtheta)
+        x[S.DTHETA] = dtheta
+        x[S.DPSI] = dpsi
+        return x
+
+    def axle_xy(self, data: mujoco.MjData) -> Vector:
+        """World position of the axle's midpoint on the floor plane [m], shape (2,)."""
+        return np.array(data.sensordata[self._axle_pos][:2])
+
+
+def embed_state(model: mujoco.MjModel, params: Params, x: Vector, height: float) -> tuple[Vector, Vector]:
+    """qpos, qvel placing the robot at paper state `x`, rolling without slip, axle at `height`.
+
+    The axle midpoint starts at x·(cos ψ, sin ψ) in the world, so that odometry reads x.
+    """
+    root = model.joint(NAMES.root_joint)
+    qadr, vadr = int(root.qposadr[0]), int(root.dofadr[0])
+    qadr_l = int(model.joint(NAMES.left_wheel).qposadr[0])
+    qadr_r = int(model.joint(NAMES.right_wheel).qposadr[0])
+    vadr_l = int(model.joint(NAMES.left_wheel).dofadr[0])
+    vadr_r = int(model.joint(NAMES.right_wheel).dofadr[0])
+    pos, th, psi, dx, dth, dpsi = (x[i] for i in S)
+    r, d = params.r, params.d
+    qpos = model.qpos0.copy()
+    qvel = np.zeros(model.nv)
+    heading = np.array([math.cos(psi), math.sin(psi), 0.0])
+    qpos[qadr : qadr + 3] = pos * heading + np.array([0.0, 0.0, height])
+    quat = np.empty(4)
+    qz = np.array([math.cos(psi / 2), 0.0, 0.0, math.sin(psi / 2)])
+    qy = np.array([math.cos(th / 2), 0.0, math.sin(th / 2), 0.0])
+    mujoco.mju_mulQuat(quat, qz, qy)
+    qpos[qadr + 3 : qadr + 7] = quat
+    qpos[qadr_l] = qpos[qadr_r] = pos / r - th
+    # Velocities: axle along the heading; ω_world = ψ̇ e_z + θ̇ e_left, expressed in the body frame.
+    qvel[vadr : vadr + 3] = dx * heading
+    left = np.array([-math.sin(psi), math.cos(psi), 0.0])
+    omega_world = dpsi * np.array([0.0, 0.0, 1.0]) + dth * left
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    qvel[vadr + 3 : vadr + 6] = rot.reshape(3, 3).T @ omega_world
+    qvel[vadr_l] = (dx - d * dpsi / 2) / r - dth
+    qvel[vadr_r] = (dx + d * dpsi / 2) / r - dth
+    return qpos, qvel

@@ -1,0 +1,235 @@
+"""The step-level seam: one robot in one scenario, stepped one control period at a time.
+
+`Environment(scenario, plant)` composes a plant (`twir_mj.plants.api.Plant`) with the scenario's
+reference, input disturbances and pushes, sensor errors, actuator and timed events
+(`twir_mj.sim.conditions`). It knows nothing of controllers: the closed loop (`twir_mj.sim.loop.simulate`),
+a batched engine or a Gymnasium environment drive it the same way:
+
+    obs = env.reset(seed)                      # t_0: sensed state, reference, d(t_0), …
+    while True:
+        u = controller.step(obs.t, obs.x, obs.ref)
+        obs, info = env.step(u)                # hold u (after the actuator) over [t_k, t_{k+1})
+        if info.termination or obs.k == env.n_periods: break
+
+`step(u)` is `actuate(u)` (latency, torque limit) then `advance(u_applied)`; both are public so
+that a caller can log the applied torque of the last instant without stepping past the run.
+At every control instant t_k = k T_s the timed events due are applied, then the plant is sensed
+(x_true) and measured (x, what a controller reads: x_true, or with `sensor.model: imu` the
+on-board estimate of `conditions.ImuSensor` from the plant's IMU and encoders, plus the sensor's
+bias and noise). A robot has fallen when |θ_true| > π/2; a run has diverged when the true state is
+not finite. A motor model (`actuator.motor`) bounds the torque by the torque–speed line at the
+wheel speeds of x_true (`actuate`). Where the plant measures contact forces (MuJoCo) they are
+recorded at every instant into `traction` (`conditions.TractionLog`; `figures` for summary.json).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from twir_mj.signals.disturbances import no_disturbance, pair_sampler
+from twir_mj.sim.conditions import (
+    Actuator,
+    FrictionChange,
+    ImuConfig,
+    ImuSensor,
+    Motor,
+    Payload,
+    Sensor,
+    TimedEvents,
+    TractionLog,
+    wheel_speeds,
+)
+from twir_mj.controllers.paper import RefSample
+from twir_mj.plants.api import Plant, check_plant_conditions
+from twir_mj.plants import make_plant
+from twir_mj.scenario.schema import Scenario
+from twir_mj.model.state import S
+
+__all__ = ["Environment", "Observation", "StepInfo", "Termination", "FALL_PITCH"]
+
+Vector = NDArray[np.float64]
+
+FALL_PITCH = math.pi / 2
+"""|θ| beyond which the robot has fallen over [rad]."""
+
+
+@dataclass(frozen=True, slots=True)
+class Termination:
+    """Why a run cannot go on: the robot fell, or the simulation diverged; `reason` in words."""
+
+    status: Literal["fell", "diverged"]
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """Everything known at control instant t_k; arrays in the paper's state and input order."""
+
+    k: int  # index of the control instant
+    t: float  # t_k = k T_s [s]
+    x: Vector  # (6,) sensed paper state: what a controller reads
+    x_true: Vector  # (6,) the state before sensor bias and noise
+    ref: RefSample  # the reference x_d(t_k), ẋ_d(t_k)
+    d_true: Vector  # (2,) input disturbance at t_k [N·m] (unknown to a controller)
+    f_push: Vector  # (2,) horizontal push on the body at t_k, world frame [N]
+    pos_xy: Vector  # (2,) axle midpoint on the floor [m]
+
+
+@dataclass(frozen=True, slots=True)
+class StepInfo:
+    """What `step` did besides observing: the torque the motors held, and a termination, if any."""
+
+    u_applied: Vector  # (2,) [N·m]
+    termination: Termination | None
+
+
+class Environment:
+    """One robot in one scenario, stepped one control period at a time (see the module docstring).
+
+    Args:
+        scenario: the validated scenario.
+        plant: "mujoco", "analytic" or a built Plant (its parameters are the plant's truth).
+
+    Raises:
+        ScenarioError: a condition the plant cannot represent (`twir_mj.plants.api.check_plant_conditions`:
+            a friction change or a friction without slip, an IMU on a plant without one).
+    """
+
+    def __init__(self, scenario: Scenario, plant: str | Plant = "mujoco") -> None:
+        self.scenario = scenario
+        if isinstance(plant, str):
+            self.plant_name = plant
+            check_plant_conditions(scenario, plant)  # before a MuJoCo plant is built
+            self.plant: Plant = make_plant(plant, scenario.plant.params(), friction=scenario.plant.friction)
+        else:
+            self.plant_name, self.plant = type(plant).__name__, plant
+            check_plant_conditions(scenario, plant, self.plant_name)
+        env = scenario.environment
+        self.control_period = scenario.control_period
+        self.n_periods = scenario.steps
+        self.times = np.arange(self.n_periods + 1) * self.control_period  # t_0 … t_N [s]
+        self._times = self.times.tolist()  # the same instants as Python floats (no numpy scalar per period)
+        self.reference = scenario.reference.build()
+        self.disturbance = scenario.disturbance()
+        self.pushes = scenario.pushes()
+        self.sensor = Sensor(scenario.sensor.noise_std.vector(), scenario.sensor.bias.vector())
+        self.imu: ImuSensor | None = None
+        if scenario.sensor.model == "imu":
+            self.plant.enable_imu()
+            i = scenario.sensor.imu
+            cfg = ImuConfig(**(i.model_dump() | {"gyro_bias": tuple(i.gyro_bias)}))
+            p = self.plant.params
+            self.imu = ImuSensor(cfg, p.r, p.d, self.control_period, p.g)
+        motor = scenario.actuator.motor
+        self.actuator = Actuator(
+            scenario.actuator.torque_limit,
+            scenario.actuator.latency_periods,
+            Motor(motor.stall_torque, motor.no_load_speed) if motor is not None else None,
+        )
+        # Contact forces, where the plant measures them (MuJoCo): one row per control instant.
+        self.traction: TractionLog | None = None
+        self._x_true = np.zeros(6)
+        self.events = TimedEvents(
+            Payload(env.payload.t, env.payload.mass, env.payload.height) if env.payload else None,
+            FrictionChange(env.friction_change.t, env.friction_change.friction) if env.friction_change else None,
+        )
+        self._k = 0
+        self._d_src: object = None  # the disturbance that _d_pair samples (rebuilt if it is replaced)
+        self._d_pair = pair_sampler(self.disturbance)
+
+    def __getstate__(self) -> dict[str, object]:
+        """For pickle and deepcopy: everything but the cached d(t) sampler (a closure of
+        `disturbances.pair_sampler`), rebuilt from the disturbance on its next use."""
+        state = self.__dict__.copy()
+        state["_d_src"], state["_d_pair"] = None, no_disturbance
+        return state
+
+    def time(self, k: int) -> float:
+        """t_k [s]."""
+        return self._times[k] if 0 <= k <= self.n_periods else k * self.control_period
+
+    def _d_true(self, t: float) -> Vector:
+        """d(t) [N·m] (2,) for the log: `self.disturbance(t)` bit for bit, through
+        `disturbances.pair_sampler` (no array per part of a sum)."""
+        if self.disturbance is not self._d_src:
+            self._d_src, self._d_pair = self.disturbance, pair_sampler(self.disturbance)
+        return np.array(self._d_pair(t))
+
+    def reset(self, seed: int | None = None) -> Observation:
+        """Start the run: the initial state on the scenario's floor, sensor noise from `seed`
+        (default: the scenario's seed). Returns the observation at t_0."""
+        self.plant.reset(self.scenario.initial_state.vector())
+        slope = self.scenario.environment.slope
+        if slope is not None:
+            self.plant.set_slope(slope.angle, slope.direction)
+        rng = np.random.default_rng(self.scenario.seed if seed is None else seed)
+        self.sensor.reset(rng)
+        if self.imu is not None:
+            self.imu.reset(rng, self.scenario.initial_state.vector())
+        self.actuator.reset()
+        self.events.reset()
+        self.traction = TractionLog(self.n_periods + 1) if self.plant.measures_contact else None
+        self._k = 0
+        return self._observe()
+
+    def actuate(self, u: Vector) -> Vector:
+        """The torque the motors hold over the coming period when `u` [N·m] is commanded now.
+
+        A motor model bounds it by the torque–speed line at the wheel speeds of the instant,
+        taken from the plant's true state (`conditions.wheel_speeds` of x_true with the plant's
+        r and d: what the motor shafts turn at, as the motor's own physics sees it)."""
+        if self.actuator.motor is None:
+            return self.actuator(u)
+        p = self.plant.params
+        return self.actuator(u, wheel_speeds(self._x_true, p.r, p.d))
+
+    def figures(self, last: int) -> dict[str, float]:
+        """The traction figures over rows 0…last (`conditions.TractionLog.figures`); {} where the
+        plant measures no contact forces."""
+        if self.traction is None:
+            return {}
+        return self.traction.figures(self.times, last, self.control_period)
+
+    def advance(self, u_applied: Vector) -> Observation:
+        """Hold `u_applied` (plus d(t) and pushes) over [t_k, t_{k+1}); the observation at t_{k+1}."""
+        self.plant.advance(u_applied, self.disturbance, self.time(self._k), self.control_period, push=self.pushes)
+        self._k += 1
+        return self._observe()
+
+    def step(self, u: Vector) -> tuple[Observation, StepInfo]:
+        """actuate(u), then advance: the observation at t_{k+1} and what happened."""
+        u_applied = self.actuate(u)
+        obs = self.advance(u_applied)
+        return obs, StepInfo(u_applied, self.termination(obs))
+
+    def termination(self, obs: Observation) -> Termination | None:
+        """Diverged (the true state is not finite) or fell (|θ| > π/2), else None."""
+        x = obs.x_true.tolist()
+        if not math.isfinite(sum(x)) and not all(map(math.isfinite, x)):  # the sum is finite when all are
+            return Termination("diverged", self.plant.failure_reason or "the plant's state is not finite")
+        if abs(x[S.THETA]) > FALL_PITCH:
+            return Termination("fell", f"|θ| = {abs(x[S.THETA]):.4g} rad > π/2")
+        return None
+
+    def _observe(self) -> Observation:
+        t = self.time(self._k)
+        self.events.apply_due(self.plant, t)
+        x_true = self.plant.sense()
+        self._x_true = x_true
+        if self.traction is not None:
+            self.traction.record(self._k, self.plant.contact_forces())
+        return Observation(
+            k=self._k,
+            t=t,
+            x=self.sensor.measure(x_true if self.imu is None else self.imu.measure(*self.plant.imu_reading())),
+            x_true=x_true,
+            ref=self.reference(t),
+            d_true=self._d_true(t),
+            f_push=self.pushes(t) if self.pushes is not None else np.zeros(2),
+            pos_xy=self.plant.position_xy(),
+        )

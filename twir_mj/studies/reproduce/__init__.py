@@ -1,0 +1,7 @@
+"""`twir reproduce`: the paper's cases, claims, figures and report."""
+
+from twir_mj._moved import package_face
+
+__all__ = []
+_FACE = {}
+__getattr__, __dir__ = package_face(__name__, _FACE, forward=None)
