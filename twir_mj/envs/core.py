@@ -27,7 +27,8 @@ from typing import Any, Sequence, Union
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.sim.environment import FALL_PITCH, Environment, Observation
+from twir_mj.sim.environment import Environment, Observation
+from twir_mj.sim.termination import DIVERGED, FELL, non_finite_torque, state_checks
 from twir_mj.controllers.registry import build_controller
 from twir_mj.controllers.batched import batch_controller
 from twir_mj.envs.contact import SlipTracker, traction_ratio
@@ -35,7 +36,7 @@ from twir_mj.envs.initial import InitNoise, episode_scenario
 from twir_mj.envs.spaces import REWARD_FALL, REWARD_TERMS, RewardWeights, observations, period_cost_and_terms, torques
 from twir_mj.errors import UsageError
 from twir_mj.scenario.schema import Scenario
-from twir_mj.model.state import NU, NX, S
+from twir_mj.model.state import NU, NX
 
 __all__ = ["Robot", "RobotBatch", "INFO_KEYS"]
 
@@ -188,8 +189,9 @@ class RobotBatch:
             self._advance(robots, ix, u_applied)
             x_true = self.x_true[ix]
             self.slip[ix] = self.slip_tracker.update(ix, x_true, self.pos_xy[ix])
-            # Environment.termination's predicate on the batch; the environment itself says why
-            ended = ~np.isfinite(x_true).all(axis=1) | (np.abs(x_true[:, S.THETA]) > FALL_PITCH)
+            # the termination rule on the batch; each robot's environment says why
+            finite, fell = state_checks(x_true)
+            ended = ~finite | fell
             for j in np.flatnonzero(ended):
                 i = robots[j]
                 why = self.envs[i].termination(self._obs[i])
@@ -197,8 +199,8 @@ class RobotBatch:
                     ended[j] = False
                     continue
                 self.reason[i] = why.reason
-                self.diverged[i] = why.status == "diverged"
-                self.fell[i] = why.status == "fell"
+                self.diverged[i] = why.status == DIVERGED
+                self.fell[i] = why.status == FELL
             ok = ~self.diverged[ix]
             e = x_true - self.x_ref[ix]
             cost, parts = period_cost_and_terms(e, u_applied, self.weights, self.Ts)
@@ -207,8 +209,9 @@ class RobotBatch:
             if len(bad):  # the controller returned a non-finite torque: diverged, as in `simulate`
                 ended |= np.isin(robots, bad)
                 self.diverged[bad] = True
+                reason = non_finite_torque(self.controller.name).reason
                 for i in bad:
-                    self.reason[i] = f"{self.controller.name} returned a non-finite torque"
+                    self.reason[i] = reason
             reward[at] = reward[at] - np.where(ok, cost, 0.0) - np.where(ended, self.weights.fall_penalty, 0.0)
             terms[at, :REWARD_FALL] = terms[at, :REWARD_FALL] - np.where(ok[:, None], parts, 0.0)
             terms[at, REWARD_FALL] = terms[at, REWARD_FALL] - np.where(ended, self.weights.fall_penalty, 0.0)
@@ -410,14 +413,14 @@ class Robot:
             why = env.termination(obs)
             ended = why is not None
             if why is not None:
-                self.reason, self.diverged, self.fell = why.reason, why.status == "diverged", why.status == "fell"
+                self.reason, self.diverged, self.fell = why.reason, why.status == DIVERGED, why.status == FELL
             ok = not self.diverged
             e, u_held = (obs.x_true - obs.ref.x)[None], np.asarray(u_applied, dtype=np.float64)[None]
             costs, parts = period_cost_and_terms(e, u_held, self.weights, self.Ts)
             cost = costs[0]
             if ok and not self._command():  # a non-finite torque: diverged, as in `simulate`
                 ended = self.diverged = True
-                self.reason = f"{controller.name} returned a non-finite torque"
+                self.reason = non_finite_torque(controller.name).reason
             reward = reward - (cost if ok else 0.0) - (self.weights.fall_penalty if ended else 0.0)
             if ok:
                 terms[:REWARD_FALL] = terms[:REWARD_FALL] - parts[0]

@@ -19,14 +19,13 @@ on-board estimate of `conditions.ImuSensor` from the plant's IMU and encoders, p
 bias and noise). A robot has fallen when |θ_true| > π/2; a run has diverged when the true state is
 not finite. A motor model (`actuator.motor`) bounds the torque by the torque–speed line at the
 wheel speeds of x_true (`actuate`). Where the plant measures contact forces (MuJoCo) they are
-recorded at every instant into `traction` (`conditions.TractionLog`; `figures` for summary.json).
+recorded at every instant into `traction` (`conditions.TractionLog`; its figures go to summary.json).
+When a run ends early, and why, is `twir_mj.sim.termination`'s rule.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,23 +47,11 @@ from twir_mj.controllers.paper import RefSample
 from twir_mj.plants.api import Plant, check_plant_conditions
 from twir_mj.plants import make_plant
 from twir_mj.scenario.schema import Scenario
-from twir_mj.model.state import S
+from twir_mj.sim.termination import FALL_PITCH, Termination, termination
 
 __all__ = ["Environment", "Observation", "StepInfo", "Termination", "FALL_PITCH"]
 
 Vector = NDArray[np.float64]
-
-FALL_PITCH = math.pi / 2
-"""|θ| beyond which the robot has fallen over [rad]."""
-
-
-@dataclass(frozen=True, slots=True)
-class Termination:
-    """Why a run cannot go on: the robot fell, or the simulation diverged; `reason` in words."""
-
-    status: Literal["fell", "diverged"]
-    reason: str
-
 
 @dataclass(frozen=True, slots=True)
 class Observation:
@@ -188,13 +175,6 @@ class Environment:
         p = self.plant.params
         return self.actuator(u, wheel_speeds(self._x_true, p.r, p.d))
 
-    def figures(self, last: int) -> dict[str, float]:
-        """The traction figures over rows 0…last (`conditions.TractionLog.figures`); {} where the
-        plant measures no contact forces."""
-        if self.traction is None:
-            return {}
-        return self.traction.figures(self.times, last, self.control_period)
-
     def advance(self, u_applied: Vector) -> Observation:
         """Hold `u_applied` (plus d(t) and pushes) over [t_k, t_{k+1}); the observation at t_{k+1}."""
         self.plant.advance(u_applied, self.disturbance, self.time(self._k), self.control_period, push=self.pushes)
@@ -208,13 +188,9 @@ class Environment:
         return obs, StepInfo(u_applied, self.termination(obs))
 
     def termination(self, obs: Observation) -> Termination | None:
-        """Diverged (the true state is not finite) or fell (|θ| > π/2), else None."""
-        x = obs.x_true.tolist()
-        if not math.isfinite(sum(x)) and not all(map(math.isfinite, x)):  # the sum is finite when all are
-            return Termination("diverged", self.plant.failure_reason or "the plant's state is not finite")
-        if abs(x[S.THETA]) > FALL_PITCH:
-            return Termination("fell", f"|θ| = {abs(x[S.THETA]):.4g} rad > π/2")
-        return None
+        """Diverged (the true state is not finite: the plant's failure_reason) or fell
+        (|θ| > π/2), else None (`twir_mj.sim.termination.termination`)."""
+        return termination(obs.x_true, self.plant.failure_reason)
 
     def _observe(self) -> Observation:
         t = self.time(self._k)

@@ -19,29 +19,29 @@ Conditions of the scenario, and when they act:
   command as u and the torque actually applied as u_applied, and the controller is told the
   applied torque (note_applied) so that its observer integrates it.
 - slope: the whole run; payload and friction change: at the first control instant t_k ≥ t.
-Each of these is a part of `twir_mj.sim.conditions`, composed by `twir_mj.sim.environment.Environment`.
+Each of these is a part of `twir_mj.sim.conditions`, composed by `twir_mj.sim.environment.Environment`;
+when a run ends, and the reason it gives, is `twir_mj.sim.termination`'s rule.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Literal, Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.sim.conditions import TractionLog
 from twir_mj.controllers.paper import Controller
-from twir_mj.sim.environment import FALL_PITCH, Environment, Observation
+from twir_mj.sim.environment import Environment, Observation
+from twir_mj.sim.termination import COMPLETED, DIVERGED, FALL_PITCH, Status, non_finite_torque, torque_finite
 from twir_mj.plants.api import Plant
 from twir_mj.scenario.schema import Scenario, build_controller
 from twir_mj.model.state import NU, NX
 
 __all__ = ["SimResult", "simulate", "run_loop", "LoopStepper", "RunLog", "run_result", "log_arrays", "LOG_ARRAYS", "FALL_PITCH", "Status"]
 
-Status = Literal["completed", "fell", "diverged"]
 Array = NDArray[np.float64]
 
 
@@ -112,14 +112,6 @@ class RunLog:
         self.u[k], self.d_hat[k], self.compute[k] = u, d_hat, compute
 
 
-def _finite(u: object) -> bool:
-    """np.all(np.isfinite(u)), without numpy's per-call overhead for a 1-D float array."""
-    if type(u) is np.ndarray and u.ndim == 1 and u.dtype.kind == "f":
-        vals = u.tolist()
-        return math.isfinite(sum(vals)) or all(map(math.isfinite, vals))  # the sum is finite when all are
-    return bool(np.all(np.isfinite(u)))
-
-
 class LoopStepper:
     """`run_loop`'s body, one control period per `period()` call, for loops that interleave runs
     (the batched engine's per-robot path): from `env.reset(seed)` on construction, row k is
@@ -155,15 +147,16 @@ class LoopStepper:
         k = self.k = obs.k
         log.observe(obs)
         ended = env.termination(obs)
-        if ended is not None and ended.status == "diverged":
+        if ended is not None and ended.status == DIVERGED:
             return self._end(ended.status, ended.reason)
         c0 = time.perf_counter()
         u = controller.step(obs.t, obs.x, obs.ref)
         log.command(k, u, controller.d_hat, time.perf_counter() - c0)
         if ended is not None:
             return self._end(ended.status, ended.reason)
-        if not _finite(u):
-            return self._end("diverged", f"{controller.name} returned a non-finite torque")
+        if not torque_finite(u):
+            why = non_finite_torque(controller.name)
+            return self._end(why.status, why.reason)
         u_applied = env.actuate(u)
         log.u_applied[k] = u_applied
         controller.note_applied(u_applied)
@@ -171,7 +164,7 @@ class LoopStepper:
         if self.progress is not None and (k % 500 == 0 or k == n - 1):
             self.progress(k + 1, n)
         if k + 1 >= n:
-            return self._end("completed", "")
+            return self._end(COMPLETED, "")
         self.obs = env.advance(u_applied)
         return False
 
