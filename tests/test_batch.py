@@ -104,6 +104,19 @@ def test_same_scenario_many_times_and_seeds() -> None:
     _assert_equal(batch[1], simulate(scenarios[1], "analytic"))
 
 
+@pytest.mark.parametrize("plant", ["analytic", "mujoco"])
+def test_a_non_finite_torque_on_the_fast_path_ends_as_its_single_run(plant: str) -> None:
+    """A gain of 1e308 overflows the torque at t_0: diverged in the controller's words (the
+    termination rule's third branch), beside a robot that runs on."""
+    base = _shipped("paper_case3", 0.05)
+    scenarios = [with_changes(base, controller={"kind": k, "gain": {"K": [[1e308] * 6] * 2}}) for k in ("lqr", "lqr_dob")]
+    with np.errstate(over="ignore", invalid="ignore"):
+        batch = simulate_batch([*scenarios, base], plant)
+    for b, s in zip(batch, [simulate(sc, plant) for sc in [*scenarios, base]]):
+        _assert_equal(b, s)
+    assert [b.reason for b in batch] == ["lqr returned a non-finite torque", "lqr_dob returned a non-finite torque", ""]
+
+
 def test_what_the_fast_path_leaves_to_an_environment() -> None:
     assert fast_path_reason(_shipped("paper_case3", 0.1)) == ""
     assert fast_path_reason(_shipped("slope", 0.1)) == "environment.slope"

@@ -11,22 +11,24 @@ over [t_k, t_{k+1}), unless t_k was its last instant. A robot that ends stops be
 log ends where simulate's does.
 
 The fast path does this on (N, …) arrays:
-- plants: `batch_analytic.AnalyticBatch` (vectorised RK4) or `batch_mujoco.MujocoBatch` (every
-  robot a simulation of one persistent `mujoco.batch.Batch`, stepped on its C threads; robots with
+- plants: `plants.analytic_batch.AnalyticBatch` (vectorised RK4) or `plants.mujoco_batch.MujocoBatch`
+  (every robot a simulation of one persistent `mujoco.batch.Batch`, stepped on its C threads; robots with
   equal parameters, friction and control period share one compiled MjModel, which nothing of
   theirs changes; `mujoco_engine="pool"` selects the previous engine, one MjData per robot on a
   Python thread pool, for benchmarks);
-- controllers: `batch_control.batch_controller` per group of robots with the same controller
+- controllers: `controllers.batched.batch_controller` per group of robots with the same controller
   spec and control period (laws 31/33/39 with or without the observer as array operations, other
   kinds one object per robot);
 - d(t), pushes and x_d(t), and the sensor noise (each robot's default_rng(seed), drawn in the
-  order of the single run), as tables computed per block of periods (`batch_signals`);
+  order of the single run), as tables computed per block of periods (`batch.tables`);
 - logs preallocated as (N, rows, …) arrays.
 Scenarios with what the fast path does not model — a slope, a payload, a friction change, the imu
-sensor model, a motor — are stepped as their own `env.Environment` with their own controller
-inside the same loop (`_Single`: `sim.LoopStepper`, run_loop's body, one period per call). A robot whose plant
-stops being finite in the fast path (MuJoCo's simulation-changing warning, a non-finite analytic
-state) is re-run alone with `simulate`, which says why in the scalar plant's words.
+sensor model, a motor — are stepped as their own `sim.environment.Environment` with their own
+controller inside the same loop (`batch.single.SingleRobot`: `sim.loop.LoopStepper`, run_loop's
+body, one period per call). A robot whose plant stops being finite in the fast path (MuJoCo's
+simulation-changing warning, a non-finite analytic state) is re-run alone with `simulate`, which
+says why in the scalar plant's words. When a robot ends, and why, is `twir_mj.sim.termination`'s
+rule, as in the single run.
 
 Timing fields differ by nature: `wall_time` is the batch's wall time divided by the number of
 robots, and `compute_per_step_*` the controller time of the robot's group per robot.
@@ -34,91 +36,29 @@ robots, and `compute_per_step_*` the controller time of the robot's group per ro
 
 from __future__ import annotations
 
-import numbers
 import time
-from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.plants.analytic_batch import STAGES, AnalyticBatch, stage_times
+from twir_mj.batch.arguments import MUJOCO_ENGINES, checked_arguments
+from twir_mj.batch.single import SingleRobot, fast_path_reason
+from twir_mj.batch.tables import BLOCK_PERIODS, BlockTables
+from twir_mj.plants.analytic_batch import AnalyticBatch
 from twir_mj.controllers.batched import batch_controller
-from twir_mj.signals.sampling import sample_inputs, sample_reference
 from twir_mj.sim.conditions import Actuator, TractionLog
-from twir_mj.controllers.registry import build_controller
-from twir_mj.sim.environment import FALL_PITCH, Environment
-from twir_mj.errors import UsageError
-from twir_mj.plants.api import PLANTS
 from twir_mj.plants import make_plant
 from twir_mj.scenario.schema import Scenario
-from twir_mj.sim.loop import LoopStepper, SimResult, Status, log_arrays, run_result, simulate
+from twir_mj.sim.loop import SimResult, run_result, simulate
+from twir_mj.sim.termination import Status, non_finite_torque, state_checks, termination, torques_finite
 from twir_mj.model.state import NU, NX, S
 
 __all__ = ["BLOCK_PERIODS", "MUJOCO_ENGINES", "fast_path_reason", "simulate_batch"]
 
 Array = NDArray[np.float64]
 Rows = NDArray[np.intp]
-
-MUJOCO_ENGINES = ("batch", "pool")
-"""simulate_batch's MuJoCo engines (`batch_mujoco.ENGINES`; named here so that the analytic path
-imports no MuJoCo)."""
-
-BLOCK_PERIODS = 256
-"""Control periods whose input, reference and noise tables are computed at once (bounds memory)."""
-
-
-def fast_path_reason(scenario: Scenario) -> str:
-    """Why `scenario` is stepped as its own Environment instead of on arrays ("" if it is not)."""
-    env = scenario.environment
-    for present, why in (
-        (env.slope is not None, "environment.slope"),
-        (env.payload is not None, "environment.payload"),
-        (env.friction_change is not None, "environment.friction_change"),
-        (scenario.sensor.model != "ideal", f"sensor.model {scenario.sensor.model}"),
-        (scenario.actuator.motor is not None, "actuator.motor"),
-    ):
-        if present:
-            return why
-    return ""
-
-
-def _hashable(obj: object) -> object:
-    """obj as a dict key: itself where it hashes (equal signals compare equal), else its identity."""
-    try:
-        hash(obj)
-    except TypeError:
-        return ("id", id(obj))
-    return obj
-
-
-class _Single:
-    """One robot as its own Environment and controller, stepped by `sim.LoopStepper` (run_loop's
-    body, one period per call) inside the batch's loop."""
-
-    def __init__(self, scenario: Scenario, plant: str) -> None:
-        self.scenario = scenario
-        self.env = Environment(scenario, plant)  # raises ScenarioError here, as simulate
-        self.controller = build_controller(scenario.controller, scenario.control_period)
-        self.n = self.env.n_periods + 1  # rows at t_0 … t_N
-        self.stepper: LoopStepper | None = None
-
-    @property
-    def done(self) -> bool:
-        return self.stepper is not None and self.stepper.done
-
-    def start(self) -> None:
-        self.stepper = LoopStepper(self.env, self.controller)
-
-    def period(self) -> None:
-        assert self.stepper is not None, "start() first"
-        self.stepper.period()
-
-    def result(self, wall: float) -> SimResult:
-        st, env = self.stepper, self.env
-        assert st is not None, "start() first"
-        return run_result(self.scenario, env.plant_name, env.times, log_arrays(st.log), st.log.compute, st.k, st.status, st.reason, wall, env.traction)
-
 
 @dataclass
 class _Robot:
@@ -142,7 +82,6 @@ class _Robot:
     rerun: bool = False
     group: int = 0
     member: int = 0  # index within its controller group
-    tables: dict[str, Array] = field(default_factory=dict)
 
 
 class _Fast:
@@ -180,6 +119,7 @@ class _Fast:
         self.pos_xy = np.zeros((n, 2))
         self._build_plants(scenarios, plant, threads)
         self._build_controllers()
+        self.tables = BlockTables(self.robots, plant == "analytic", self.substeps, bool(self.pushed.any()))
         R = self.rows_max
         # time-major (rows, robots, …): a period writes one contiguous block per array
         self.log = {
@@ -196,8 +136,6 @@ class _Fast:
         }
         self.compute = np.zeros((R, n))
         self.contact = np.full((R, n, 2, 2), np.nan) if plant == "mujoco" else None
-        self._block = -1
-        self._groups_of_signals: list[tuple[tuple[Any, ...], list[int]]] | None = None
 
     # ------------------------------------------------------------------------------------------
     def _build_plants(self, scenarios: list[Scenario], plant: str, threads: int) -> None:
@@ -250,94 +188,13 @@ class _Fast:
         self.group_of = np.array([r.group for r in self.robots], dtype=np.intp)
 
     # ------------------------------------------------------------------------------------------
-    def _tables(self, k: int) -> None:
-        """The tables of the block holding period k (module docstring), each robot's own."""
-        b = k // BLOCK_PERIODS
-        if b == self._block:
-            return
-        self._block = b
-        k0 = b * BLOCK_PERIODS
-        K = BLOCK_PERIODS
-        n, S_ = self.n, self.substeps
-        self.k0 = k0
-        # period-major (K, robots, …); the analytic inputs (K, substeps, STAGES, 2, robots), so
-        # that each RK4 stage reads a contiguous (robots,) row
-        self.t_ref = np.zeros((K, n, NX))
-        self.t_dref = np.zeros((K, n, NX))
-        self.t_d = np.zeros((K, n, NU))
-        self.t_push = np.zeros((K, n, 2))
-        self.t_noise = np.zeros((K, n, NX))
-        shape = (K, S_, STAGES, NU, n) if self.plant == "analytic" else (K, n, S_, NU)
-        self.t_in = np.zeros(shape)
-        self.t_in_push = np.zeros(shape) if self.pushed.any() else None
-        cache: dict[Any, Any] = {}
-        analytic = self.plant == "analytic"
-        for (reference, disturbance, pushes, Ts, substeps, h, n_rows), members in self._signal_groups():
-            m = max(0, min(K, n_rows - k0))
-            idx = np.array([i for i in members if not 0 <= self.robots[i].last < k0], dtype=np.intp)  # not ended
-            if m == 0 or not len(idx):
-                continue
-            t = np.arange(k0, k0 + m) * Ts  # t_k as Environment.times
-            key = ("ref", _hashable(reference), Ts, m)
-            if key not in cache:
-                cache[key] = sample_reference(reference, t)
-            xd, dxd = cache[key]
-            self.t_ref[:m, idx], self.t_dref[:m, idx] = xd[:, None], dxd[:, None]
-            key = ("d", _hashable(disturbance), Ts, m)
-            if key not in cache:
-                cache[key] = sample_inputs(disturbance, t)
-            self.t_d[:m, idx] = cache[key][:, None]
-            key = ("ts", Ts, substeps, h, m)
-            if key not in cache:
-                if analytic:
-                    cache[key] = stage_times(t, Ts, substeps)  # (m, substeps, STAGES)
-                else:
-                    cache[key] = t[:, None] + np.arange(substeps)[None, :] * h  # t0 + i h
-            ts = cache[key]
-            key = ("in", _hashable(disturbance), Ts, substeps, h, m)
-            if key not in cache:
-                cache[key] = sample_inputs(disturbance, ts)
-            if analytic:  # (m, substeps, STAGES, 2) onto every member's column
-                self.t_in[:m, :substeps, ..., idx] = cache[key][..., None]
-            else:
-                self.t_in[:m, idx, :substeps] = cache[key][:, None]
-            if pushes is not None:
-                self.t_push[:m, idx] = sample_inputs(pushes, t)[:, None]
-                if self.t_in_push is not None:
-                    p = sample_inputs(pushes, ts)
-                    if analytic:
-                        self.t_in_push[:m, :substeps, ..., idx] = p[..., None]
-                    else:
-                        self.t_in_push[:m, idx, :substeps] = p[:, None]
-        for i, r in enumerate(self.robots):  # each robot's own noise stream, block after block
-            if r.rng is None or 0 <= r.last < k0:
-                continue
-            m = max(0, min(K, r.n_rows - k0))
-            if m:
-                self.t_noise[:m, i] = r.noise_std * r.rng.standard_normal((m, NX))
-
-    def _signal_groups(self) -> list[tuple[tuple[Any, ...], list[int]]]:
-        """The robots grouped by what their tables depend on besides noise (reference, d(t),
-        pushes, control period, physics steps, rows), made once: equal signals are sampled once
-        per block and written to every member's column."""
-        if self._groups_of_signals is None:
-            groups: dict[tuple[Any, ...], list[int]] = {}
-            first: dict[tuple[Any, ...], tuple[Any, ...]] = {}
-            for i, r in enumerate(self.robots):
-                key = (_hashable(r.reference), _hashable(r.disturbance), _hashable(r.pushes), r.Ts, r.substeps, r.h, r.n_rows)
-                first.setdefault(key, (r.reference, r.disturbance, r.pushes, r.Ts, r.substeps, r.h, r.n_rows))
-                groups.setdefault(key, []).append(i)
-            self._groups_of_signals = [(first[key], members) for key, members in groups.items()]
-        return self._groups_of_signals
-
-    # ------------------------------------------------------------------------------------------
-    def run(self, progress: Callable[[int, int], None] | None, others: list[_Single]) -> None:
+    def run(self, progress: Callable[[int, int], None] | None, others: list[SingleRobot]) -> None:
         """The lockstep loop over every robot (fast ones here, `others` one period each)."""
         n = self.n
         live = np.arange(n, dtype=np.intp)
         # t_0: the first sensed state resets each controller (run_loop: controller.reset(obs.x))
-        self._tables(0)
-        x0 = self.x_true + self.bias + self.t_noise[0]
+        self.tables.load(0)
+        x0 = self.x_true + self.bias + self.tables.t_noise[0]
         for ctrl, members in self.groups:
             ctrl.reset(np.arange(len(members), dtype=np.intp), x0[members])
         for s in others:
@@ -359,21 +216,22 @@ class _Fast:
     def _period(self, k: int, live: Rows, psi_prev: Array) -> Rows:
         """Row k of the robots `live` (sorted): observe, command, actuate, advance (run_loop's
         order). Returns the robots still running."""
-        self._tables(k)
-        kb = k - self.k0
+        tab = self.tables
+        tab.load(k)
+        kb = k - tab.k0
         log = self.log
         every = len(live) == self.n
         ix: Any = slice(None) if every else live  # basic indexing while every robot runs
         x_true = self.x_true[ix]
-        x = x_true + self.bias[ix] + self.t_noise[kb, ix]
-        x_ref, dx_ref = self.t_ref[kb, ix], self.t_dref[kb, ix]
+        x = x_true + self.bias[ix] + tab.t_noise[kb, ix]
+        x_ref, dx_ref = tab.t_ref[kb, ix], tab.t_dref[kb, ix]
         log["x"][k, ix], log["x_true"][k, ix] = x, x_true
         log["x_ref"][k, ix], log["dx_ref"][k, ix] = x_ref, dx_ref
-        log["d_true"][k, ix], log["f_push"][k, ix] = self.t_d[kb, ix], self.t_push[kb, ix]
+        log["d_true"][k, ix], log["f_push"][k, ix] = tab.t_d[kb, ix], tab.t_push[kb, ix]
         log["pos_xy"][k, ix] = self.pos_xy[ix]
         if self.contact is not None:
             self.contact[k, ix] = self.mujoco.contact[ix]
-        finite = np.isfinite(x_true).all(axis=1)
+        finite, fell = state_checks(x_true)  # the termination rule (sim.termination) on the rows
         all_finite = bool(finite.all())
         # the controller of each group, on its robots that have not diverged
         u = np.zeros((len(live), NU))
@@ -397,8 +255,7 @@ class _Fast:
             log["u"][k, robots] = ug
             log["d_hat"][k, robots] = ctrl.d_hat[mem]
             self.compute[k, robots] = dt
-        fell = finite & (np.abs(x_true[:, S.THETA]) > FALL_PITCH)
-        bad_u = finite & ~fell & ~np.isfinite(u).all(axis=1)
+        bad_u = finite & ~fell & ~torques_finite(u)
         stop = ~finite | fell | bad_u
         go = ~stop
         # the actuator, then the controller is told the applied torque
@@ -426,12 +283,9 @@ class _Fast:
             for j in np.flatnonzero(end).tolist():
                 r = self.robots[int(live[j])]
                 r.last = k
-                if not finite[j]:
-                    r.status, r.reason = "diverged", "the plant's state is not finite"
-                elif fell[j]:
-                    r.status, r.reason = "fell", f"|θ| = {abs(x_true[j, S.THETA]):.4g} rad > π/2"
-                elif bad_u[j]:
-                    r.status, r.reason = "diverged", f"{self.groups[r.group][0].name} returned a non-finite torque"
+                if stop[j]:  # diverged or fell (termination's precedence), else the torque
+                    why = termination(x_true[j]) or non_finite_torque(self.groups[r.group][0].name)
+                    r.status, r.reason = why.status, why.reason
             keep = ~end
             live, u_applied = live[keep], u_applied[keep]
             every = False
@@ -460,18 +314,19 @@ class _Fast:
     def _advance(self, k: int, live: Rows, every: bool, u_applied: Array) -> list[int]:
         """Hold u_applied (m, 2) over [t_k, t_{k+1}) on robots `live` (every robot if `every`);
         the robots to re-run alone."""
-        kb = k - self.k0
+        tab = self.tables
+        kb = k - tab.k0
         ix: Any = slice(None) if every else live
         pushed = self.pushed[ix]
-        with_push = self.t_in_push is not None and bool(pushed.any())
+        with_push = tab.t_in_push is not None and bool(pushed.any())
         if self.plant == "analytic":
-            d = self.t_in[kb] if every else self.t_in[kb][..., live]
+            d = tab.t_in[kb] if every else tab.t_in[kb][..., live]
             push = None
             if with_push:
-                push = self.t_in_push[kb] if every else self.t_in_push[kb][..., live]  # type: ignore[index]
+                push = tab.t_in_push[kb] if every else tab.t_in_push[kb][..., live]  # type: ignore[index]
             return self.analytic.advance(live, every, u_applied, d, push, pushed, self.h[ix]).tolist()
-        push = self.t_in_push[kb, ix] if with_push else None  # type: ignore[index]
-        cmd = u_applied[:, None, :] + self.t_in[kb, ix]  # u + d(t0 + i h), as MujocoPlant.advance
+        push = tab.t_in_push[kb, ix] if with_push else None  # type: ignore[index]
+        cmd = u_applied[:, None, :] + tab.t_in[kb, ix]  # u + d(t0 + i h), as MujocoPlant.advance
         return self.mujoco.advance(live, cmd, push, pushed)
 
     def close(self) -> None:
@@ -488,37 +343,6 @@ class _Fast:
             traction = TractionLog(r.n_rows)
             traction.forces[: r.last + 1] = self.contact[: r.last + 1, i]
         return run_result(r.scenario, self.plant, times, arrays, self.compute[rows, i], r.last, r.status, r.reason, wall, traction)
-
-
-def _type_name(value: object) -> str:
-    return type(value).__qualname__
-
-
-def _checked_arguments(
-    scenarios: object, plant: object, threads: object, progress: object, mujoco_engine: object
-) -> list[Scenario]:
-    """simulate_batch's arguments checked, types first (TypeError naming the argument, and for a
-    scenario its index and type), then values (UsageError); the scenarios as a list."""
-    if isinstance(scenarios, (Scenario, str, bytes)) or not isinstance(scenarios, Iterable):
-        raise TypeError(f"scenarios: expected a sequence of twir_mj.scenario.Scenario (got {_type_name(scenarios)})")
-    listed = list(scenarios)
-    for i, sc in enumerate(listed):
-        if not isinstance(sc, Scenario):
-            raise TypeError(f"scenarios[{i}]: expected a twir_mj.scenario.Scenario (got {_type_name(sc)})")
-    for name, value in (("plant", plant), ("mujoco_engine", mujoco_engine)):
-        if not isinstance(value, str):
-            raise TypeError(f"{name}: expected a str (got {_type_name(value)})")
-    if isinstance(threads, bool) or not isinstance(threads, numbers.Integral):
-        raise TypeError(f"threads: expected an int (got {_type_name(threads)})")
-    if progress is not None and not callable(progress):
-        raise TypeError(f"progress: expected a callable progress(done, total) or None (got {_type_name(progress)})")
-    if plant not in PLANTS:
-        raise UsageError(f"plant: expected one of {', '.join(PLANTS)} (got {plant!r})")
-    if mujoco_engine not in MUJOCO_ENGINES:
-        raise UsageError(f"mujoco_engine: expected one of {', '.join(MUJOCO_ENGINES)} (got {mujoco_engine!r})")
-    if threads < 1:
-        raise UsageError(f"threads: expected at least 1 (got {threads})")
-    return listed
 
 
 def simulate_batch(
@@ -546,13 +370,13 @@ def simulate_batch(
         UsageError: an unknown plant or engine, or threads < 1.
         ScenarioError: a condition the plant cannot represent (before anything runs), as simulate.
     """
-    scenarios = _checked_arguments(scenarios, plant, threads, progress, mujoco_engine)
+    scenarios = checked_arguments(scenarios, plant, threads, progress, mujoco_engine)
     if not scenarios:
         return []
     slow = [i for i, sc in enumerate(scenarios) if fast_path_reason(sc)]
     slow_set = set(slow)
     fast = [i for i in range(len(scenarios)) if i not in slow_set]
-    singles = {i: _Single(scenarios[i], plant) for i in slow}  # raises ScenarioError, as simulate
+    singles = {i: SingleRobot(scenarios[i], plant) for i in slow}  # raises ScenarioError, as simulate
     start = time.perf_counter()
     engine = _Fast([scenarios[i] for i in fast], plant, threads, mujoco_engine) if fast else None
     try:
