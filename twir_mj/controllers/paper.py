@@ -24,7 +24,7 @@ from typing import Callable, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.model.state import NU, NX
+from twir_mj.model.state import NU, NX, S
 
 __all__ = [
     "PAPER_K",
@@ -419,7 +419,7 @@ class WithRobustObserver(WithObserver):
         if self.position_error_limit is None and self.heading_error_limit is None:
             return ref
         xd = ref.x.copy()
-        for i, lim in ((0, self.position_error_limit), (2, self.heading_error_limit)):
+        for i, lim in ((S.X, self.position_error_limit), (S.PSI, self.heading_error_limit)):
             if lim is not None:
                 e = float(x[i] - xd[i])
                 xd[i] = x[i] - (lim if e > lim else -lim if e < -lim else e)
