@@ -13,11 +13,11 @@ from functools import lru_cache
 from typing import Annotated, Any, ClassVar, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Strict, Tag, TypeAdapter, model_validator
-from pydantic_core import PydanticCustomError
+from pydantic import Discriminator, Field, Strict, Tag, TypeAdapter, model_validator
 
 from twir_mj.controllers import baselines
 from twir_mj.controllers import paper as control
+from twir_mj.controllers.spec_base import Finite, NonNegFloat, PositiveFloat, StrictModel, StrictStr, listlike
 from twir_mj.model.equations import linear_ab, numeric_jacobian
 from twir_mj.model.params import PAPER, Params
 
@@ -37,31 +37,14 @@ __all__ = [
     "NonNegFloat",
     "StrictStr",
     "listlike",
-]
+]  # the strict scalars are spec_base's, named here too as before
 
-# Scalars are strict: a YAML `true` is not 1, `"7"` is not 7 (an int is still a float). Strictness
-# is per scalar, not model-wide: a strict model would refuse a YAML list for a tuple.
-Finite = Annotated[float, Strict(), Field(allow_inf_nan=False)]
-PositiveFloat = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
-NonNegFloat = Annotated[float, Strict(), Field(ge=0, allow_inf_nan=False)]
-StrictStr = Annotated[str, Strict()]
-
-
-def _listlike(value: Any) -> Any:
-    """A fixed-length value is a list (a tuple from Python): not a set, whose order is arbitrary."""
-    if not isinstance(value, (list, tuple)):
-        raise PydanticCustomError("tuple_type", "Input should be a list")
-    return value
-
-
-listlike = BeforeValidator(_listlike)
-"""Annotate a tuple with it to accept only a list or a tuple (pydantic's lax mode takes sets)."""
-
-Six = Annotated[tuple[Finite, Finite, Finite, Finite, Finite, Finite], listlike]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+GainRow = Annotated[tuple[Finite, Finite, Finite, Finite, Finite, Finite], listlike]
+"""One wheel's row of a 2×6 gain K: one finite value per state component."""
+StateWeights = Annotated[tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat], listlike]
+"""The diagonal of a state weight Q: one value ≥ 0 per state component."""
+InputWeights = Annotated[tuple[PositiveFloat, PositiveFloat], listlike]
+"""The diagonal of an input weight R: one value > 0 per wheel."""
 
 
 @lru_cache(maxsize=1)
@@ -76,14 +59,14 @@ def _upright_jacobian() -> tuple[np.ndarray, np.ndarray]:
     return numeric_jacobian(PAPER)
 
 
-class LqrWeights(_Strict):
+class LqrWeights(StrictModel):
     """Diagonals of Q_c (6, state, ≥ 0) and R_c (2, input, > 0) of eq. (40)."""
 
-    Q: Annotated[tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat], listlike]
-    R: Annotated[tuple[PositiveFloat, PositiveFloat], listlike]
+    Q: StateWeights
+    R: InputWeights
 
 
-class LqrGainSpec(_Strict):
+class LqrGainSpec(StrictModel):
     lqr: LqrWeights
 
     @model_validator(mode="after")
@@ -99,12 +82,12 @@ class LqrGainSpec(_Strict):
         return self
 
 
-class ExplicitGainSpec(_Strict):
+class ExplicitGainSpec(StrictModel):
     """A 2×6 gain given as it is. It is not designed, so it is not held to `control.check_design`:
     a K (or paper_eq45) that does not stabilise the nominal model is a legitimate experiment (the
     run ends `fell` or `diverged`, a true result), not bad input; only its values must be finite."""
 
-    K: Annotated[tuple[Six, Six], listlike]
+    K: Annotated[tuple[GainRow, GainRow], listlike]
 
 
 GAIN_TAGS = ("gain=name", "gain=lqr", "gain=K")
@@ -151,17 +134,23 @@ def _compensated(law: control.Law, with_observer: bool, kind: str, Ts: float, no
     return control.WithObserver(law, control.CompoundDisturbanceObserver(A, B, Ts), kind)
 
 
-class _GainLawSpec(_Strict):
+class _GainLawSpec(StrictModel):
     """The paper's laws: `gain` (paper_eq45, {lqr: {Q, R}} or {K})."""
 
     gain: GainSpec = "paper_eq45"
+    with_observer: ClassVar[bool]
+    """Whether the compound observer's estimate is subtracted (each kind says)."""
 
     def _law(self, A: np.ndarray, B: np.ndarray, K: np.ndarray) -> control.Law:
         return control.StateFeedbackLaw(K)
 
-    def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
+    def _designed_law(self, nominal: Params) -> tuple[control.Law, np.ndarray, np.ndarray]:
+        """The law on `gain`, designed on the nominal A, B (returned too: the observer's model)."""
         A, B = linear_ab(nominal)
-        law = self._law(A, B, resolve_gain(self.gain, A, B))
+        return self._law(A, B, resolve_gain(self.gain, A, B)), A, B
+
+    def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
+        law, _, _ = self._designed_law(nominal)
         return _compensated(law, self.with_observer, self.kind, Ts, nominal)  # type: ignore[attr-defined]
 
 
@@ -196,7 +185,7 @@ class TrackingDobSpec(TrackingSpec):
     with_observer: ClassVar[bool] = True
 
 
-class HinfRelinSpec(_Strict):
+class HinfRelinSpec(StrictModel):
     """H∞ state feedback re-linearised along the run (ref. [20], `baselines.HinfRelin`).
 
     Q (6, diag), R (2, diag), gamma (attenuation level, γ² > max R), relinearize_every (control
@@ -204,10 +193,8 @@ class HinfRelinSpec(_Strict):
     """
 
     kind: Literal["hinf_relin"]
-    Q: Annotated[
-        tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat], listlike
-    ] = baselines.DEFAULT_HINF_Q
-    R: Annotated[tuple[PositiveFloat, PositiveFloat], listlike] = baselines.DEFAULT_HINF_R
+    Q: StateWeights = baselines.DEFAULT_HINF_Q
+    R: InputWeights = baselines.DEFAULT_HINF_R
     # γ → ∞ is the LQR design: at 10⁶ it is there to 1e-12; hinf_gain squares γ (10¹⁵⁵² raises)
     gamma: Annotated[PositiveFloat, Field(le=1e6)] = baselines.DEFAULT_GAMMA
     relinearize_every: Annotated[int, Strict(), Field(ge=1)] = 1
@@ -233,7 +220,7 @@ class HinfRelinSpec(_Strict):
 _PD = baselines.PDGains()
 
 
-class PDCascadeSpec(_Strict):
+class PDCascadeSpec(StrictModel):
     """PD cascade (`baselines.PDCascade`); gains as in baselines.PDGains (SI units)."""
 
     kind: Literal["pd_cascade"]
@@ -279,8 +266,7 @@ class LqrDobRobustSpec(_GainLawSpec):
     heading_error_limit: PositiveFloat | None = 0.1
 
     def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
-        A, B = linear_ab(nominal)
-        law = self._law(A, B, resolve_gain(self.gain, A, B))
+        law, A, B = self._designed_law(nominal)
         mu = self.traction_mu
         traction = None if mu is None else control.traction_torque(nominal.M + 2 * nominal.m, nominal.g, nominal.r, mu)
         return control.WithRobustObserver(
@@ -306,7 +292,7 @@ class TrackingDobRobustSpec(LqrDobRobustSpec):
         return control.TrackingLaw(K, A, B)
 
 
-SPECS: tuple[type[_Strict], ...] = (
+SPECS: tuple[type[StrictModel], ...] = (
     LqrSpec,
     LqrDobSpec,
     TrackingSpec,
