@@ -1,4 +1,5 @@
-"""A scenario: the validated schema, its bounded YAML input, command-line overrides."""
+"""A scenario: the validated schema (`schema`, its reference and disturbance specs in `signal_specs`,
+its error lines in `messages`), its bounded YAML input (`yaml_input`), command-line overrides."""
 
 from twir_mj._moved import package_face
 

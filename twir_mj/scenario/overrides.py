@@ -10,13 +10,17 @@ mapping, `null` removes nothing but sets null), within the same bounds as a file
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from twir_mj.errors import ScenarioError
 from twir_mj.scenario.yaml_input import display_source, one_line, parse_yaml, read_yaml
+
+if TYPE_CHECKING:
+    from twir_mj.scenario.schema import Scenario
 
 __all__ = ["Override", "parse_override", "set_key", "apply", "load_with_overrides", "MAX_OVERRIDES"]
 
@@ -58,8 +62,6 @@ def set_key(data: dict[str, Any], dotted: str, value: Any, source: str) -> None:
 
 def apply(data: Mapping[str, Any], overrides: Sequence[Override]) -> dict[str, Any]:
     """A copy of scenario data with every override set, in order (a later one wins)."""
-    import copy
-
     out = copy.deepcopy(dict(data))
     for key, value, label in overrides:
         set_key(out, key, value, label)
@@ -72,11 +74,11 @@ def _related(a: str, b: str) -> bool:
 
 
 def load_with_overrides(path: str | Path, sets: Sequence[str] = (), *, duration: float | None = None,
-                        seed: int | None = None):
+                        seed: int | None = None) -> Scenario:
     """The Scenario of the file at `path` with `--set` texts (KEY=VALUE), `--seed` and `--duration` applied.
 
     Raises ScenarioError: the file's (naming the file), an override's (naming the option)."""
-    from twir_mj.scenario.schema import parse_scenario
+    from twir_mj.scenario.schema import parse_scenario  # on first use: parsing an override loads no schema
 
     if len(sets) > MAX_OVERRIDES:
         raise ScenarioError("--set", "(value)", f"expected at most {MAX_OVERRIDES} overrides (got {len(sets)})")

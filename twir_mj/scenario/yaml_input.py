@@ -74,6 +74,7 @@ def display_source(path: str | Path) -> str:
 
 
 def _fail(source: str, where: str, expected: str) -> ScenarioError:
+    """The error of the file `source` at `where`, both cut to one short line."""
     return ScenarioError(source, one_line(where, 80), one_line(expected))
 
 
@@ -84,6 +85,7 @@ def _read_bounded(path: Path, source: str) -> bytes:
 
 
 def _decode(data: bytes, source: str) -> str:
+    """The file's text (UTF-8, a leading BOM dropped); an error naming the line of the first bad byte."""
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -135,10 +137,12 @@ _Loader = Any  # either loader class's instances
 
 
 def _line(mark: Any) -> str:
+    """Where a YAML mark points, as an error's key: `line N` (1-based), or (file) without a mark."""
     return f"line {mark.line + 1}" if mark is not None else "(file)"
 
 
 def _yaml_error(exc: yaml.YAMLError, source: str) -> ScenarioError:
+    """PyYAML's error as one line: where it is and what was wrong."""
     mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
     problem = getattr(exc, "problem", None)
     if isinstance(exc, yaml.reader.ReaderError):
@@ -175,6 +179,7 @@ def _check_events(text: str, source: str, loader_class: type) -> None:
 
 
 def _key_text(node: Node) -> str:
+    """A mapping key as an error's location shows it: printable and at most 40 characters."""
     value = node.value if isinstance(node, ScalarNode) else f"<{node.id}>"
     text = str(value)
     return text if text.isprintable() and len(text) <= 40 else ascii(text[:37]) + "…"
