@@ -30,7 +30,7 @@ from hypothesis import strategies as st
 from test_fuzz import fuzz_settings
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from twir_mj.controllers.registry import CONTROLLER_KINDS
-from twir_mj.studies.sweep.spec import RESULTS_FILE, context_digest, expand, load_sweep, read_results, run_sweep
+from twir_mj.studies.sweep import RESULTS_FILE, context_digest, expand, load_sweep, read_results, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE1 = str(ROOT / "scenarios" / "paper_case1.yaml")
@@ -197,7 +197,7 @@ def damaged(data: bytes, ops: list[tuple]) -> bytes:
 
 def valid_lines(data: bytes, runs: list) -> dict[str, int]:
     """How many lines of `data` are a valid result of each run (as the sweep's reader judges a line)."""
-    from twir_mj.studies.sweep.spec import _parse_results
+    from twir_mj.studies.sweep.results import _parse_results
 
     by_id = {r.id: r for r in runs}
     counts: dict[str, int] = {}

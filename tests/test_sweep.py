@@ -19,7 +19,7 @@ from twir_mj.controllers.paper import PAPER_K
 from twir_mj.model.equations import linear_ab
 from twir_mj.model.params import PAPER, Perturbation
 from twir_mj.model.stability import closed_loop_matrix, spectral_radius
-from twir_mj.studies.sweep.spec import RESULTS_FILE, SweepSpec, expand, read_results, run_sweep
+from twir_mj.studies.sweep import RESULTS_FILE, SweepSpec, expand, read_results, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 TS = 1e-3

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from twir_mj.studies.sweep.spec import MAX_LINE_BYTES, RESULTS_FILE, expand, load_sweep, read_results, run_sweep, validate_runs
+from twir_mj.studies.sweep import MAX_LINE_BYTES, RESULTS_FILE, expand, load_sweep, read_results, run_sweep, validate_runs
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE1 = str(ROOT / "scenarios" / "paper_case1.yaml")
@@ -199,7 +199,7 @@ def test_a_damaged_line_is_skipped_with_one_warning_and_its_run_is_run_again(tmp
 
 
 def expand_of(path: Path, plant: str = "analytic"):
-    from twir_mj.studies.sweep.spec import context_digest
+    from twir_mj.studies.sweep.expansion import context_digest
 
     spec, base, _ = load_sweep(path)
     return expand(spec, context_digest(base, spec, plant))
@@ -305,7 +305,7 @@ def test_a_seed_axis_with_sensor_noise_or_a_scale_of_a_real_perturbation_is_a_sw
 
 def test_the_seed_matters_exactly_where_something_draws_random_numbers() -> None:
     from twir_mj.scenario.schema import load_scenario, with_changes
-    from twir_mj.studies.sweep.spec import draws_random_numbers, simulation_digest
+    from twir_mj.studies.sweep.expansion import draws_random_numbers, simulation_digest
 
     sc = load_scenario(CASE1)
     assert not draws_random_numbers(sc)

@@ -20,7 +20,7 @@ from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from twir_mj.controllers.paper import PAPER_K
 from twir_mj.controllers.registry import CONTROLLER_KINDS, build_controller, controller_spec
 from twir_mj.scenario.schema import load_scenario
-from twir_mj.studies.sweep.spec import FINGERPRINT_FILE, RESULTS_FILE, SWEEP_COPY, read_results
+from twir_mj.studies.sweep import FINGERPRINT_FILE, RESULTS_FILE, SWEEP_COPY, read_results
 from twir_mj.studies.sweep.report import AXIS_FIGURE, theory_loop
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -242,10 +242,37 @@ def test_set_overrides_the_base_enters_the_fingerprint_and_is_refused_on_a_key_t
 
 
 def test_one_dotted_key_implementation() -> None:
-    import twir_mj.studies.sweep.spec as sweep_module
+    import twir_mj.studies.sweep.expansion as expansion
+    import twir_mj.studies.sweep.spec as spec
     from twir_mj.scenario import overrides
 
-    assert not hasattr(sweep_module, "_set_key") and sweep_module.set_key is overrides.set_key
+    for module in (spec, expansion):  # the overrides' keys and the sweep's entries
+        assert not hasattr(module, "_set_key") and module.set_key is overrides.set_key
+
+
+def test_the_old_names_of_the_sweep_resolve() -> None:
+    """`twir_mj.sweep` is the package's face (each public name from its module); a name that moved
+    out of `twir_mj.studies.sweep.spec` is still found there, with a DeprecationWarning."""
+    import importlib
+    import sys
+    import warnings
+
+    import twir_mj.studies.sweep as package
+    import twir_mj.studies.sweep.run as run_module
+
+    sys.modules.pop("twir_mj.sweep", None)  # the alias warns when first imported
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        old = importlib.import_module("twir_mj.sweep")
+    assert old is package and any("twir_mj.studies.sweep" in str(w.message) for w in caught)
+    for name, module in package._FACE.items():
+        assert getattr(package, name) is getattr(importlib.import_module(module), name)
+    assert set(package.__all__) <= set(package._FACE)
+    import twir_mj.studies.sweep.spec as spec
+
+    with pytest.warns(DeprecationWarning, match="twir_mj.studies.sweep.run.run_sweep"):
+        assert spec.run_sweep is run_module.run_sweep
+    assert not hasattr(spec, "no_such_name")
 
 
 # 5. the shared options --------------------------------------------------------------------------

@@ -20,7 +20,7 @@ import ray  # not importorskip: scripts/setup.sh --dev installs the cluster extr
 import yaml
 
 from twir_mj.cli import EXIT_BAD_INPUT, main
-from twir_mj.studies.sweep.spec import RESULTS_FILE, read_results, run_sweep
+from twir_mj.studies.sweep import RESULTS_FILE, read_results, run_sweep
 from twir_mj.studies.sweep.executors import runtime_env
 
 ROOT = Path(__file__).resolve().parent.parent

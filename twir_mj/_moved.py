@@ -51,7 +51,7 @@ MOVED: dict[str, str] = {
     "twir_mj.sensing": "twir_mj.plants.sensing",
     "twir_mj.stability": "twir_mj.model.stability",
     "twir_mj.state": "twir_mj.model.state",
-    "twir_mj.sweep": "twir_mj.studies.sweep.spec",
+    "twir_mj.sweep": "twir_mj.studies.sweep",
     "twir_mj.sweep_exec": "twir_mj.studies.sweep.executors",
     "twir_mj.sweep_report": "twir_mj.studies.sweep.report",
     "twir_mj.validation": "twir_mj.studies.validation",

@@ -40,8 +40,11 @@ def _run(args: argparse.Namespace) -> int:
     from twir_mj.output.files import check_output_folder
     from twir_mj.progress import Progress
     from twir_mj.output.report_html import write_index
-    from twir_mj.studies.sweep.spec import (RESULTS_FILE, context_digest, expand, first_valid_scenarios, load_sweep,
-                               parse_overrides, record_files, run_kinds, run_sweep)
+    from twir_mj.studies.sweep.expansion import context_digest, expand, first_valid_scenarios, run_kinds
+    from twir_mj.studies.sweep.folder import record_files
+    from twir_mj.studies.sweep.results import RESULTS_FILE
+    from twir_mj.studies.sweep.run import run_sweep
+    from twir_mj.studies.sweep.spec import load_sweep, parse_overrides
     from twir_mj.studies.sweep.executors import usable_cpus
     from twir_mj.studies.sweep.report import write_report
 

@@ -2,7 +2,7 @@
 
 Every executor takes the same tasks (scenario data, source, plant, run id) and calls
 `record(row)` once per finished run, in the order runs finish, from the calling thread; the
-caller appends and flushes each row (`twir_mj.studies.sweep.spec.run_sweep`), so results.jsonl means the same
+caller appends and flushes each row (`twir_mj.studies.sweep.run.run_sweep`), so results.jsonl means the same
 whatever ran the runs. A run that raises is a `failed` row (`execute`); so is a run whose worker
 died on Ray (after Ray's retries).
 

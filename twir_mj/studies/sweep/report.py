@@ -32,7 +32,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from twir_mj.output.plots import new_figure, save_figure
-from twir_mj.studies.sweep.spec import SUMMARY_FILE, map_name
+from twir_mj.studies.sweep.folder import SUMMARY_FILE, map_name
 from twir_mj.scenario.yaml_input import one_line
 
 __all__ = ["write_report", "map_cells", "map_name", "theory_loop", "SUMMARY_FILE", "AXIS_FIGURE", "MIXED",
