@@ -39,7 +39,7 @@ from bench_loop import loop_costs, median_time, process_costs  # noqa: E402
 from twir_mj.resources import resolve_scenario  # noqa: E402
 from twir_mj.scenario.schema import load_scenario, shortened  # noqa: E402
 from twir_mj.sim.loop import simulate  # noqa: E402
-from twir_mj.studies.sweep.spec import run_sweep  # noqa: E402
+from twir_mj.studies.sweep import run_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEP = ROOT / "scenarios" / "sweeps" / "case3_uncertainty.yaml"
