@@ -29,6 +29,12 @@ from twir_mj.plants.mjcf import DEFAULT_FRICTION, NAMES, build_model
 from twir_mj.model.params import Params
 from twir_mj.signals.disturbances import no_disturbance, pair_sampler
 from twir_mj.plants.api import DisturbanceFn, PushFn, payload_params
+from twir_mj.plants.sensing import CONTACT_DIM, SensorLayout, StateSensor, embed_state
+from twir_mj.model.state import NX, S
+
+__all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "contact_sensor_addresses", "rest_height", "wheel_contact_forces"]
+
+Vector = NDArray[np.float64]
 
 SET_CONST_FIELDS = (
     "body_subtreemass", "body_invweight0", "dof_invweight0", "dof_M0", "dof_length",
@@ -36,12 +42,6 @@ SET_CONST_FIELDS = (
 )
 """The model fields `mujoco.mj_setConst` derives from the masses (those it changed for a payload on
 this model), restored with the masses by reset()."""
-from twir_mj.plants.sensing import StateSensor, embed_state
-from twir_mj.model.state import NX, S
-
-__all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "contact_sensor_addresses", "rest_height", "wheel_contact_forces"]
-
-Vector = NDArray[np.float64]
 
 SIMULATION_CHANGING_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -83,7 +83,7 @@ class MujocoPlant:
         self._ctrl_l = int(self.model.actuator(NAMES.left_wheel).id)
         self._ctrl_r = int(self.model.actuator(NAMES.right_wheel).id)
         self._chassis = int(self.model.body(NAMES.chassis).id)
-        self._contact_adr = contact_sensor_addresses(self.model)
+        self._contact_adr = self.sensor.layout.contact
         self._contact = np.zeros((2, 2))  # per wheel (L, R): normal, |tangential| [N]
         self.imu_enabled = False  # enable_imu(): measure the accelerometer once per period
         self._imu_site = int(self.model.site(NAMES.imu_site).id)
@@ -104,6 +104,10 @@ class MujocoPlant:
 
     can_slip = True
     """Wheel–floor contact with friction: the wheels can slip."""
+    measures_contact = True
+    """contact_forces() reads MuJoCo's contact forces."""
+    has_imu = True
+    """The MJCF carries an IMU site (accelerometer, gyro) and wheel encoders."""
 
     def __getstate__(self) -> dict[str, object]:
         """For pickle and deepcopy: everything (MjModel and MjData pickle whole) but the cached
@@ -112,10 +116,6 @@ class MujocoPlant:
         state = self.__dict__.copy()
         state["_d_src"], state["_d_pair"] = None, no_disturbance
         return state
-    measures_contact = True
-    """contact_forces() reads MuJoCo's contact forces."""
-    has_imu = True
-    """The MJCF carries an IMU site (accelerometer, gyro) and wheel encoders."""
 
     def set_slope(self, angle: float, direction: float = 0.0) -> None:
         """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
@@ -154,6 +154,27 @@ class MujocoPlant:
     def timestep(self) -> float:
         """Physics timestep [s]."""
         return float(self.model.opt.timestep)
+
+    @property
+    def actuator_ids(self) -> tuple[int, int]:
+        """The left and right wheel motors' indices in `data.ctrl`."""
+        return self._ctrl_l, self._ctrl_r
+
+    @property
+    def chassis_id(self) -> int:
+        """The chassis body's index (its row of `data.xfrc_applied` takes the pushes)."""
+        return self._chassis
+
+    @property
+    def steps_per_period(self) -> int:
+        """Physics steps per control period, as the last `physics_steps(duration)` set them (0 before
+        the first call)."""
+        return self._steps
+
+    @property
+    def sensor_layout(self) -> SensorLayout:
+        """Where the model's sensors are in `data.sensordata` (`self.sensor.layout`)."""
+        return self.sensor.layout
 
     def reset(self, x0: Vector) -> None:
         """Place the robot at x0 on the plant as built: conditions of an earlier run (slope,
@@ -249,8 +270,8 @@ class MujocoPlant:
         step of the period), its angular velocity [rad/s] (gyro, site frame) and the two wheels'
         hinge angles relative to the chassis [rad] (the encoders' shafts), each shape (3,), (3,), (2,)."""
         sd = self.data.sensordata
-        s = self.sensor
-        return self._accel.copy(), np.array(sd[s._gyro]), np.array([sd[s._phi_l], sd[s._phi_r]])
+        L = self.sensor.layout
+        return self._accel.copy(), np.array(sd[L.gyro_values]), np.array([sd[L.phi_l], sd[L.phi_r]])
 
     def _measure_accel(self) -> None:
         mujoco.mj_rnePostConstraint(self.model, self.data)  # cacc, with the world's at −gravity
@@ -263,7 +284,7 @@ class MujocoPlant:
         sd = self.data.sensordata
         c = self._contact
         for w, adr in enumerate(self._contact_adr):
-            c[w] = wheel_contact_forces(sd[adr : adr + 3].tolist())
+            c[w] = wheel_contact_forces(sd[adr : adr + CONTACT_DIM].tolist())
 
     def _after_step(self) -> None:
         """Hook called after every physics step (after mj_step2: the new state, with the contacts
@@ -274,11 +295,9 @@ class MujocoPlant:
 
 
 def contact_sensor_addresses(model: mujoco.MjModel) -> tuple[int, int]:
-    """Where in sensordata the left and right wheels' contact sensors (models/twir.xml) start."""
-    return (
-        int(model.sensor(NAMES.left_contact_sensor).adr[0]),
-        int(model.sensor(NAMES.right_contact_sensor).adr[0]),
-    )
+    """Where in sensordata the left and right wheels' contact sensors (models/twir.xml) start
+    (`SensorLayout.of(model).contact`)."""
+    return SensorLayout.of(model).contact
 
 
 def wheel_contact_forces(force: list[float]) -> tuple[float, float]:

@@ -9,11 +9,16 @@ What the robot measures, as a real one would:
 - x and ẋ from wheel odometry: x = r (½(φ_L + φ_R) + θ), where φ are the hinge angles of the
   wheels relative to the chassis, so x is the distance rolled along the heading. With rolling
   without slip it equals the axle's path length; slip shows as a difference (see `axle_xy`).
+
+Where each of those sensors (and the wheels' contact sensors) sits in `data.sensordata` is worked
+out once, by `SensorLayout.of(model)`: `StateSensor`, `mujoco_plant.MujocoPlant` (IMU reading,
+contact forces) and the batched engine (`mujoco_batch`) all read through it.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -23,9 +28,87 @@ from twir_mj.plants.mjcf import NAMES
 from twir_mj.model.params import Params
 from twir_mj.model.state import NX, S
 
-__all__ = ["StateSensor", "wrap_angle", "heading_roll_pitch", "embed_state"]
+__all__ = ["SensorLayout", "StateSensor", "wrap_angle", "heading_roll_pitch", "embed_state",
+           "QUAT_DIM", "GYRO_DIM", "AXLE_DIM", "FLOOR_DIM", "CONTACT_DIM"]
 
 Vector = NDArray[np.float64]
+
+QUAT_DIM = 4
+"""Values of the orientation sensor (framequat): the quaternion [w, x, y, z]."""
+GYRO_DIM = 3
+"""Values of the gyro: the body-frame angular velocity (x, y, z) [rad/s]."""
+AXLE_DIM = 3
+"""Values of the axle position sensor (framepos): world (x, y, z) [m]."""
+FLOOR_DIM = 2
+"""The first values of the axle position that lie in the floor plane: world (x, y) [m]."""
+CONTACT_DIM = 3
+"""Values read of a wheel's contact sensor (data="force"): the contact-frame force (normal,
+tangent 1, tangent 2) [N]."""
+
+
+@dataclass(frozen=True)
+class SensorLayout:
+    """Where in `data.sensordata` the sensors of models/twir.xml start (each an index): what
+    `StateSensor` reads for the paper state, the IMU's gyro and the wheel encoders
+    (`MujocoPlant.imu_reading`), and the wheels' contact sensors (`MujocoPlant.contact_forces`).
+    Two models with equal layouts (==) have their sensors at the same places."""
+
+    quat: int
+    """Chassis orientation quaternion (QUAT_DIM values)."""
+    gyro: int
+    """Chassis body-frame angular velocity (GYRO_DIM values)."""
+    axle: int
+    """World position of the axle midpoint (AXLE_DIM values)."""
+    phi_l: int
+    """Left wheel's hinge angle relative to the chassis [rad] (one value)."""
+    phi_r: int
+    """Right wheel's hinge angle [rad]."""
+    dphi_l: int
+    """Left wheel's hinge speed [rad/s]."""
+    dphi_r: int
+    """Right wheel's hinge speed [rad/s]."""
+    contact: tuple[int, int]
+    """Left and right wheels' contact sensors (CONTACT_DIM values each)."""
+    nsensordata: int
+    """Length of sensordata."""
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel) -> SensorLayout:
+        """The layout of `model`'s named sensors (mjcf.NAMES); ValueError where one of them has
+        fewer values than read from it (KeyError where one is missing, as `model.sensor`)."""
+
+        def adr(name: str, dim: int = 1) -> int:
+            sensor = model.sensor(name)
+            if int(sensor.dim[0]) < dim:
+                raise ValueError(f"sensor {name!r}: expected at least {dim} values (got {int(sensor.dim[0])})")
+            return int(sensor.adr[0])
+
+        return cls(
+            quat=adr(NAMES.quat_sensor, QUAT_DIM),
+            gyro=adr(NAMES.gyro_sensor, GYRO_DIM),
+            axle=adr(NAMES.axle_pos_sensor, AXLE_DIM),
+            phi_l=adr(NAMES.left_angle_sensor),
+            phi_r=adr(NAMES.right_angle_sensor),
+            dphi_l=adr(NAMES.left_speed_sensor),
+            dphi_r=adr(NAMES.right_speed_sensor),
+            contact=(adr(NAMES.left_contact_sensor, CONTACT_DIM), adr(NAMES.right_contact_sensor, CONTACT_DIM)),
+            nsensordata=int(model.nsensordata),
+        )
+
+    @property
+    def quat_values(self) -> slice:
+        """sensordata[quat_values]: the quaternion [w, x, y, z]."""
+        return slice(self.quat, self.quat + QUAT_DIM)
+
+    @property
+    def gyro_values(self) -> slice:
+        """sensordata[gyro_values]: the gyro's (ω_x, ω_y, ω_z) [rad/s]."""
+        return slice(self.gyro, self.gyro + GYRO_DIM)
+
+    @property
+    def axle_xy_values(self) -> slice:
+        """sensordata[axle_xy_values]: the axle midpoint's world (x, y) on the floor plane [m]."""
+        return slice(self.axle, self.axle + FLOOR_DIM)
 
 
 def wrap_angle(a: float) -> float:
@@ -53,19 +136,16 @@ class StateSensor:
 
     def __init__(self, model: mujoco.MjModel, params: Params) -> None:
         self._r = params.r
-
-        def adr(name: str) -> slice:
-            s = model.sensor(name)
-            return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
-
-        self._quat = adr(NAMES.quat_sensor)
-        self._gyro = adr(NAMES.gyro_sensor)
-        self._axle_pos = adr(NAMES.axle_pos_sensor)
-        self._phi_l = int(model.sensor(NAMES.left_angle_sensor).adr[0])
-        self._phi_r = int(model.sensor(NAMES.right_angle_sensor).adr[0])
-        self._dphi_l = int(model.sensor(NAMES.left_speed_sensor).adr[0])
-        self._dphi_r = int(model.sensor(NAMES.right_speed_sensor).adr[0])
+        self._layout = L = SensorLayout.of(model)
+        # read() runs every control period: its indices taken out of the layout once
+        self._quat, self._gyro, self._axle_xy = L.quat_values, L.gyro_values, L.axle_xy_values
+        self._phi_l, self._phi_r, self._dphi_l, self._dphi_r = L.phi_l, L.phi_r, L.dphi_l, L.dphi_r
         self._psi = 0.0
+
+    @property
+    def layout(self) -> SensorLayout:
+        """Where the sensors this reads (and the model's other named sensors) are in sensordata."""
+        return self._layout
 
     def reset(self, psi0: float) -> None:
         """Start unwrapping the heading at ψ0 [rad] (the heading the robot was placed at)."""
@@ -94,7 +174,7 @@ class StateSensor:
 
     def axle_xy(self, data: mujoco.MjData) -> Vector:
         """World position of the axle's midpoint on the floor plane [m], shape (2,)."""
-        return np.array(data.sensordata[self._axle_pos][:2])
+        return np.array(data.sensordata[self._axle_xy])
 
 
 def embed_state(model: mujoco.MjModel, params: Params, x: Vector, height: float) -> tuple[Vector, Vector]:
