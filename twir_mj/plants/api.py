@@ -3,13 +3,14 @@
 Both plants (`twir_mj.plants.mujoco_plant.MujocoPlant`, `twir_mj.plants.analytic.AnalyticPlant`) take,
 over one control period, a held torque command u [N·m] plus an input disturbance d(t) [N·m]
 the controller does not see, and an optional horizontal push on the body; they report the paper
-state afterwards. This module imports neither MuJoCo nor a plant.
+state afterwards. `BatchPlant` is what the batched engine's n-robot plants have in common, and
+MUJOCO_ENGINES names the MuJoCo ones. This module imports neither MuJoCo nor a plant.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Callable, Protocol
+from typing import TYPE_CHECKING, Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,9 +22,10 @@ if TYPE_CHECKING:
     from twir_mj.scenario.schema import Scenario
 
 __all__ = ["Plant", "DisturbanceFn", "PushFn", "ConditionError", "payload_params", "no_disturbance", "PLANTS",
-           "PlantCaps", "PLANT_CAPS", "check_plant_conditions"]
+           "PlantCaps", "PLANT_CAPS", "check_plant_conditions", "BatchPlant", "MUJOCO_ENGINES"]
 
 Vector = NDArray[np.float64]
+Rows = NDArray[np.intp]
 
 DisturbanceFn = Callable[[float], Vector]
 """Input disturbance at time t [s] → [d_L, d_R] [N·m], added to the wheel torques."""
@@ -33,6 +35,11 @@ PushFn = Callable[[float], Vector]
 
 PLANTS = ("mujoco", "analytic")
 """Plant names, the same in code (`twir_mj.plants.make_plant`) and on the command line."""
+
+MUJOCO_ENGINES = ("batch", "pool")
+"""The batched engine's MuJoCo engines (`twir_mj.plants.mujoco_batch.ENGINES`): "batch"
+(`MujocoBatch`, on `mujoco.batch.Batch`) and "pool" (`MujocoPoolBatch`, a thread pool); named here
+so that the analytic path reads them without importing MuJoCo."""
 
 
 @dataclass(frozen=True)
@@ -153,4 +160,37 @@ class Plant(Protocol):
 
     def imu_reading(self) -> tuple[Vector, Vector, Vector]:
         """Accelerometer [m/s²] (3,), gyro [rad/s] (3,), wheel hinge angles [rad] (2,)."""
+        ...
+
+
+@runtime_checkable
+class BatchPlant(Protocol):
+    """What the batched engine's n-robot plants offer alike today: `AnalyticBatch`
+    (`twir_mj.plants.analytic_batch`), `MujocoBatch` and `MujocoPoolBatch` (`twir_mj.plants.mujoco_batch`).
+
+    Only `n` and `advance(rows, …)` are shared. The rest is each plant's own, and the batched
+    engine (`twir_mj.batch.engine`) calls it by plant:
+
+    - advance's inputs after `rows`: the analytic batch takes (every, u, d, push, pushed, h), the
+      torques and, apart, the input disturbance and pushes at the RK4 stages' times; the MuJoCo
+      batches (cmd, push, pushed), the controls u + d and the pushes at each physics step;
+    - initial states: the analytic batch is given each robot's (`set_state(i, x, xy)`), the MuJoCo
+      batches take the plants' own, reset before they are built;
+    - the state after a period: the analytic batch holds it in `y` (rows: paper state, floor
+      position), the MuJoCo batches return it from `sense(rows, psi_prev)`;
+    - contact forces: only the MuJoCo batches have them (`contact`, (n, 2, 2) [N], as
+      `Plant.contact_forces`), and a `close()`;
+    - `substeps`: RK4 steps per period, one number for every robot (analytic), or each robot's
+      physics steps per period, an (n,) array (MuJoCo).
+    """
+
+    n: int
+    """Robots, numbered 0 … n − 1."""
+
+    def advance(self, rows: Rows, *period_inputs: Any) -> Rows | list[int]:
+        """Advance robots `rows` (sorted indices, each at most once) by one control period, the
+        period's inputs laid out as the plant takes them (see the class docstring). Returns the
+        robots of `rows` that cannot go on (a state no longer finite, a MuJoCo warning that
+        changed the simulation or a MuJoCo error), in increasing order: the engine re-runs each
+        alone, where the single plant says why."""
         ...
