@@ -40,12 +40,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.signals.sampling import cos, sin
-from twir_mj.plants.mjcf import NAMES
-from twir_mj.plants.mujoco_plant import (
-    SIMULATION_CHANGING_WARNINGS,
-    MujocoPlant,
-    contact_sensor_addresses,
-)
+from twir_mj.plants.api import MUJOCO_ENGINES as ENGINES
+from twir_mj.plants.mujoco_plant import SIMULATION_CHANGING_WARNINGS, MujocoPlant
+from twir_mj.plants.sensing import SensorLayout
 from twir_mj.model.state import NU, NX, S
 
 __all__ = ["ENGINES", "MujocoBatch", "MujocoPoolBatch"]
@@ -70,40 +67,22 @@ _AXES_SUMS, _SUM_LEFT, _SUM_RIGHT = [_YB1, _YB2, _ZB0, _ZB2], [_XX, _YZ, _XZ, _X
 _AXES_DIFFS, _DIFF_LEFT, _DIFF_RIGHT = [_YB0, _ZB1], [_XY, _YZ], [_WZ, _WX]
 _AXES_FROM_ONE = [_YB1, _ZB2]  # 1 − 2(…)
 
-ENGINES = ("batch", "pool")
-"""MuJoCo engines of the batched path: "batch" (`MujocoBatch`), "pool" (`MujocoPoolBatch`)."""
-
-
-class _SensorLayout:
-    """Addresses in sensordata of what `sensing.StateSensor` and the wheels' contact sensors read
-    (models/twir.xml's sensors)."""
-
-    def __init__(self, model: mujoco.MjModel) -> None:
-        def adr(name: str) -> int:
-            return int(model.sensor(name).adr[0])
-
-        self.quat = adr(NAMES.quat_sensor)
-        self.gyro = adr(NAMES.gyro_sensor)
-        self.axle = adr(NAMES.axle_pos_sensor)
-        self.phi_l, self.phi_r = adr(NAMES.left_angle_sensor), adr(NAMES.right_angle_sensor)
-        self.dphi_l, self.dphi_r = adr(NAMES.left_speed_sensor), adr(NAMES.right_speed_sensor)
-        self.contact = contact_sensor_addresses(model)  # left, right: (normal, tangent 1, tangent 2)
-        self.key = (self.quat, self.gyro, self.axle, self.phi_l, self.phi_r, self.dphi_l, self.dphi_r, *self.contact, model.nsensordata)
+_TANGENT_1, _TANGENT_2 = 1, 2  # a contact sensor's values after the normal force (sensing.CONTACT_DIM)
 
 
 class _Sensing:
     """What both engines read from the robots' sensordata rows `self.sd` (n, nsensordata)."""
 
     sd: Array
-    layout: _SensorLayout
+    layout: SensorLayout
     radius: Array
     contact: Array
 
     def _setup(self, plants: list[MujocoPlant]) -> None:
-        models = [p.model for p in plants]
-        if len({_SensorLayout(m).key for m in models}) != 1:
+        layouts = {p.sensor_layout for p in plants}
+        if len(layouts) != 1:
             raise ValueError("the robots' models have different sensor layouts")
-        self.layout = _SensorLayout(models[0])
+        self.layout = layouts.pop()
         self.radius = np.array([p.params.r for p in plants])
         self.contact = np.zeros((len(plants), 2, 2))  # per wheel (L, R): normal, |tangential| [N]
 
@@ -115,7 +94,8 @@ class _Sensing:
         hypot = math.hypot
         for w, adr in enumerate(self.layout.contact):
             self.contact[rows, w, _NORMAL] = 0.0 + sd[:, adr]
-            self.contact[rows, w, _TANGENTIAL] = list(map(hypot, sd[:, adr + 1].tolist(), sd[:, adr + 2].tolist()))
+            tangents = sd[:, adr + _TANGENT_1].tolist(), sd[:, adr + _TANGENT_2].tolist()
+            self.contact[rows, w, _TANGENTIAL] = list(map(hypot, *tangents))
 
     def sense(self, rows: Rows | slice, psi_prev: Array) -> tuple[Array, Array]:
         """Paper states (m, 6) and axle positions (m, 2) [m] of robots `rows` from their
@@ -124,7 +104,7 @@ class _Sensing:
         sd = self.sd[rows]
         # the body axes y_b, z_b of the quaternion (sensing.heading_roll_pitch), the same products,
         # sums and doublings gathered into a few calls
-        q = sd[:, L.quat : L.quat + 4]
+        q = sd[:, L.quat_values]
         p = q[:, _PRODUCT_LEFT] * q[:, _PRODUCT_RIGHT]  # xy wz xx zz yz wx xz wy yy
         axes = np.empty((sd.shape[0], 6))  # before doubling: xy−wz, xx+zz, yz+wx, xz+wy, yz−wx, xx+yy
         axes[:, _AXES_SUMS] = p[:, _SUM_LEFT] + p[:, _SUM_RIGHT]
@@ -141,7 +121,7 @@ class _Sensing:
         cos_roll = cos(roll)
         theta = np.array(list(map(atan2, (cos_roll * forward).tolist(), zb2.tolist())))
         psi = psi_prev + (np.remainder(psi_raw - psi_prev + math.pi, 2 * math.pi) - math.pi)  # sensing.wrap_angle
-        wx, wy, wz = sd[:, L.gyro], sd[:, L.gyro + 1], sd[:, L.gyro + 2]
+        wx, wy, wz = sd[:, L.gyro_values].T  # body-frame angular velocity [rad/s]
         ct, st = cos(theta), sin(theta)
         dpsi = (ct * wz - st * wx) / cos_roll
         dtheta = wy - dpsi * sin(roll)
@@ -155,7 +135,7 @@ class _Sensing:
         out[:, S.DX] = r * (dphi + dtheta)
         out[:, S.DTHETA] = dtheta
         out[:, S.DPSI] = dpsi
-        return out, sd[:, L.axle : L.axle + NU].copy()
+        return out, sd[:, L.axle_xy_values].copy()
 
 
 class MujocoBatch(_Sensing):
@@ -176,14 +156,14 @@ class MujocoBatch(_Sensing):
         self.ctrl = self.batch.bind("ctrl")
         self.xfrc = self.batch.bind("xfrc_applied")
         self.warning = self.batch.warning
-        ids = {(int(p._ctrl_l), int(p._ctrl_r)) for p in plants}
-        chassis = {int(p._chassis) for p in plants}
+        ids = {p.actuator_ids for p in plants}
+        chassis = {p.chassis_id for p in plants}
         if len(ids) != 1 or len(chassis) != 1:
             raise ValueError("the robots' models have different actuator or body layouts")
         self.ctrl_ids = list(ids.pop())
         self.ctrl_pair = self.ctrl_ids == [0, 1] and self.ctrl.shape[1] == NU  # ctrl[:] = (u + d)
         self.chassis = chassis.pop()
-        self.substeps = np.array([p._steps for p in plants], dtype=np.intp)
+        self.substeps = np.array([p.steps_per_period for p in plants], dtype=np.intp)
         self.uniform = bool(np.all(self.substeps == self.substeps[0]))
         # a warning the plant counted before (its reset's mj_forward): the batch's own counters start at 0
         self.warned_before = np.array([any(p.data.warning[w].number > 0 for w in _CHANGING_LIST) for p in plants])
@@ -250,13 +230,13 @@ class MujocoPoolBatch(_Sensing):
         self.models = [p.model for p in plants]
         self.datas = [p.data for p in plants]
         self.ctrls = [d.ctrl for d in self.datas]  # live views, made once
-        self.xfrcs = [d.xfrc_applied[p._chassis] for p, d in zip(plants, self.datas)]
+        self.xfrcs = [d.xfrc_applied[p.chassis_id] for p, d in zip(plants, self.datas)]
         self.sensordata = [d.sensordata for d in self.datas]
         self.warnings = [d.warning.number for d in self.datas]
-        self.ctrl_ids = [(p._ctrl_l, p._ctrl_r) for p in plants]
+        self.ctrl_ids = [p.actuator_ids for p in plants]
         # ctrl[:] = (u + d) in one write where the wheels are the model's only actuators, in order
         self.ctrl_pair = [ids == (0, 1) and m.nu == NU for ids, m in zip(self.ctrl_ids, self.models)]
-        self.substeps = np.array([p._steps for p in plants], dtype=np.intp)
+        self.substeps = np.array([p.steps_per_period for p in plants], dtype=np.intp)
         self.sd = np.array(self.sensordata)  # sensordata after the last period
         self._read_contacts(slice(None))
         self.threads = max(1, int(threads))
