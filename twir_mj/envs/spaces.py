@@ -56,6 +56,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from twir_mj.controllers.paper import PAPER_QC, PAPER_RC
+from twir_mj.controllers.registry import HinfRelinSpec, LqrDobRobustSpec, LqrDobSpec, LqrGainSpec, LqrSpec, TrackingSpec
 from twir_mj.model.state import INPUT_NAMES, NU, NX, STATE_NAMES
 
 __all__ = [
@@ -145,15 +146,18 @@ class RewardWeights:
         return np.array(self.R)
 
 
+GAIN_SPECS = (LqrSpec, LqrDobSpec, TrackingSpec, LqrDobRobustSpec)
+"""The controller specs with a `gain` (the paper's laws; TrackingDobSpec and TrackingDobRobustSpec
+are subclasses): a gain designed by LQR ({lqr: {Q, R}}) gives the reward its weights."""
+
+
 def reward_weights(controller_spec: object, fall_penalty: float = DEFAULT_FALL_PENALTY) -> RewardWeights:
     """The cost weights a scenario's controller spec implies (see the module docstring)."""
-    gain = getattr(controller_spec, "gain", None)
-    lqr = getattr(gain, "lqr", None)
-    kind = getattr(controller_spec, "kind", "?")
-    if lqr is not None:
-        return RewardWeights(lqr.Q, lqr.R, fall_penalty, f"controller.gain.lqr ({kind})")
-    if kind == "hinf_relin":
-        return RewardWeights(controller_spec.Q, controller_spec.R, fall_penalty, "controller Q, R (hinf_relin)")  # type: ignore[attr-defined]
+    if isinstance(controller_spec, GAIN_SPECS) and isinstance(controller_spec.gain, LqrGainSpec):
+        lqr = controller_spec.gain.lqr
+        return RewardWeights(lqr.Q, lqr.R, fall_penalty, f"controller.gain.lqr ({controller_spec.kind})")
+    if isinstance(controller_spec, HinfRelinSpec):
+        return RewardWeights(controller_spec.Q, controller_spec.R, fall_penalty, "controller Q, R (hinf_relin)")
     return RewardWeights(tuple(np.diag(PAPER_QC)), tuple(np.diag(PAPER_RC)), fall_penalty, "paper §4 Q_c, R_c")
 
 
