@@ -22,6 +22,7 @@ from typing import Annotated, Any, Literal, Optional
 import numpy as np
 from pydantic import Field, Strict, ValidationError, field_validator, model_validator
 
+from twir_mj.controllers.registry import CONTROLLER_KINDS, GAIN_TAGS, KIND_OPTIONS  # noqa: F401 - named here before
 from twir_mj.controllers.registry import ControllerSpec, build_controller
 from twir_mj.controllers.spec_base import Finite, NonNegFloat, PositiveFloat, StrictModel, StrictStr, listlike
 from twir_mj.errors import ScenarioError
@@ -37,6 +38,8 @@ from twir_mj.scenario.signal_specs import (
     ConstantSpec,
     DisturbanceSpec,
     FigureEightSpec,
+    Frequency,
+    FrequencyPair,
     Pair,
     PushSpec,
     RampSpec,
@@ -44,6 +47,7 @@ from twir_mj.scenario.signal_specs import (
     RoundedSquareSpec,
     SetpointSpec,
     SinusoidSpec,
+    Scale,
     SpeedProfileSpec,
     StepSpec,
     Time,
@@ -90,6 +94,9 @@ __all__ = [
     "PushSpec",
     "Time",
     "Pair",
+    "Scale",
+    "Frequency",
+    "FrequencyPair",
     "MAX_FREQUENCY",
     "SCALE_MIN",
     "SCALE_MAX",
