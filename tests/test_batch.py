@@ -87,9 +87,9 @@ def test_a_robot_mujoco_resets_is_rerun_alone_and_both_engines_agree() -> None:
     scenarios = [base, blown, _shipped("sensor_noise", 0.08, control_period=0.0005)]
     singles = [simulate(s, "mujoco") for s in scenarios]
     assert singles[1].status == "diverged" and singles[1].reason.startswith("MuJoCo: ")
-    from twir_mj.plants.mujoco_batch import ENGINES
+    from twir_mj.plants.api import MUJOCO_ENGINES as DEFINED
 
-    assert ENGINES == MUJOCO_ENGINES
+    assert MUJOCO_ENGINES is DEFINED  # the batch's name is the plants' one tuple
     for engine in MUJOCO_ENGINES:
         for b, s in zip(simulate_batch(scenarios, "mujoco", threads=2, mujoco_engine=engine), singles):
             _assert_equal(b, s)

@@ -1,4 +1,4 @@
-"""`simulate_batch`'s arguments checked, and the names its `mujoco_engine` takes."""
+"""`simulate_batch`'s arguments checked (its `mujoco_engine` one of `plants.api.MUJOCO_ENGINES`)."""
 
 from __future__ import annotations
 
@@ -6,14 +6,10 @@ import numbers
 from typing import Iterable
 
 from twir_mj.errors import UsageError
-from twir_mj.plants.api import PLANTS
+from twir_mj.plants.api import MUJOCO_ENGINES, PLANTS
 from twir_mj.scenario.schema import Scenario
 
-__all__ = ["MUJOCO_ENGINES", "checked_arguments"]
-
-MUJOCO_ENGINES = ("batch", "pool")
-"""simulate_batch's MuJoCo engines (`plants.mujoco_batch.ENGINES`; named here so that the analytic
-path imports no MuJoCo)."""
+__all__ = ["MUJOCO_ENGINES", "checked_arguments"]  # MUJOCO_ENGINES: plants.api's, for the old names
 
 
 def _type_name(value: object) -> str:
