@@ -23,7 +23,7 @@ PLANTED: tuple[Planted, ...] = (
         "P1",
         "d_true logged one period late",
         (
-            ("twir_mj/sim/environment.py", "d_true=self.disturbance(t),", "d_true=self.disturbance(t - self.control_period),"),
+            ("twir_mj/sim/environment.py", "d_true=self._d_true(t),", "d_true=self._d_true(t - self.control_period),"),
         ),
         (
             T + "test_step_torque_is_logged_on_the_rows_of_its_half_open_interval",
@@ -221,7 +221,7 @@ PLANTED: tuple[Planted, ...] = (
         "circle turns the other way (consistently: ψ_d, ψ̇_d, ẋ_d)",
         (
             (
-                "twir_mj/scenario/schema.py",
+                "twir_mj/scenario/signal_specs.py",
                 "references.Circle(self.speed, self.yaw_rate,",
                 "references.Circle(self.speed, -self.yaw_rate,",
             ),
