@@ -125,7 +125,8 @@ def test_overlay_text_is_drawn_by_pillow_without_missing_glyphs() -> None:
 
     import numpy as np
 
-    from twir_mj.output.render import _GREEK, draw_text, has_glyphs, overlay_font, overlay_lines
+    from twir_mj.output.overlay import GREEK_LABELS, draws_greek
+    from twir_mj.output.render import draw_text, has_glyphs, overlay_font, overlay_lines
 
     img = np.full((60, 200, 3), 128, np.uint8)
     box = draw_text(img, ["t 1.25 s", "psi +0.5"], 2, 2, size=12)
@@ -146,7 +147,8 @@ def test_overlay_text_is_drawn_by_pillow_without_missing_glyphs() -> None:
     assert has_glyphs(font, "".join(ascii_lines))
     # Pillow's default font has no θ, ψ or combining circumflex: the overlay must spell them out
     # (has_glyphs decides), never draw the missing-glyph box.
-    greek = has_glyphs(font, "".join(_GREEK.values()))
+    greek = has_glyphs(font, "".join(GREEK_LABELS.values()))
+    assert draws_greek(12) == greek
     lines = overlay_lines(1.0, x, d, greek=greek)
     assert has_glyphs(font, "".join(lines))
     assert not any(unicodedata.combining(c) for c in "".join(lines)) or greek
@@ -349,3 +351,24 @@ def test_duration_sets_the_duration_as_in_twir_run(monkeypatch, tmp_path: Path, 
     assert main(["render", str(yaml_path), "-o", str(tmp_path / "c.mp4"), "--duration", "0.5"]) == 1
     assert [s.duration for s in seen] == [0.5]
     assert "stop before running" in capsys.readouterr().err
+
+
+def test_output_modules_use_only_each_others_public_names() -> None:
+    """Within twir_mj/output/, no module reaches into another's private names (`_name`): the
+    renderer's parts (gl_backend, scene, overlay, video_files) and the page's (report_media,
+    report_markdown) are used by render.py, frames.py and report_html.py through public API only.
+    Checked as: no `from twir_mj.output.M import _name`, and no `X._name` but on self or cls."""
+    import ast
+
+    output = ROOT / "twir_mj" / "output"
+    misuse = []
+    for path in sorted(output.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("twir_mj.output"):
+                misuse += [f"{path.name}:{node.lineno} {a.name}" for a in node.names if a.name.startswith("_")]
+            elif isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+                owner = node.value.id if isinstance(node.value, ast.Name) else None
+                if owner not in ("self", "cls"):
+                    misuse.append(f"{path.name}:{node.lineno} .{node.attr}")
+    assert misuse == []
+    assert all(len(p.read_text(encoding="utf-8").splitlines()) < 500 for p in output.glob("*.py"))

@@ -6,9 +6,9 @@ and a marker at the current reference point), and the observer at work: above ea
 of the estimate d̂ (blue) beside one of the true input disturbance d (orange), BAR_SCALE m per
 N·m, upwards for a positive torque.
 
-Built on `twir_mj.output.render`'s pieces (backend selection, renderer, reference decorations, overlay
-text). render.py keeps some of them private for now; this module is the one place they are used
-from outside (`_render()`; docs/gymnasium.md lists the public names that would replace them).
+Built on `twir render`'s pieces: the backend selection and renderer (`twir_mj.output.gl_backend`),
+the robot's pose, the follow camera and the reference decorations (`twir_mj.output.scene`), the
+overlay text (`twir_mj.output.overlay`).
 """
 
 from __future__ import annotations
@@ -19,8 +19,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.scenario.schema import Scenario
 from twir_mj.model.state import S
+from twir_mj.output.gl_backend import open_renderer, select_backend
+from twir_mj.output.overlay import draw_overlay, draws_greek, overlay_text_size
+from twir_mj.output.scene import (
+    FOLLOW_CAMERA, RobotPose, add_segment, aim_follow_camera, camera_names, draw_reference, follow_camera, path_points,
+)
+from twir_mj.scenario.schema import Scenario
 
 __all__ = ["LiveScene", "OffscreenView", "BAR_SCALE"]
 
@@ -28,12 +33,6 @@ Array = NDArray[np.float64]
 
 BAR_SCALE = 0.25
 """[m per N·m] length of the d̂ and d bars above the wheels."""
-
-
-def _render() -> Any:
-    from twir_mj.output import render
-
-    return render
 
 
 class LiveScene:
@@ -68,26 +67,16 @@ class LiveScene:
         self._start = start.copy()
         if self.trajectory:
             self.path = reference_path_xy(self.times, self.x_ref, self.dx_ref, start)
-            self.path_pts = self.path[:: max(1, len(self.path) // 160)]
+            self.path_pts = path_points(self.path)
 
     def aim(self, cam: Any, x: Array, x_ref: Array, pos_xy: Array) -> None:
         """Point a free camera at the robot (and, for a setpoint, half-way to the target), as
         `twir render`'s follow camera does."""
-        centre = np.asarray(pos_xy, dtype=float)
-        if not self.trajectory:
-            centre = 0.5 * (centre + _render()._setpoint_xy(x, x_ref, pos_xy))
-        cam.lookat[:] = [centre[0], centre[1], self.params.l]
+        aim_follow_camera(cam, x, x_ref, pos_xy, self.params.l, self.trajectory)
 
     def follow_camera(self) -> Any:
         """A free camera set as `twir render`'s "follow" camera."""
-        import mujoco
-
-        cam = mujoco.MjvCamera()
-        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        cam.distance = 2.6 if self.trajectory else 2.2
-        cam.azimuth = 60.0
-        cam.elevation = -22.0
-        return cam
+        return follow_camera(self.trajectory)
 
     def decorate(
         self, scene: Any, k: int, x: Array, x_ref: Array, pos_xy: Array, d_hat: Array | None = None, d_true: Array | None = None
@@ -95,14 +84,12 @@ class LiveScene:
         """Add the reference at control instant k, and the d̂ / d bars, to `scene`."""
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(pos_xy))):
             return
-        r = _render()
         k = int(min(max(k, 0), len(self.times) - 1))
-        r._draw_reference(scene, k, x, x_ref, pos_xy, self.path_pts, self.path, 0.002)
+        draw_reference(scene, k, x, x_ref, pos_xy, self.path_pts, self.path)
         if d_hat is not None:
             self._bars(scene, x, pos_xy, d_hat, d_true)
 
     def _bars(self, scene: Any, x: Array, pos_xy: Array, d_hat: Array, d_true: Array | None) -> None:
-        r = _render()
         p = self.params
         psi = float(x[S.PSI])
         heading = np.array([math.cos(psi), math.sin(psi), 0.0])
@@ -120,73 +107,60 @@ class LiveScene:
                 b = a + np.array([0.0, 0.0, BAR_SCALE * float(value)])
                 if np.allclose(a, b):
                     b = a + np.array([0.0, 0.0, 1e-4])
-                r._add_segment(scene, a, b, width, rgba)
+                add_segment(scene, a, b, width, rgba)
 
 
 class OffscreenView:
     """Frames (H×W×3 uint8) of a robot of the Gymnasium environment, rendered off-screen with
-    `twir_mj.output.render`'s backend selection and scene: the MuJoCo plant's own model and data as they
-    are; the analytic plant's state posed on the robot model as `twir render` poses a log.
+    `twir render`'s backend selection and scene: a MuJoCo plant's (`MujocoPlant`) own model and data
+    as they are; any other plant's state (the analytic one's) posed on the robot model as
+    `twir render` poses a log.
 
-    Call `twir_mj.output.render.select_backend()` before mujoco is first imported (the environment
-    does, when it is made with render_mode="rgb_array")."""
+    Call `twir_mj.output.gl_backend.select_backend()` before mujoco is first imported (the
+    environment does, when it is made with render_mode="rgb_array")."""
 
     def __init__(self, scenario: Scenario, plant: Any, width: int = 480, height: int = 360, camera: str = "follow") -> None:
-        r = _render()
-        r.select_backend()
+        select_backend()
         import mujoco
 
-        from twir_mj.plants.mjcf import NAMES, build_model
+        from twir_mj.output.render import VideoOptions
+        from twir_mj.plants.mjcf import build_model
+        from twir_mj.plants.mujoco_plant import MujocoPlant
 
         self.scenario = scenario
         self.live = LiveScene(scenario)
         self.params = scenario.plant.params()
-        if hasattr(plant, "model") and hasattr(plant, "data"):
-            self.model, self.data, self._posed = plant.model, plant.data, False
+        self._pose: RobotPose | None = None  # None: the plant's own data are drawn as they are
+        if isinstance(plant, MujocoPlant):
+            self.model, self.data = plant.model, plant.data
         else:
             self.model = build_model(self.params, friction=scenario.plant.friction)
-            self.data, self._posed = mujoco.MjData(self.model), True
-            self._root = int(self.model.joint(NAMES.root_joint).qposadr[0])
-            self._wheel_l = int(self.model.joint(NAMES.left_wheel).qposadr[0])
-            self._wheel_r = int(self.model.joint(NAMES.right_wheel).qposadr[0])
-        options = r.VideoOptions(camera=camera, width=width, height=height)
-        options.validate(r._camera_names(self.model))
+            self.data, self._pose = mujoco.MjData(self.model), RobotPose.of(self.model)
+        options = VideoOptions(camera=camera, width=width, height=height)
+        options.validate(camera_names(self.model))
         self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, width)
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
-        self.renderer = r._open_renderer(self.model, height, width)
-        self.follow = camera == r.FOLLOW_CAMERA
+        self.renderer = open_renderer(self.model, height, width)
+        self.follow = camera == FOLLOW_CAMERA
         self.camera: Any = self.live.follow_camera() if self.follow else camera
-        self.text_size = max(8, round(height / 20))
-        self.greek = r.has_glyphs(r.overlay_font(self.text_size), "θψd\u0302")
+        self.text_size = overlay_text_size(height)
+        self.greek = draws_greek(self.text_size)
 
     def frame(self, k: int, t: float, x: Array, x_ref: Array, pos_xy: Array, d_hat: Array, d_true: Array) -> NDArray[np.uint8]:
-        """The frame at control instant k (t [s]) of a robot at true state x and floor position pos_xy."""
-        import mujoco
-
-        from twir_mj.plants.sensing import embed_state
-
-        r = _render()
+        """The frame at control instant k (t [s]) of a robot at true state x and floor position pos_xy [m]."""
         if k == 0:
             self.live.start(pos_xy)
-        if self._posed and np.all(np.isfinite(x)) and np.all(np.isfinite(pos_xy)):
-            p = self.params
-            qpos, _ = embed_state(self.model, p, x, p.r)
-            qpos[self._root : self._root + 2] = pos_xy
-            qpos[self._wheel_l] = (x[S.X] - p.d * x[S.PSI] / 2) / p.r - x[S.THETA]
-            qpos[self._wheel_r] = (x[S.X] + p.d * x[S.PSI] / 2) / p.r - x[S.THETA]
-            self.data.qpos[:] = qpos
-            self.data.qvel[:] = 0.0
-            mujoco.mj_kinematics(self.model, self.data)
-            mujoco.mj_comPos(self.model, self.data)
-            mujoco.mj_camlight(self.model, self.data)
-        if self.follow and np.all(np.isfinite(pos_xy)) and np.all(np.isfinite(x)):
+        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(pos_xy)))
+        if self._pose is not None and finite:
+            self._pose.apply(self.model, self.data, self.params, x, pos_xy)
+        if self.follow and finite:
             self.live.aim(self.camera, x, x_ref, pos_xy)
         self.renderer.update_scene(self.data, camera=self.camera)
         self.live.decorate(self.renderer.scene, k, x, x_ref, pos_xy, d_hat, d_true)
         img = self.renderer.render()
-        margin = self.text_size // 3
-        r.draw_text(img, r.overlay_lines(float(t), x, d_hat, self.greek), margin, margin, self.text_size)
+        draw_overlay(img, float(t), x, d_hat, self.text_size, self.greek)
         return img
 
     def close(self) -> None:
+        """Free the renderer's GL context."""
         self.renderer.close()
