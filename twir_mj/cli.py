@@ -16,7 +16,7 @@ from typing import Sequence
 from twir_mj.commands import compare, linearize, plot, render, reproduce, run, sweep, validate, view
 from twir_mj.commands import list as list_
 from twir_mj.errors import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, BadInput, UsageError
-from twir_mj.progress import set_quiet
+from twir_mj.progress import is_quiet, set_quiet
 from twir_mj.output.provenance import set_command
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "UsageError"]
@@ -77,6 +77,7 @@ def _on_sigterm(signum: int, frame: object) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    was_quiet = is_quiet()
     set_quiet(bool(getattr(args, "quiet", False)))
     set_command(["twir", *(sys.argv[1:] if argv is None else argv)])  # what provenance.json records
     if threading.current_thread() is threading.main_thread():
@@ -99,6 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILURE
     finally:
         set_command(None)  # an in-process caller's next collect() records its own argv
+        set_quiet(was_quiet)  # --quiet is this command's, not the calling program's
 
 
 if __name__ == "__main__":
