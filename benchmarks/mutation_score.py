@@ -4,7 +4,7 @@ Both modes work on a scratch copy of the working tree (tracked and untracked, no
 files; renders/ left out) in a temporary folder, never on the tree itself, so they can run while
 others edit it. Run them niced: they keep both cores busy.
 
-    nice -n 19 .venv/bin/python benchmarks/mutation_score.py mutmut --module metrics [--timeout-min 15]
+    nice -n 19 .venv/bin/python benchmarks/mutation_score.py mutmut --module output.metrics [--timeout-min 15]
     nice -n 19 .venv/bin/python benchmarks/mutation_score.py planted [--only P1,R2]
 
 `mutmut`: for each module asked for, writes a [tool.mutmut] section (the one in docs/testing.md,
@@ -36,28 +36,56 @@ from planted_bugs import PLANTED  # benchmarks/planted_bugs.py, beside this scri
 ROOT = Path(__file__).resolve().parent.parent
 PYTHON = sys.executable
 
-# The modules mutation testing covers, and the test files that exercise each (fast ones only: every
-# surviving mutant reruns the tests that reach its function).
+# The modules mutation testing covers (dotted names under twir_mj, as in docs/architecture.md's
+# wings), and the test files that exercise each (fast ones only: every surviving mutant reruns the
+# tests that reach its function). The order is pyproject.toml's only_mutate order.
 MODULE_TESTS: dict[str, list[str]] = {
-    "model": ["tests/test_model.py", "tests/test_control.py"],
-    "control": ["tests/test_control_units.py", "tests/test_control.py"],
-    "baselines": ["tests/test_baselines_units.py", "tests/test_baselines.py"],
+    "model.equations": ["tests/test_model.py", "tests/test_control.py"],
+    "controllers.paper": ["tests/test_control_units.py", "tests/test_control.py"],
+    "controllers.baselines": ["tests/test_baselines_units.py", "tests/test_baselines.py"],
     "plants": ["tests/test_plant_units.py", "tests/test_plants.py"],
-    "analytic_plant": ["tests/test_plant_units.py", "tests/test_plants.py", "tests/test_timing.py"],
-    "mujoco_plant": ["tests/test_mujoco_plant_units.py", "tests/test_plants.py"],
-    "sensing": ["tests/test_sensing.py", "tests/test_mujoco_model.py"],
-    "references": ["tests/test_references.py"],
-    "disturbances": ["tests/test_disturbances.py", "tests/test_timing.py"],
-    "sim": ["tests/test_sim_units.py", "tests/test_timing.py", "tests/test_plants.py"],
-    "env": ["tests/test_timing.py"],
-    "conditions": ["tests/test_timing.py"],
-    "metrics": ["tests/test_metrics.py"],
+    "plants.analytic": ["tests/test_plant_units.py", "tests/test_plants.py", "tests/test_timing.py"],
+    "plants.mujoco_plant": ["tests/test_mujoco_plant_units.py", "tests/test_plants.py"],
+    "plants.sensing": ["tests/test_sensing.py", "tests/test_mujoco_model.py"],
+    "signals.references": ["tests/test_references.py"],
+    "signals.disturbances": ["tests/test_disturbances.py", "tests/test_timing.py"],
+    "sim.loop": ["tests/test_sim_units.py", "tests/test_timing.py", "tests/test_plants.py"],
+    "sim.environment": ["tests/test_timing.py"],
+    "sim.conditions": ["tests/test_timing.py"],
+    "output.metrics": ["tests/test_metrics.py"],
 }
+
+# The old flat module names (before the wings, twir_mj/_moved.py), still accepted by --module.
+ALIASES: dict[str, str] = {
+    "model": "model.equations",
+    "control": "controllers.paper",
+    "baselines": "controllers.baselines",
+    "analytic_plant": "plants.analytic",
+    "mujoco_plant": "plants.mujoco_plant",
+    "sensing": "plants.sensing",
+    "references": "signals.references",
+    "disturbances": "signals.disturbances",
+    "sim": "sim.loop",
+    "env": "sim.environment",
+    "conditions": "sim.conditions",
+    "metrics": "output.metrics",
+}
+
+
+def module_path(module: str) -> str:
+    """The source file of `module` (a dotted name under twir_mj): a package's __init__.py."""
+    rel = "twir_mj/" + module.replace(".", "/")
+    return rel + "/__init__.py" if (ROOT / rel).is_dir() else rel + ".py"
+
+
+def mutant_module(name: str) -> str:
+    """The module (dotted, under twir_mj) of a mutant named `twir_mj.<module>.<function>__mutmut_N`."""
+    return name.replace(".__init__.", ".").removeprefix("twir_mj.").rsplit(".", 1)[0]
 
 
 def mutmut_section(modules: list[str]) -> str:
     """The [tool.mutmut] text for `modules` (all of MODULE_TESTS: the one for pyproject.toml)."""
-    files = ", ".join(f'"twir_mj/{m}.py"' for m in modules)
+    files = ", ".join(f'"{module_path(m)}"' for m in modules)
     tests = sorted({t for m in modules for t in MODULE_TESTS[m]})
     return (
         "[tool.mutmut]\n"
@@ -99,7 +127,7 @@ def with_section(pyproject: str, section: str) -> str:
 
 
 # mutmut ------------------------------------------------------------------------------------------
-STATUS = re.compile(r"^\s+(twir_mj\.(\w+)\.\S+): (.+)$")
+STATUS = re.compile(r"^\s+(twir_mj\.\S+): (.+)$")
 
 
 def run_mutmut(module: str, timeout_min: float, children: int, keep: bool) -> dict:
@@ -129,10 +157,10 @@ def run_mutmut(module: str, timeout_min: float, children: int, keep: bool) -> di
     survivors = []
     for line in results.stdout.splitlines():
         m = STATUS.match(line)
-        if not m or m[2] != module:
+        if not m or mutant_module(m[1]) != module:
             continue
-        counts[m[3]] = counts.get(m[3], 0) + 1
-        if m[3] == "survived":
+        counts[m[2]] = counts.get(m[2], 0) + 1
+        if m[2] == "survived":
             survivors.append(m[1])
     if not keep:
         shutil.rmtree(work, ignore_errors=True)
@@ -210,7 +238,14 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="mode", required=True)
     mm = sub.add_parser("mutmut", help="mutation score per module")
-    mm.add_argument("--module", action="append", choices=sorted(MODULE_TESTS), help="repeatable; default: all")
+    mm.add_argument(
+        "--module",
+        action="append",
+        choices=sorted(MODULE_TESTS) + sorted(ALIASES),
+        metavar="MODULE",
+        help="dotted name under twir_mj (sim.loop, output.metrics, …; the old flat names sim, metrics, … "
+        "also work); repeatable; default: all",
+    )
     mm.add_argument("--timeout-min", type=float, default=15.0, help="per module [min]")
     mm.add_argument("--children", type=int, default=2, help="mutmut --max-children")
     mm.add_argument("--keep", action="store_true", help="keep the scratch copy (to run `mutmut show` there)")
@@ -223,13 +258,13 @@ def main() -> int:
         return 0
     if args.mode == "planted":
         return run_planted(set(args.only.split(",")) if args.only else None)
-    print(f"{'module':16} {'killed':>6} {'survived':>8} {'no tests':>8} {'timeout':>7} {'score':>6}  time")
-    for module in args.module or list(MODULE_TESTS):
+    print(f"{'module':22} {'killed':>6} {'survived':>8} {'no tests':>8} {'timeout':>7} {'score':>6}  time")
+    for module in [ALIASES.get(m, m) for m in args.module or list(MODULE_TESTS)]:
         r = run_mutmut(module, args.timeout_min, args.children, args.keep)
         c = r["counts"]
         flag = "" if r["finished"] else "  (unfinished)"
         print(
-            f"{module:16} {c.get('killed', 0):6d} {c.get('survived', 0):8d} {c.get('no tests', 0):8d} "
+            f"{module:22} {c.get('killed', 0):6d} {c.get('survived', 0):8d} {c.get('no tests', 0):8d} "
             f"{c.get('timeout', 0):7d} {r['score']:6.1%}  {r['seconds'] / 60:.1f} min{flag}",
             flush=True,
         )
