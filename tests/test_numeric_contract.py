@@ -72,6 +72,7 @@ FREE: dict[str, tuple[dict[str, Any], tuple[Any, ...], tuple[str, ...]]] = {
         ("mujoco",),
     ),
 }
+EXPECTED_STATUS: dict[str, str] = {}  # a case of FREE that ends otherwise than `diverged` (none now)
 NON_NEGATIVE = ("noise", "gyro_noise", "accel_noise")
 CASES = [
     pytest.param(name, sign, plant, id=f"{name}{'+' if sign > 0 else '-'}-{plant}")
@@ -95,10 +96,13 @@ def test_a_free_value_at_1e308_is_a_result_not_a_crash(tmp_path: Path, capsys, n
     runtime = [f"{w.category.__name__}: {w.message} ({Path(w.filename).name}:{w.lineno})" for w in caught if issubclass(w.category, RuntimeWarning)]
     assert not runtime, runtime
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] in ("diverged", "fell", "completed")
-    if summary["status"] != "completed":
-        assert summary["reason"], summary  # what happened, in words; t_end says when
-        assert summary["t_end"] < doc["duration"]
+    # Every case diverges within its first control periods (seen on both plants): a state, torque or
+    # estimate of ~1e308 overflows the next step, whichever of plant or controller meets it first.
+    assert summary["status"] == EXPECTED_STATUS.get(name, "diverged"), summary
+    assert isinstance(summary["reason"], str) and summary["reason"], summary  # what happened, in words
+    source = {"analytic": "analytic model: ", "mujoco": "MuJoCo: "}[plant]  # the plant that stopped, or the controller
+    assert summary["reason"].startswith(source) or summary["reason"].endswith("returned a non-finite torque"), summary
+    assert 0 <= summary["t_end"] < doc["duration"], summary  # t_end says when: before the end of the run
 
 
 def test_the_audits_imu_bias_ends_diverged_with_a_clean_stderr(tmp_path: Path) -> None:
