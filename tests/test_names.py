@@ -82,13 +82,16 @@ def test_a_key_close_to_nothing_is_only_unknown(tmp_path: Path):
     assert (err.value.key, err.value.expected) == ("zzzz", "unknown key")
 
 
-@pytest.mark.parametrize("kind", ["lqr_dbo", "trackng_dob", "hinf_relin_", "LQR_DOB"])
-def test_a_mistyped_controller_kind_gets_the_closest_kind_first(tmp_path: Path, kind: str):
+@pytest.mark.parametrize("kind, closest", [
+    ("lqr_dbo", "lqr_dob"), ("trackng_dob", "tracking_dob"), ("hinf_relin_", "hinf_relin"), ("LQR_DOB", "lqr_dob"),
+])
+def test_a_mistyped_controller_kind_gets_the_closest_kind_first(tmp_path: Path, kind: str, closest: str):
+    assert closest in CONTROLLER_KINDS
     with pytest.raises(ScenarioError) as err:
         load_scenario(_write(tmp_path, BASE | {"controller": {"kind": kind}}))
     assert err.value.key == "controller.kind"
     head = err.value.expected.split(";")[0]
-    assert head.startswith(f"got {kind!r} (did you mean '") and head.removesuffix("?)").split("'")[-2] in CONTROLLER_KINDS
+    assert head == f"got {kind!r} (did you mean {closest!r}?)", err.value.expected
 
 
 def test_twir_list_names_every_topic_once(capsys: pytest.CaptureFixture[str]):
