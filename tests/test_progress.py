@@ -74,6 +74,21 @@ def test_on_a_terminal_a_bar_is_drawn_and_removed():
 
 
 def test_progress_bar_is_the_callback_pair():
-    update, close = progress_bar("run")
+    out = io.StringIO()  # not a terminal: plain lines
+    update, close = progress_bar("run", "period", stream=out)
     update(1, 2)
+    update(1, 2)  # no new tenth crossed: no new line
+    update(2, 2)
     close()
+    lines = out.getvalue().splitlines()
+    assert [line.split(", ")[0] for line in lines] == ["run: 50 % (1/2 period)", "run: 100 % (2/2 period)"], lines
+    assert lines[0].endswith(" left") and lines[1].endswith(" elapsed"), lines  # an estimate only while work is left
+
+
+def test_quiet_is_the_commands_not_the_callers(tmp_path):
+    """cli.main(["…", "--quiet"]) called from Python silences that command only."""
+    from twir_mj.cli import main
+    from twir_mj.progress import is_quiet
+
+    assert main(["list", "robots", "--quiet"]) == 0
+    assert not is_quiet()

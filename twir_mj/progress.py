@@ -100,7 +100,8 @@ class Progress:
             self._bar = None
 
 
-def progress_bar(label: str, unit: str = "step") -> tuple[ProgressFn, Callable[[], None]]:
-    """A progress callback `update(done, total)` and a `close()` to call when the work ends."""
-    p = Progress(label, unit)
+def progress_bar(label: str, unit: str = "step", *, stream: TextIO | None = None) -> tuple[ProgressFn, Callable[[], None]]:
+    """A progress callback `update(done, total)` and a `close()` to call when the work ends
+    (`stream`: where the progress goes, sys.stderr by default; see `Progress`)."""
+    p = Progress(label, unit, stream=stream)
     return p.set, p.close
