@@ -10,10 +10,13 @@ both plants: the batch does the same floating-point operations in the same order
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
 from twir_mj.batch.engine import MUJOCO_ENGINES, fast_path_reason, simulate_batch
+from twir_mj.errors import ScenarioError
 from twir_mj.resources import resolve_scenario
 from twir_mj.scenario.schema import Scenario, load_scenario, shortened, with_changes
 from twir_mj.sim.loop import SimResult, simulate
@@ -110,11 +113,28 @@ def test_a_non_finite_torque_on_the_fast_path_ends_as_its_single_run(plant: str)
     termination rule's third branch), beside a robot that runs on."""
     base = _shipped("paper_case3", 0.05)
     scenarios = [with_changes(base, controller={"kind": k, "gain": {"K": [[1e308] * 6] * 2}}) for k in ("lqr", "lqr_dob")]
-    with np.errstate(over="ignore", invalid="ignore"):
+    with warnings.catch_warnings():  # the engine silences numpy's overflow warnings itself, as run_loop
+        warnings.simplefilter("error", RuntimeWarning)
         batch = simulate_batch([*scenarios, base], plant)
     for b, s in zip(batch, [simulate(sc, plant) for sc in [*scenarios, base]]):
         _assert_equal(b, s)
     assert [b.reason for b in batch] == ["lqr returned a non-finite torque", "lqr_dob returned a non-finite torque", ""]
+
+
+def test_a_condition_the_plant_cannot_represent_is_refused_as_simulate() -> None:
+    """A friction written in the scenario on the analytic plant (which never slips) is refused by
+    simulate_batch as by simulate, on the fast path too, before any robot runs."""
+    base = _shipped("paper_case3", 0.05)
+    rough = with_changes(base, plant={"friction": 0.5})
+    assert fast_path_reason(rough) == ""
+    with pytest.raises(ScenarioError) as single:
+        simulate(rough, "analytic")
+    calls: list[tuple[int, int]] = []
+    with pytest.raises(ScenarioError) as batch:
+        simulate_batch([base, rough], "analytic", progress=lambda done, total: calls.append((done, total)))
+    assert str(batch.value) == str(single.value) and "plant.friction" in str(batch.value)
+    assert calls == []  # refused before anything ran
+    _assert_equal(simulate_batch([rough], "mujoco")[0], simulate(rough, "mujoco"))  # the MuJoCo plant slips
 
 
 def test_what_the_fast_path_leaves_to_an_environment() -> None:

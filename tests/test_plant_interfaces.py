@@ -71,14 +71,13 @@ def test_sensor_layout_is_mujocos_sensor_table() -> None:
 
 def test_every_user_holds_the_one_layout() -> None:
     from twir_mj.plants.mujoco_batch import MujocoBatch, MujocoPoolBatch
-    from twir_mj.plants.mujoco_plant import contact_sensor_addresses
     from twir_mj.plants.sensing import SensorLayout
 
     plants = _plants([PAPER, OTHER])
     layout = SensorLayout.of(plants[0].model)
     for p in plants:
         assert p.sensor.layout == layout and p.sensor_layout is p.sensor.layout
-    assert contact_sensor_addresses(plants[0].model) == layout.contact
+    assert all(p._contact_adr == layout.contact for p in plants)  # where each plant reads its contacts
     for engine in (MujocoBatch, MujocoPoolBatch):
         batch = engine(plants, 1)
         try:

@@ -17,7 +17,7 @@ import pytest
 from twir_mj.plants.analytic import AnalyticPlant
 from twir_mj.plants.mjcf import NAMES
 from twir_mj.model.params import PAPER, Params
-from twir_mj.plants.api import ConditionError, no_disturbance
+from twir_mj.plants.api import ConditionError, zero_disturbance
 from twir_mj.plants import PLANTS, make_plant
 from twir_mj.model.state import NX, S
 
@@ -41,7 +41,7 @@ def state(**kw: float) -> np.ndarray:
 
 def _accel_no_reset(p: AnalyticPlant, x0: np.ndarray, push=None, u=(0.0, 0.0), h: float = H) -> np.ndarray:
     """(ẍ, θ̈) at x0 (the plant's state) from (ẋ(h) − ẋ0, θ̇(h) − θ̇0) / h."""
-    p.advance(np.array(u), no_disturbance, 0.0, h, push=push)
+    p.advance(np.array(u), zero_disturbance, 0.0, h, push=push)
     x = p.sense()
     return np.array([(x[S.DX] - x0[S.DX]) / h, (x[S.DTHETA] - x0[S.DTHETA]) / h])
 
@@ -111,7 +111,7 @@ def test_a_new_plant_is_upright_at_rest_at_the_origin_on_a_level_floor() -> None
     assert p.failure_reason == ""
     np.testing.assert_array_equal(p.sense(), np.zeros(6))
     np.testing.assert_array_equal(p.position_xy(), np.zeros(2))
-    p.advance(np.zeros(2), no_disturbance, 0.0, 1e-3)
+    p.advance(np.zeros(2), zero_disturbance, 0.0, 1e-3)
     np.testing.assert_array_equal(p.sense(), np.zeros(6))
     np.testing.assert_array_equal(p.position_xy(), np.zeros(2))
     assert p.failure_reason == ""
@@ -121,7 +121,7 @@ def test_reset_takes_an_integer_state_as_floats() -> None:
     p = AnalyticPlant(PAPER)
     p.reset(np.array([1, 0, 0, 0, 0, 0]))
     assert p.sense().dtype == np.float64  # the paper state is float, whatever it was given as
-    p.advance(np.array([0.01, 0.01]), no_disturbance, 0.0, 1e-3)
+    p.advance(np.array([0.01, 0.01]), zero_disturbance, 0.0, 1e-3)
     assert p.sense()[S.DX] != 0.0 and p.sense()[S.X] != 1.0
 
 
@@ -163,8 +163,8 @@ def test_slope_across_the_heading_only_scales_gravity_by_cos_alpha() -> None:
     level = AnalyticPlant(Params(g=G * math.cos(alpha)))
     level.reset(x0)
     for k in range(20):
-        sloped.advance(np.zeros(2), no_disturbance, k * 1e-3, 1e-3)
-        level.advance(np.zeros(2), no_disturbance, k * 1e-3, 1e-3)
+        sloped.advance(np.zeros(2), zero_disturbance, k * 1e-3, 1e-3)
+        level.advance(np.zeros(2), zero_disturbance, k * 1e-3, 1e-3)
     np.testing.assert_allclose(sloped.sense(), level.sense(), rtol=1e-9, atol=1e-13)
     assert sloped.sense()[S.THETA] > 0.102  # it did fall forward
 
@@ -175,14 +175,14 @@ def test_reset_levels_the_floor_and_removes_the_payload() -> None:
     p.reset(x0)
     p.set_slope(0.2, 0.0)
     p.add_payload(0.3, 0.2)
-    p.advance(np.zeros(2), no_disturbance, 0.0, 1e-3)
+    p.advance(np.zeros(2), zero_disturbance, 0.0, 1e-3)
     p.reset(x0)
     assert p.params is PAPER
     fresh = AnalyticPlant(PAPER)
     fresh.reset(x0)
     for plant in (p, fresh):
         for k in range(5):
-            plant.advance(np.array([0.01, -0.01]), no_disturbance, k * 1e-3, 1e-3)
+            plant.advance(np.array([0.01, -0.01]), zero_disturbance, k * 1e-3, 1e-3)
     np.testing.assert_array_equal(p.sense(), fresh.sense())
     np.testing.assert_array_equal(p.position_xy(), fresh.position_xy())
 
@@ -203,7 +203,7 @@ def test_payload_makes_the_body_of_mass_M_plus_mp_with_the_combined_centre_of_ma
     built.set_slope(0.1, 0.5)
     for plant in (p, built):
         for k in range(10):
-            plant.advance(np.array([0.02, 0.01]), no_disturbance, k * 1e-3, 1e-3)
+            plant.advance(np.array([0.02, 0.01]), zero_disturbance, k * 1e-3, 1e-3)
     np.testing.assert_allclose(p.sense(), built.sense(), rtol=1e-12, atol=1e-15)
 
 
@@ -248,7 +248,7 @@ def test_a_push_across_the_heading_does_nothing() -> None:
         p = AnalyticPlant(PAPER)
         p.reset(x0)
         for k in range(5):
-            p.advance(np.zeros(2), no_disturbance, k * 1e-3, 1e-3, push=push)
+            p.advance(np.zeros(2), zero_disturbance, k * 1e-3, 1e-3, push=push)
         runs.append(p.sense())
     np.testing.assert_allclose(runs[0], runs[1], rtol=1e-13, atol=1e-16)
 
@@ -272,7 +272,7 @@ def test_the_floor_path_follows_the_heading() -> None:
     p = AnalyticPlant(Params(C=0.0))
     p.reset(state(x=0.5, psi=psi, dx=v))
     for k in range(10):
-        p.advance(np.zeros(2), no_disturbance, k * 1e-3, 1e-3)
+        p.advance(np.zeros(2), zero_disturbance, k * 1e-3, 1e-3)
     want = (0.5 + v * 0.01) * np.array([math.cos(psi), math.sin(psi)])
     np.testing.assert_allclose(p.position_xy(), want, rtol=1e-12)
     assert p.sense()[S.X] == pytest.approx(0.5 + v * 0.01, rel=1e-12)
@@ -282,10 +282,10 @@ def test_the_floor_path_follows_the_heading() -> None:
 def test_a_state_it_cannot_take_fails_with_its_reason_and_stays_failed() -> None:
     p = AnalyticPlant(PAPER)
     p.reset(state(dx=1e308))  # the first stage's x_w overflows into math.cos(inf)
-    p.advance(np.zeros(2), no_disturbance, 0.002, 0.001)
+    p.advance(np.zeros(2), zero_disturbance, 0.002, 0.001)
     assert p.failure_reason == "analytic model: state out of range at t = 0.0020 s (math domain error)"
     assert np.all(np.isnan(p.sense())) and np.all(np.isnan(p.position_xy()))
-    p.advance(np.zeros(2), no_disturbance, 0.003, 0.001)  # nothing more happens
+    p.advance(np.zeros(2), zero_disturbance, 0.003, 0.001)  # nothing more happens
     assert p.failure_reason.endswith("t = 0.0020 s (math domain error)")
     p.reset(np.zeros(NX))
     assert p.failure_reason == "" and np.array_equal(p.sense(), np.zeros(NX))
@@ -311,10 +311,10 @@ def test_an_input_that_overflows_ends_the_run_without_a_numpy_warning() -> None:
 def test_a_state_that_overflows_to_inf_is_reported_not_finite_at_the_end_of_the_period() -> None:
     p = AnalyticPlant(PAPER)
     p.reset(state(dtheta=1e200))  # θ̇² overflows to inf: no exception, a non-finite state
-    p.advance(np.zeros(2), no_disturbance, 0.002, 0.001)
+    p.advance(np.zeros(2), zero_disturbance, 0.002, 0.001)
     assert p.failure_reason == "analytic model: state not finite at t = 0.0030 s"
     assert np.all(np.isnan(p.sense()))
-    p.advance(np.zeros(2), no_disturbance, 0.003, 0.001)
+    p.advance(np.zeros(2), zero_disturbance, 0.003, 0.001)
     assert p.failure_reason == "analytic model: state not finite at t = 0.0030 s"
 
 

@@ -50,6 +50,7 @@ from twir_mj.plants.analytic_batch import AnalyticBatch
 from twir_mj.controllers.batched import batch_controller
 from twir_mj.sim.conditions import Actuator, TractionLog
 from twir_mj.plants import make_plant
+from twir_mj.plants.api import check_plant_conditions
 from twir_mj.scenario.schema import Scenario
 from twir_mj.sim.loop import SimResult, run_result, simulate
 from twir_mj.sim.termination import Status, non_finite_torque, state_checks, termination, torques_finite
@@ -373,26 +374,31 @@ def simulate_batch(
     scenarios = checked_arguments(scenarios, plant, threads, progress, mujoco_engine)
     if not scenarios:
         return []
+    for sc in scenarios:  # every robot, fast path included, before anything is built (as Environment)
+        check_plant_conditions(sc, plant)
     slow = [i for i, sc in enumerate(scenarios) if fast_path_reason(sc)]
     slow_set = set(slow)
     fast = [i for i in range(len(scenarios)) if i not in slow_set]
-    singles = {i: SingleRobot(scenarios[i], plant) for i in slow}  # raises ScenarioError, as simulate
+    singles = {i: SingleRobot(scenarios[i], plant) for i in slow}
     start = time.perf_counter()
-    engine = _Fast([scenarios[i] for i in fast], plant, threads, mujoco_engine) if fast else None
-    try:
-        if engine is not None:
-            engine.run(progress, list(singles.values()))
-        else:
-            others = list(singles.values())
-            for s in others:
-                s.start()
-            while any(not s.done for s in others):
+    # As run_loop: a robot that diverges overflows on the way, which its status says; numpy's
+    # RuntimeWarnings would only say it again, on stderr (once around the whole loop).
+    with np.errstate(over="ignore", invalid="ignore"):
+        engine = _Fast([scenarios[i] for i in fast], plant, threads, mujoco_engine) if fast else None
+        try:
+            if engine is not None:
+                engine.run(progress, list(singles.values()))
+            else:
+                others = list(singles.values())
                 for s in others:
-                    if not s.done:
-                        s.period()
-    finally:
-        if engine is not None:
-            engine.close()
+                    s.start()
+                while any(not s.done for s in others):
+                    for s in others:
+                        if not s.done:
+                            s.period()
+        finally:
+            if engine is not None:
+                engine.close()
     wall = (time.perf_counter() - start) / len(scenarios)
     results: list[SimResult | None] = [None] * len(scenarios)
     for i, s in singles.items():

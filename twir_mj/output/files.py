@@ -87,7 +87,8 @@ SUMMARY_KEYS = ("scenario", "plant", "controller", "status", "steps")
 """Keys `metrics.summarize` always writes: a summary.json without them is not twir's."""
 
 MAX_SUMMARY_BYTES = 1 << 20
-"""A twir summary.json is a few KiB; one larger than this is not twir's (plots.MAX_SUMMARY_BYTES)."""
+"""Bound on a summary.json read back [bytes]: a run's is under 2 KB, so a larger one is not twir's
+(`is_twir_summary` here, `plots.read_run_summary`)."""
 
 
 PARTIAL_MARK = ".partial-"

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from twir_mj.errors import UsageError
 from twir_mj.model.state import S
+from twir_mj.output.files import MAX_SUMMARY_BYTES  # the one bound on a summary.json read back
 
 __all__ = ["plot_run", "load_run", "read_run_log", "read_run_summary", "save_figure", "new_figure", "drawable", "DRAW_LIMIT", "reference_path_xy", "is_trajectory", "PLOT_FILES", "DPI", "ZOOM_S"]
 
@@ -211,9 +212,6 @@ def _traction(t: Array, contact: Array, title: str, path: Path) -> Path:
 MAX_LOG_BYTES = 512 << 20
 """Bound on a log.npz read back [bytes], on the file and on its arrays' declared sizes: the
 longest run a scenario may ask for (1,000,000 periods, about 40 float64 a row) is about 320 MB."""
-
-MAX_SUMMARY_BYTES = 1 << 20
-"""Bound on a summary.json read back [bytes] (a run's is under 2 KB)."""
 
 MAX_MEMBERS = 64
 """Bound on the arrays of a log.npz (a run writes 12)."""

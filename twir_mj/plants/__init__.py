@@ -9,7 +9,7 @@ from __future__ import annotations
 from twir_mj.plants.analytic import AnalyticPlant
 from twir_mj.model.params import DEFAULT_FRICTION, Params
 from twir_mj.plants.api import (PLANT_CAPS, PLANTS, ConditionError, DisturbanceFn, Plant, PushFn, check_plant_conditions,
-                               no_disturbance, payload_params)
+                               payload_params, zero_disturbance)
 
 __all__ = [
     "Plant",
@@ -19,7 +19,7 @@ __all__ = [
     "make_plant",
     "PLANTS",
     "payload_params",
-    "no_disturbance",
+    "zero_disturbance",
     "ConditionError",
     "PLANT_CAPS",
     "check_plant_conditions",
@@ -39,6 +39,8 @@ def make_plant(kind: str, params: Params, *, friction: float = DEFAULT_FRICTION)
 
 
 def __getattr__(name: str):  # MujocoPlant on first use, so importing this module loads no MuJoCo
+    if name == "no_disturbance":  # transitional: zero_disturbance's old name (plants.api.__getattr__)
+        return zero_disturbance
     if name in ("MujocoPlant", "rest_height"):
         from twir_mj.plants import mujoco_plant
 

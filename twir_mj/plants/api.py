@@ -21,7 +21,7 @@ from twir_mj.model.params import DEFAULT_FRICTION, Params
 if TYPE_CHECKING:
     from twir_mj.scenario.schema import Scenario
 
-__all__ = ["Plant", "DisturbanceFn", "PushFn", "ConditionError", "payload_params", "no_disturbance", "PLANTS",
+__all__ = ["Plant", "DisturbanceFn", "PushFn", "ConditionError", "payload_params", "zero_disturbance", "PLANTS",
            "PlantCaps", "PLANT_CAPS", "check_plant_conditions", "BatchPlant", "MUJOCO_ENGINES"]
 
 Vector = NDArray[np.float64]
@@ -101,9 +101,18 @@ class ConditionError(BadInput):
     """A condition (friction change, …) this plant cannot represent; says which plant can (exit 2)."""
 
 
-def no_disturbance(t: float) -> Vector:
-    """d(t) = 0 [N·m]."""
+def zero_disturbance(t: float) -> Vector:
+    """d(t) = 0 [N·m], as an array (a `DisturbanceFn`); a scenario's own zero disturbance is
+    `twir_mj.signals.disturbances.no_disturbance`, a (d_L, d_R) pair."""
     return np.zeros(2)
+
+
+def __getattr__(name: str) -> Any:
+    # Transitional: the old name of zero_disturbance, for the callers not yet renamed
+    # (studies/validation/open_loop.py and some tests); not in __all__, to be removed with them.
+    if name == "no_disturbance":
+        return zero_disturbance
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def payload_params(p: Params, mass: float, height: float) -> Params:

@@ -32,7 +32,7 @@ from twir_mj.plants.api import DisturbanceFn, PushFn, payload_params
 from twir_mj.plants.sensing import CONTACT_DIM, SensorLayout, StateSensor, embed_state
 from twir_mj.model.state import NX, S
 
-__all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "contact_sensor_addresses", "rest_height", "wheel_contact_forces"]
+__all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "rest_height", "wheel_contact_forces"]
 
 Vector = NDArray[np.float64]
 
@@ -292,12 +292,6 @@ class MujocoPlant:
 
     def _after_period(self) -> None:
         """Hook called at the end of every advance(), with the sensors of the new state (none here)."""
-
-
-def contact_sensor_addresses(model: mujoco.MjModel) -> tuple[int, int]:
-    """Where in sensordata the left and right wheels' contact sensors (models/twir.xml) start
-    (`SensorLayout.of(model).contact`)."""
-    return SensorLayout.of(model).contact
 
 
 def wheel_contact_forces(force: list[float]) -> tuple[float, float]:
