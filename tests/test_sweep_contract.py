@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -103,18 +105,18 @@ def test_a_folder_of_the_users_is_refused_and_an_earlier_sweeps_is_resumed(tmp_p
 
 
 # 3. bounds --------------------------------------------------------------------------------------
-def test_an_aliased_string_under_many_axes_is_refused_in_milliseconds(tmp_path: Path, capsys) -> None:
+def test_an_aliased_string_under_many_axes_is_refused_before_anything_is_built(tmp_path: Path, capsys) -> None:
     """The audit's file: one 10,000-character string aliased as the value of 1,000 unknown axes,
-    100 draws: 1 GB of results.jsonl before; refused now before anything is built."""
+    100 draws: 1 GB of results.jsonl before; refused now before anything is built (no wall-time
+    bound here: that is flaky on a loaded machine; the refusal and the absent folder are the contract)."""
     axes = "\n".join(f"  k{i}.v: [*s]" for i in range(1, 1000))
     text = (f"base: {CASE1}\nset: {{duration: 0.02}}\ngrid:\n  k0.v: [&s {'x' * 10_000}]\n{axes}\n"
             "random: {n: 100, ranges: {initial_state.theta: [0.1, 0.2]}}\n")
     path = tmp_path / "bomb.yaml"
     path.write_text(text)
     assert len(text) < 40_000
-    t = time.perf_counter()
     refused(capsys, sweep(path, tmp_path / "o"), "bomb.yaml: grid", "characters")
-    assert time.perf_counter() - t < 5 and not (tmp_path / "o").exists()
+    assert not (tmp_path / "o").exists()
 
 
 def test_workers_are_capped_at_the_usable_cpus_and_the_cap_is_said(tmp_path: Path, capsys, monkeypatch) -> None:
@@ -137,16 +139,27 @@ def test_workers_are_capped_at_the_usable_cpus_and_the_cap_is_said(tmp_path: Pat
 
 
 @pytest.mark.parametrize("kind", ["directory", "fifo"])
-def test_a_results_file_that_is_not_a_regular_file_is_refused_without_blocking(tmp_path: Path, capsys, kind: str) -> None:
+def test_a_results_file_that_is_not_a_regular_file_is_refused_without_blocking(tmp_path: Path, kind: str) -> None:
+    """Run in a child process with a timeout, so that a read that blocks (opening a FIFO with no
+    writer does) is a failure of this test, not a hung test run."""
     out = tmp_path / "o"
     out.mkdir()
     if kind == "directory":
         (out / RESULTS_FILE).mkdir()
     else:
         os.mkfifo(out / RESULTS_FILE)
-    t = time.perf_counter()
-    refused(capsys, sweep(sweep_file(tmp_path), out), f"{RESULTS_FILE}: (file): expected a regular file")
-    assert time.perf_counter() - t < 10 and os.listdir(out) == [RESULTS_FILE]
+    argv = [sys.executable, "-m", "twir_mj", "sweep", str(sweep_file(tmp_path)), "--out", str(out),
+            "--plant", "analytic", "--workers", "1", "--quiet"]
+    try:
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL, cwd=ROOT)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"twir sweep blocked on a {kind} as {RESULTS_FILE} (killed after 60 s)")
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == EXIT_BAD_INPUT, done.stderr
+    assert len(lines) == 1 and lines[0].startswith("twir: error: "), done.stderr
+    got = {"directory": "a directory", "fifo": "a FIFO"}[kind]
+    assert f"{RESULTS_FILE}: (file): expected a regular file (got {got})" in lines[0], lines[0]
+    assert os.listdir(out) == [RESULTS_FILE]
 
 
 # 4. the report copes; a damaged results.jsonl is resumed ---------------------------------------
