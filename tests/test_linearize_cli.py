@@ -50,12 +50,29 @@ def test_gain_lqr_is_the_stated_weights_design_on_the_model_shown(capsys) -> Non
     assert np.array(data["eig_closed_loop"])[:, 0].max() < 0
 
 
+def _assert_close_entrywise(got, want, name: str, *, rtol: float, zero_atol: float) -> None:
+    """Each entry of `got` within `rtol` of the analytic entry where that is non-zero; within
+    `zero_atol` of 0 where the analytic entry is structurally zero (a kinematic row, a decoupled yaw)."""
+    got, want = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
+    assert got.shape == want.shape, (name, got.shape)
+    zero = want == 0
+    np.testing.assert_allclose(got[~zero], want[~zero], rtol=rtol, atol=0, err_msg=f"{name}: non-zero entries")
+    np.testing.assert_allclose(got[zero], 0.0, rtol=0, atol=zero_atol, err_msg=f"{name}: structurally zero entries")
+
+
 def test_the_default_plant_is_mujoco_as_in_every_command(capsys) -> None:
+    """MuJoCo's A, B are finite differences of the MJCF model, whose wheel-ground contact is soft
+    (solref/solimp: the wheel sinks a little and the contact adds compliance and damping), so they are
+    close to eq. (7)'s, not equal: measured 0.19-0.34 % off on B's entries and at most 1.1 % on A's
+    (d/dt dx by dx, the contact damping), hence rtol 2 % per entry. What eq. (7) has as 0 stays
+    ~0 (|A| <= 4e-7 there from the differencing, B's kinematic rows exactly 0): atol 1e-5, six
+    orders below the smallest non-zero entry (~1.07)."""
     data = _json(capsys)
     assert data["plant"] == "mujoco"
     A, B = linear_ab(PAPER)
-    np.testing.assert_allclose(data["B"], B, rtol=0.02, atol=0.02 * 801.5)  # soft contacts: not exact
-    assert not np.array_equal(data["B"], B)
+    _assert_close_entrywise(data["B"], B, "B", rtol=0.02, zero_atol=1e-5)
+    _assert_close_entrywise(data["A"], A, "A", rtol=0.02, zero_atol=1e-5)
+    assert not np.array_equal(data["B"], B)  # soft contacts: not exact
 
 
 def test_text_is_labelled_and_has_no_negative_zero(capsys) -> None:
