@@ -20,7 +20,7 @@ from twir_mj.plants import mujoco_plant
 from twir_mj.plants.mjcf import NAMES, build_model
 from twir_mj.plants.mujoco_plant import MujocoPlant, rest_height
 from twir_mj.model.params import PAPER, Params
-from twir_mj.plants.api import no_disturbance
+from twir_mj.plants.api import zero_disturbance
 from twir_mj.model.state import NX, S
 
 G = 9.81
@@ -41,7 +41,7 @@ def x_(**kw: float) -> np.ndarray:
     return x
 
 
-def run(p: MujocoPlant, periods: int, u=(0.0, 0.0), d=no_disturbance, push=None, t0: float = 0.0, T: float = 1e-3):
+def run(p: MujocoPlant, periods: int, u=(0.0, 0.0), d=zero_disturbance, push=None, t0: float = 0.0, T: float = 1e-3):
     for k in range(periods):
         p.advance(np.array(u), d, t0 + k * T, T, push=push)
     return p.sense()
@@ -149,7 +149,7 @@ def test_inputs_are_sampled_at_the_start_of_each_physics_step() -> None:
     window = lambda t: np.array([0.1, 0.1]) if t0 + 4e-4 < t < t0 + 6e-4 else np.zeros(2)
     later = lambda t: np.array([0.1, 0.1]) if t >= t0 + 5e-4 else np.zeros(2)
     out = []
-    for d in (window, later, no_disturbance):
+    for d in (window, later, zero_disturbance):
         p = MujocoPlant(PAPER)
         p.reset(x_(theta=0.02))
         p.advance(np.zeros(2), d, t0, 1e-3)
@@ -166,12 +166,12 @@ def test_a_push_acts_on_the_chassis_and_is_removed_after_the_period() -> None:
     fwd = 2.0 * np.array([math.cos(psi), math.sin(psi)])
     p = MujocoPlant(PAPER)
     p.reset(x_(psi=psi))
-    p.advance(np.zeros(2), no_disturbance, 0.0, 1e-3, push=lambda t: fwd)
+    p.advance(np.zeros(2), zero_disturbance, 0.0, 1e-3, push=lambda t: fwd)
     assert 0.5 * 2.3e-3 < p.sense()[S.DX] < 2 * 2.3e-3
     assert np.all(p.data.xfrc_applied == 0.0)
     side = MujocoPlant(PAPER)  # the same force across the heading does not drive it forward
     side.reset(x_(psi=psi))
-    side.advance(np.zeros(2), no_disturbance, 0.0, 1e-3, push=lambda t: np.array([-fwd[1], fwd[0]]))
+    side.advance(np.zeros(2), zero_disturbance, 0.0, 1e-3, push=lambda t: np.array([-fwd[1], fwd[0]]))
     assert abs(side.sense()[S.DX]) < 0.01 * p.sense()[S.DX]
 
 
@@ -184,7 +184,7 @@ def test_the_push_is_sampled_at_each_physics_step() -> None:
     for f in (window, later, None):
         p = MujocoPlant(PAPER)
         p.reset(np.zeros(NX))
-        p.advance(np.zeros(2), no_disturbance, t0, 1e-3, push=f)
+        p.advance(np.zeros(2), zero_disturbance, t0, 1e-3, push=f)
         out.append(p.sense())
     np.testing.assert_array_equal(out[0], out[1])
     assert out[0][S.DX] > out[2][S.DX]
@@ -372,7 +372,7 @@ def test_contacts_are_measured_in_a_period_of_one_physics_step() -> None:
     p.reset(np.zeros(NX))
     before, acc0 = p.contact_forces(), p.imu_reading()[0]
     assert np.all(before[:, 1] < 1e-3)
-    p.advance(np.array([0.05, 0.05]), no_disturbance, 0.0, 5e-4)
+    p.advance(np.array([0.05, 0.05]), zero_disturbance, 0.0, 5e-4)
     assert np.all(p.contact_forces()[:, 1] > 0.3)
     assert np.abs(p.imu_reading()[0] - acc0).max() > 0.1  # the accelerometer felt the torque
 

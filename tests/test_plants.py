@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 from twir_mj.signals.disturbances import PAPER_EQ46, Step
 from twir_mj.model.equations import dynamics
 from twir_mj.model.params import PAPER, Params
-from twir_mj.plants import AnalyticPlant, make_plant, no_disturbance
+from twir_mj.plants import AnalyticPlant, make_plant, zero_disturbance
 from twir_mj.scenario.schema import parse_scenario
 from twir_mj.sim.loop import simulate
 from twir_mj.model.state import S
@@ -76,7 +76,7 @@ def test_floor_path_of_a_coasting_turn_is_a_left_circle_of_radius_v_over_omega(p
     p.reset(np.array([x0, 0.0, psi0, v, 0.0, w]))
     xy = [p.position_xy()]
     for k in range(500):
-        p.advance(np.zeros(2), no_disturbance, k * 1e-3, 1e-3)
+        p.advance(np.zeros(2), zero_disturbance, k * 1e-3, 1e-3)
         xy.append(p.position_xy())
     t = np.arange(501) * 1e-3
     start = x0 * np.array([math.cos(psi0), math.sin(psi0)])
@@ -94,7 +94,7 @@ def test_a_step_that_switches_on_at_the_end_of_a_period_does_not_act_in_it(plant
     so the state at 5 ms is that of d ≡ 0 (d is right-continuous, [t_on, t_off))."""
     x0 = np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0])
     after = {}
-    for name, d in (("none", no_disturbance), ("step", Step((0.1, -0.05), t_on=0.005))):
+    for name, d in (("none", zero_disturbance), ("step", Step((0.1, -0.05), t_on=0.005))):
         p = make_plant(plant, PAPER)
         p.reset(x0)
         p.advance(np.zeros(2), d, 0.004, 0.001)

@@ -367,7 +367,7 @@ def test_gyro_bias_is_calibrated_at_rest() -> None:
 
 def test_imu_measurement_leaves_the_physics_alone() -> None:
     from twir_mj.plants.mujoco_plant import MujocoPlant
-    from twir_mj.plants.api import no_disturbance
+    from twir_mj.plants.api import zero_disturbance
 
     x0 = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])
     states = []
@@ -377,6 +377,6 @@ def test_imu_measurement_leaves_the_physics_alone() -> None:
             plant.enable_imu()
         plant.reset(x0)
         for k in range(50):
-            plant.advance(np.array([0.05, -0.02]) * math.sin(0.1 * k), no_disturbance, k * 1e-3, 1e-3)
+            plant.advance(np.array([0.05, -0.02]) * math.sin(0.1 * k), zero_disturbance, k * 1e-3, 1e-3)
         states.append(np.concatenate([plant.data.qpos, plant.data.qvel]))
     np.testing.assert_array_equal(states[0], states[1])

@@ -19,7 +19,7 @@ from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from twir_mj.errors import UsageError
 from twir_mj.output.files import PARTIAL_MARK
 from twir_mj.model.params import PAPER
-from twir_mj.plants.api import no_disturbance
+from twir_mj.plants.api import zero_disturbance
 from twir_mj.plants import AnalyticPlant, MujocoPlant
 from twir_mj.scenario.schema import parse_scenario
 from twir_mj.sim.loop import simulate
@@ -40,7 +40,7 @@ def test_mujoco_simulates_exactly_the_control_period(period: float, steps: int) 
     plant = MujocoPlant(PAPER)
     plant.reset(np.zeros(NX))
     for _ in range(7):
-        plant.advance(np.zeros(2), no_disturbance, 0.0, period)
+        plant.advance(np.zeros(2), zero_disturbance, 0.0, period)
     assert plant.physics_steps(period) == steps
     assert plant.data.time == pytest.approx(7 * period, rel=1e-12)
     assert plant.timestep <= 0.0005 + 1e-15
@@ -87,7 +87,7 @@ def test_analytic_plant_reports_a_state_it_cannot_take() -> None:
     x0 = np.zeros(NX)
     x0[S.DPSI] = np.inf
     plant.reset(x0)
-    plant.advance(np.zeros(2), no_disturbance, 0.0, 1e-3)
+    plant.advance(np.zeros(2), zero_disturbance, 0.0, 1e-3)
     assert not np.any(np.isfinite(plant.sense())) and "analytic model" in plant.failure_reason
 
 
@@ -98,7 +98,7 @@ def test_reset_undoes_the_conditions_of_an_earlier_run() -> None:
         plant.set_slope(0.1)
         plant.reset(np.zeros(NX))
         assert plant.params == PAPER
-        plant.advance(np.zeros(2), no_disturbance, 0.0, 0.05)
+        plant.advance(np.zeros(2), zero_disturbance, 0.0, 0.05)
         assert abs(plant.sense()[S.X]) < 1e-6  # level floor again: upright at rest stays put
 
 

@@ -24,7 +24,7 @@ from twir_mj.cli import EXIT_BAD_INPUT, main
 from twir_mj.plants.mjcf import NAMES, build_model, build_spec
 from twir_mj.model.equations import linear_ab
 from twir_mj.model.params import PAPER, perturbed
-from twir_mj.plants import MujocoPlant, no_disturbance
+from twir_mj.plants import MujocoPlant, zero_disturbance
 from twir_mj.scenario.schema import load_scenario, shortened
 from twir_mj.model.state import S
 
@@ -134,8 +134,8 @@ def test_contact_recorder_steps_exactly_like_the_plain_plant() -> None:
     rec.reset(x0)
     for k in range(100):
         u = np.array([0.01 * math.sin(0.1 * k), -0.02])
-        plain.advance(u, no_disturbance, k * 1e-3, 1e-3)
-        rec.advance(u, no_disturbance, k * 1e-3, 1e-3)
+        plain.advance(u, zero_disturbance, k * 1e-3, 1e-3)
+        rec.advance(u, zero_disturbance, k * 1e-3, 1e-3)
     assert np.array_equal(plain.sense(), rec.sense())
     assert len(rec.log().t) == 100
 

@@ -39,8 +39,6 @@ def make_plant(kind: str, params: Params, *, friction: float = DEFAULT_FRICTION)
 
 
 def __getattr__(name: str):  # MujocoPlant on first use, so importing this module loads no MuJoCo
-    if name == "no_disturbance":  # transitional: zero_disturbance's old name (plants.api.__getattr__)
-        return zero_disturbance
     if name in ("MujocoPlant", "rest_height"):
         from twir_mj.plants import mujoco_plant
 

@@ -102,17 +102,9 @@ class ConditionError(BadInput):
 
 
 def zero_disturbance(t: float) -> Vector:
-    """d(t) = 0 [N·m], as an array (a `DisturbanceFn`); a scenario's own zero disturbance is
-    `twir_mj.signals.disturbances.no_disturbance`, a (d_L, d_R) pair."""
+    """d(t) = 0 [N·m], as an array (a `DisturbanceFn` for `Plant.advance`); not to be confused with
+    `twir_mj.signals.disturbances.no_disturbance`, the plants' cached (d_L, d_R) sampler before use."""
     return np.zeros(2)
-
-
-def __getattr__(name: str) -> Any:
-    # Transitional: the old name of zero_disturbance, for the callers not yet renamed
-    # (studies/validation/open_loop.py and some tests); not in __all__, to be removed with them.
-    if name == "no_disturbance":
-        return zero_disturbance
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def payload_params(p: Params, mass: float, height: float) -> Params:

@@ -16,7 +16,7 @@ import numpy as np
 from twir_mj.plants.analytic import AnalyticPlant
 from twir_mj.sim.environment import FALL_PITCH
 from twir_mj.model.params import Params
-from twir_mj.plants.api import no_disturbance
+from twir_mj.plants.api import zero_disturbance
 from twir_mj.model.state import NU, S, U
 from twir_mj.studies.validation.checks import (
     CAUSES,
@@ -157,8 +157,8 @@ def open_loop(
         if both or k == n or abs(a[S.THETA]) > FALL_PITCH or abs(b[S.THETA]) > FALL_PITCH:
             break
         u = experiment.torque(tk)
-        mj.advance(u, no_disturbance, tk, Ts)
-        an.advance(u, no_disturbance, tk, Ts)
+        mj.advance(u, zero_disturbance, tk, Ts)
+        an.advance(u, zero_disturbance, tk, Ts)
     t_all, xm_all, xa_all = np.array(t), np.array(xm), np.array(xa)
     # The valid horizon: until the first of the two plants passes the pitch limit.
     first = min((v for v in (fall_mj, fall_an) if not math.isnan(v)), default=t_all[-1])
