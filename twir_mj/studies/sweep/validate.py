@@ -100,7 +100,7 @@ def validate_runs(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run],
     makes every run holding it invalid (a typo'd key, a value out of range, a condition the plant
     cannot represent), when every run is invalid, or when two valid runs simulate the same
     (`simulation_digest`: a scale of no perturbation, a seed where nothing is random); an invalid
-    run otherwise is a combination, recorded as that run's failed result. Costs ~0.1 ms a run
+    run otherwise is a combination, recorded as that run's failed result. Costs ~0.5 ms a run (docs/sweeps.md: how it was measured)
     (controller designs cached)."""
     from twir_mj.plants.api import check_plant_conditions
     from twir_mj.scenario.schema import parse_scenario
