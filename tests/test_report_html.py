@@ -20,7 +20,7 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
-from conftest import chromium_binary, open_in_chromium
+from conftest import assert_page_shows_its_figures, open_in_chromium
 
 from twir_mj.output import provenance
 from twir_mj.output import report_html
@@ -214,33 +214,17 @@ def test_markdown_is_escaped_and_links_stay_local(tmp_path: Path) -> None:
 # --- the real browser ---------------------------------------------------------------------------------
 
 
-def _chromium() -> str:
-    return chromium_binary()
-
-
-def _open(browser: str, page: Path, tmp_path: Path) -> tuple[str, list[str], Path]:
-    return open_in_chromium(page, tmp_path)
-
-
 def test_chromium_opens_the_run_page(run_folder: Path, tmp_path: Path) -> None:
-    browser = _chromium()
     page = report_html.write_index(run_folder)
-    start = time.perf_counter()
-    dom, console, shot = _open(browser, page, tmp_path)
-    wall = time.perf_counter() - start
     n = len(list(run_folder.glob("*.png")))
-    body = re.search(r"<body[^>]*>", dom)
-    assert body, dom[:500]
-    assert f'data-images-loaded="{n}/{n}"' in body[0], body[0]  # every <img> decoded: naturalWidth > 0
-    assert console == [], console
-    from PIL import Image, ImageStat
+    assert n and page.read_text(encoding="utf-8").count("<img ") == n  # every figure of the folder, once
+    start = time.perf_counter()
+    assert_page_shows_its_figures(page, tmp_path)  # all n decoded, a clean console, a screenshot not blank
+    wall = time.perf_counter() - start
+    from PIL import Image
 
-    with Image.open(shot) as im:
+    with Image.open(tmp_path / "shot.png") as im:
         assert im.size == (1200, 2000)
-        gray = im.convert("L")
-        assert ImageStat.Stat(gray).stddev[0] > 20  # text, tables and plots: far from one flat colour
-        dark = sum(gray.histogram()[:128]) / (1200 * 2000)
-        assert 0.005 < dark < 0.5, dark
     print(f"chromium: {wall:.1f} s for {page.stat().st_size / 1e3:.0f} kB")
 
 
@@ -248,7 +232,6 @@ def test_chromium_checks_can_fail(tmp_path: Path) -> None:
     """The checks above see a failure: in a page of ours with one good figure, one that is not an
     image, and an external image injected (which the page's policy blocks), one of three images
     loads and the console logs the violation."""
-    browser = _chromium()
     folder = tmp_path / "folder"
     folder.mkdir()
     from PIL import Image
@@ -258,6 +241,10 @@ def test_chromium_checks_can_fail(tmp_path: Path) -> None:
     page = report_html.write_index(folder)
     text = page.read_text(encoding="utf-8").replace("</body>", '<img src="http://127.0.0.1:9/x.png"></body>')
     page.write_text(text, encoding="utf-8")
-    dom, console, _ = _open(browser, page, tmp_path)
+    dom, console, _ = open_in_chromium(page, tmp_path)
     assert 'data-images-loaded="1/3"' in dom
     assert any("Content Security Policy" in line for line in console), console
+    again = tmp_path / "again"
+    again.mkdir()
+    with pytest.raises(AssertionError, match=r'<body[^>]*data-images-loaded="1/3"'):  # conftest's check rejects this page
+        assert_page_shows_its_figures(page, again)
