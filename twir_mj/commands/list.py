@@ -40,20 +40,17 @@ def _first_line(text: str | None, limit: int = 110) -> str:
 def entries(topic: str) -> list[tuple[str, str]]:
     """(name, one-line description) of everything of `topic` (one of TOPICS), sorted by name."""
     if topic in ("scenarios", "sweeps"):
-        from twir_mj.readers import read_bounded
+        from twir_mj.errors import BadInput
         from twir_mj.resources import shipped_scenarios, shipped_sweeps
-        from twir_mj.scenario.yaml_input import MAX_BYTES, parse_yaml
-
-        def fail(key: str, expected: str) -> ValueError:
-            return ValueError(f"{key}: {expected}")
+        from twir_mj.scenario.yaml_input import read_yaml
 
         found = shipped_scenarios() if topic == "scenarios" else shipped_sweeps()
         rows = []
         for name, path in found.items():
             try:
-                data = parse_yaml(read_bounded(path, MAX_BYTES, fail).decode("utf-8"), str(path))
+                data = read_yaml(path)  # the bounded reader every scenario and sweep file goes through
                 text = data.get("description", "") if isinstance(data, dict) else ""
-            except Exception:  # noqa: BLE001 - a listing names what it cannot describe
+            except BadInput:  # a listing names what it cannot describe
                 text = "(unreadable)"
             rows.append((name, _first_line(str(text))))
         return rows
