@@ -1,26 +1,41 @@
 """Physical parameters of the TWIR (paper Table 1 and §4) and named perturbations (case 3).
 
-All quantities are SI: kg, m, s, N·m·s/rad. The derived inertias follow the paper's §2:
-J = m r²/2, K = m r²/4, I1 = I3 = M d²/2, I2 = M l²/2. They are *derived* from the base
-parameters, so a perturbed parameter set (ΔM, Δm, Δl, Δd, Δr of case 3) changes them too.
+All quantities are SI: kg, m, s, N·m·s/rad. The inertias follow the paper's §2
+unless a robot gives them: J = m r²/2, K = m r²/4, I1 = I3 = M d²/2, I2 = M l²/2. Derived inertias
+follow the base parameters, so a perturbed parameter set (ΔM, Δm, Δl, Δd, Δr of case 3) changes them.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Mapping
 
-__all__ = ["Params", "Perturbation", "PAPER", "PERTURBATIONS", "perturbed", "DEFAULT_FRICTION"]
+__all__ = ["BASE_NAMES", "INERTIAS", "Params", "Perturbation", "PAPER", "PERTURBATIONS", "perturbed", "DEFAULT_FRICTION"]
 
 DEFAULT_FRICTION = 20.0
 """Sliding friction coefficient of wheel–floor contact (MuJoCo plant): high, as the paper assumes
 no slip (models/twir.xml and docs/paper_notes.md say why 20)."""
 
 
+INERTIAS = ("J", "K", "I1", "I2", "I3")
+"""The inertias a robot description may give explicitly instead of by the paper's formulas."""
+
+
+def _derived_inertia(p: "Params", name: str) -> float:
+    """The paper's §2 formula of inertia `name` for p's base parameters [kg·m²]."""
+    if name == "J":
+        return p.m * p.r**2 / 2  # wheel about its axle (solid disc)
+    if name == "K":
+        return p.m * p.r**2 / 4  # wheel about a diameter
+    if name == "I2":
+        return p.M * p.l**2 / 2  # body about its pitch (axle, y) axis through its CoM
+    return p.M * p.d**2 / 2  # I1 (roll, x) and I3 (yaw, z) of the body through its CoM
+
+
 @dataclass(frozen=True, slots=True)
 class Params:
-    """Base parameters of the robot (paper §4).
+    """Parameters of the robot (paper §4), base and inertias.
 
     Attributes:
         M: body (pendulum) mass [kg].
@@ -30,6 +45,16 @@ class Params:
         r: wheel radius [m].
         C: viscous friction of each wheel axle, relative to the body [N·m·s/rad].
         g: gravitational acceleration [m/s²].
+        J: wheel inertia about its axle [kg·m²]; default (None) the paper's m r²/2.
+        K: wheel inertia about a diameter (vertical axis) [kg·m²]; default m r²/4.
+        I1: body inertia about its roll (forward, x) axis through its CoM [kg·m²]; default M d²/2.
+        I2: body inertia about its pitch (axle, y) axis through its CoM [kg·m²]; default M l²/2.
+        I3: body inertia about its yaw (vertical, z) axis through its CoM [kg·m²]; default M d²/2.
+
+    An inertia left at None is derived from the base parameters by the paper's formula (§2, under
+    Table 1) and stays derived under a perturbation (`Perturbation.apply`: a perturbed M changes
+    I1, I2, I3); one given explicitly (a CAD value, an imported MJCF's) stays as given.
+    `derived` names the inertias that were derived.
     """
 
     M: float = 0.765
@@ -39,46 +64,47 @@ class Params:
     r: float = 0.033
     C: float = 0.005
     g: float = 9.81
+    J: float = None  # type: ignore[assignment]  # None → m r²/2, set in __post_init__
+    K: float = None  # type: ignore[assignment]
+    I1: float = None  # type: ignore[assignment]
+    I2: float = None  # type: ignore[assignment]
+    I3: float = None  # type: ignore[assignment]
+    derived: tuple[str, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
+        derived = []
+        for name in BASE_NAMES + INERTIAS:
+            value = getattr(self, name)
+            if value is None and name in INERTIAS:
+                derived.append(name)
+                continue
             # The friction C may be zero (a lossless robot); every other parameter is positive.
-            ok = isinstance(value, (int, float)) and (value >= 0 if f.name == "C" else value > 0)
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and (value >= 0 if name == "C" else value > 0)
             if not ok:
-                raise ValueError(f"parameter {f.name} must be a {'non-negative' if f.name == 'C' else 'positive'} number, got {value!r}")
-            object.__setattr__(self, f.name, float(value))
-
-    # Derived inertias (paper §2, under Table 1) -------------------------------------------
-    @property
-    def J(self) -> float:
-        """Wheel inertia about its axle [kg·m²]: J = m r²/2 (solid disc)."""
-        return self.m * self.r**2 / 2
+                raise ValueError(f"parameter {name} must be a {'non-negative' if name == 'C' else 'positive'} number, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        for name in derived:
+            object.__setattr__(self, name, _derived_inertia(self, name))
+        object.__setattr__(self, "derived", tuple(derived))
 
     @property
-    def K(self) -> float:
-        """Wheel inertia about a diameter (vertical axis) [kg·m²]: K = m r²/4."""
-        return self.m * self.r**2 / 4
+    def explicit_inertias(self) -> dict[str, float]:
+        """The inertias given explicitly (not derived by the paper's formulas) [kg·m²]."""
+        return {name: getattr(self, name) for name in INERTIAS if name not in self.derived}
 
-    @property
-    def I1(self) -> float:
-        """Body inertia about its roll (forward, x) axis through its CoM [kg·m²]: M d²/2."""
-        return self.M * self.d**2 / 2
-
-    @property
-    def I2(self) -> float:
-        """Body inertia about its pitch (axle, y) axis through its CoM [kg·m²]: M l²/2."""
-        return self.M * self.l**2 / 2
-
-    @property
-    def I3(self) -> float:
-        """Body inertia about its yaw (vertical, z) axis through its CoM [kg·m²]: M d²/2."""
-        return self.M * self.d**2 / 2
+    def changed(self, **base: float) -> "Params":
+        """A copy with the base parameters `base` changed; derived inertias follow the new values,
+        explicit ones stay as given. Use this, not dataclasses.replace (which would keep the old
+        derived values)."""
+        return replace(self, **({name: None for name in self.derived} | base))
 
     def as_dict(self) -> dict[str, float]:
-        """Base and derived parameters, for logs and summaries."""
-        base = {f.name: getattr(self, f.name) for f in fields(self)}
-        return base | {"J": self.J, "K": self.K, "I1": self.I1, "I2": self.I2, "I3": self.I3}
+        """Base parameters and inertias, for logs and summaries."""
+        return {name: getattr(self, name) for name in BASE_NAMES + INERTIAS}
+
+
+BASE_NAMES = ("M", "m", "l", "d", "r", "C", "g")
+"""The base parameters, in the paper's order (g last)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,9 +119,9 @@ class Perturbation:
     dC: float = 0.0
 
     def apply(self, p: Params) -> Params:
-        """Return a new parameter set p + Δ; derived inertias follow from the new base values."""
-        return replace(
-            p,
+        """Return a new parameter set p + Δ; derived inertias follow from the new base values
+        (explicit ones stay as given)."""
+        return p.changed(
             M=p.M + self.dM,
             m=p.m + self.dm,
             l=p.l + self.dl,

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -81,7 +80,7 @@ class AnalyticPlant:
     def set_slope(self, angle: float, direction: float = 0.0) -> None:
         """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
         self._slope = (float(angle), float(direction))
-        self._p_eff = replace(self.params, g=self.params.g * math.cos(angle))
+        self._p_eff = self.params.changed(g=self.params.g * math.cos(angle))
         self._coef = coefficients(self._p_eff)
         self._refresh_constants()
 

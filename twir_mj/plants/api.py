@@ -9,7 +9,7 @@ MUJOCO_ENGINES names the MuJoCo ones. This module imports neither MuJoCo nor a p
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
@@ -109,9 +109,10 @@ def zero_disturbance(t: float) -> Vector:
 
 def payload_params(p: Params, mass: float, height: float) -> Params:
     """The body with a payload of `mass` [kg] at `height` [m] above the axle: the paper's body of
-    mass M + m_p with CoM at (M l + m_p h)/(M + m_p) (derived inertias follow from M and l)."""
+    mass M + m_p with CoM at (M l + m_p h)/(M + m_p) (derived inertias follow from M and l;
+    explicit ones stay as given)."""
     M = p.M + mass
-    return replace(p, M=M, l=(p.M * p.l + mass * height) / M)
+    return p.changed(M=M, l=(p.M * p.l + mass * height) / M)
 
 
 class Plant(Protocol):
