@@ -49,10 +49,10 @@ from twir_mj.batch.tables import BLOCK_PERIODS, BlockTables
 from twir_mj.plants.analytic_batch import AnalyticBatch
 from twir_mj.controllers.batched import batch_controller
 from twir_mj.sim.conditions import Actuator, TractionLog
-from twir_mj.plants import make_plant
 from twir_mj.plants.api import check_plant_conditions
 from twir_mj.scenario.schema import Scenario
 from twir_mj.sim.loop import SimResult, run_result, simulate
+from twir_mj.sim.robot import model_key, nominal_params, scenario_model, scenario_plant
 from twir_mj.sim.termination import Status, non_finite_torque, state_checks, termination, torques_finite
 from twir_mj.model.state import NU, NX, S
 
@@ -142,7 +142,7 @@ class _Fast:
     def _build_plants(self, scenarios: list[Scenario], plant: str, threads: int) -> None:
         x0 = [sc.initial_state.vector() for sc in scenarios]
         if plant == "analytic":
-            single = [make_plant("analytic", sc.plant.params()) for sc in scenarios]
+            single = [scenario_plant(sc, "analytic") for sc in scenarios]
             self.substeps = single[0].substeps  # type: ignore[attr-defined]
             self.analytic = AnalyticBatch([p.params for p in single], self.substeps)
             for i, (p, x) in enumerate(zip(single, x0)):
@@ -153,17 +153,14 @@ class _Fast:
             self.h = self.Ts / self.substeps
             return
         from twir_mj.plants.mujoco_batch import MujocoBatch, MujocoPoolBatch
-        from twir_mj.plants.mjcf import build_model
-        from twir_mj.plants.mujoco_plant import MujocoPlant
 
         models: dict[tuple[Any, float, float], Any] = {}
         plants = []
         for sc in scenarios:  # as Environment: the plant as built, then reset, then physics_steps
-            params, friction = sc.plant.params(), sc.plant.friction
-            key = (params, friction, sc.control_period)
+            key = (model_key(sc), sc.control_period)
             if key not in models:
-                models[key] = build_model(params, friction=friction)
-            plants.append(MujocoPlant(params, models[key], friction=friction))
+                models[key] = scenario_model(sc)
+            plants.append(scenario_plant(sc, "mujoco", models[key]))
         for p, x in zip(plants, x0):
             p.reset(x)
         for i, (p, r) in enumerate(zip(plants, self.robots)):
@@ -177,11 +174,11 @@ class _Fast:
     def _build_controllers(self) -> None:
         groups: dict[tuple[str, float], list[int]] = {}
         for i, r in enumerate(self.robots):
-            groups.setdefault((r.scenario.controller.model_dump_json(), r.Ts), []).append(i)
+            groups.setdefault((r.scenario.controller.model_dump_json(), r.Ts, nominal_params(r.scenario)), []).append(i)
         self.groups = []
         for gi, members in enumerate(groups.values()):
             first = self.robots[members[0]]
-            ctrl = batch_controller(first.scenario.controller, first.Ts, len(members))
+            ctrl = batch_controller(first.scenario.controller, first.Ts, len(members), nominal_params(first.scenario))
             self.groups.append((ctrl, np.array(members, dtype=np.intp)))
             for j, i in enumerate(members):
                 self.robots[i].group, self.robots[i].member = gi, j

@@ -3,9 +3,9 @@
 
 from __future__ import annotations
 
-from twir_mj.controllers.registry import build_controller
 from twir_mj.scenario.schema import Scenario
 from twir_mj.sim.environment import Environment
+from twir_mj.sim.robot import scenario_controller
 from twir_mj.sim.loop import LoopStepper, SimResult, log_arrays, run_result
 
 __all__ = ["SingleRobot", "fast_path_reason"]
@@ -33,7 +33,7 @@ class SingleRobot:
     def __init__(self, scenario: Scenario, plant: str) -> None:
         self.scenario = scenario
         self.env = Environment(scenario, plant)  # raises ScenarioError here, as simulate
-        self.controller = build_controller(scenario.controller, scenario.control_period)
+        self.controller = scenario_controller(scenario)
         self.n = self.env.n_periods + 1  # rows at t_0 … t_N
         self.stepper: LoopStepper | None = None
 

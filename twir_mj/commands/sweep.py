@@ -92,9 +92,9 @@ def _run(args: argparse.Namespace) -> int:
     first = next(iter(scenarios.values()), None)  # the plant and period the theory is drawn for
     plant = first.plant.model_dump(exclude_unset=True) if first is not None else None
     period = first.control_period if first is not None else 1e-3
-    from twir_mj.scenario.schema import build_controller
+    from twir_mj.sim.robot import scenario_controller
 
-    controllers = {k: build_controller(s.controller, s.control_period) for k, s in scenarios.items()}
+    controllers = {k: scenario_controller(s) for k, s in scenarios.items()}
     about = [f"Base scenario: {Path(base_source).name}" + (f", with --set {', '.join(args.overrides)}" if args.overrides
                                                              else "") + f"; sweep file {Path(args.sweep).name}."]
     paths = write_report(labelled, list(spec.grid), out, title=spec.description or Path(args.sweep).stem,

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from twir_mj.controllers import paper as control
 from twir_mj.controllers.registry import build_controller
+from twir_mj.model.params import PAPER, Params
 from twir_mj.model.state import NU, NX
 
 __all__ = ["batch_controller", "BatchLinearController", "PerRobotControllers"]
@@ -105,8 +106,10 @@ class BatchLinearController:
 class PerRobotControllers:
     """One controller object per robot, behind the batch interface (any controller kind)."""
 
-    def __init__(self, spec: Any, Ts: float, n: int, first: Any | None = None) -> None:
-        self.controllers = [first if (i == 0 and first is not None) else build_controller(spec, Ts) for i in range(n)]
+    def __init__(self, spec: Any, Ts: float, n: int, first: Any | None = None, nominal: Params = PAPER) -> None:
+        self.controllers = [
+            first if (i == 0 and first is not None) else build_controller(spec, Ts, nominal) for i in range(n)
+        ]
         self.name = self.controllers[0].name
         self.n = n
         self.d_hat = np.zeros((n, NU))
@@ -130,9 +133,12 @@ class PerRobotControllers:
             self.controllers[i].note_applied(u_applied[j].copy())
 
 
-def batch_controller(spec: Any, Ts: float, n: int) -> BatchLinearController | PerRobotControllers:
-    """The controller of `spec` (a scenario's `controller`) for n robots (see the module docstring)."""
-    prototype = build_controller(spec, Ts)
+def batch_controller(
+    spec: Any, Ts: float, n: int, nominal: Params = PAPER
+) -> BatchLinearController | PerRobotControllers:
+    """The controller of `spec` (a scenario's `controller`) for n robots, designed on the robot's
+    nominal parameters `nominal` (see the module docstring)."""
+    prototype = build_controller(spec, Ts, nominal)
     if BatchLinearController.supports(prototype):
         return BatchLinearController(prototype, n)
-    return PerRobotControllers(spec, Ts, n, first=prototype)
+    return PerRobotControllers(spec, Ts, n, first=prototype, nominal=nominal)

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from twir_mj.sim.environment import Environment, Observation
 from twir_mj.sim.termination import DIVERGED, FELL, non_finite_torque, state_checks
-from twir_mj.controllers.registry import build_controller
+from twir_mj.sim.robot import nominal_params, scenario_controller
 from twir_mj.controllers.batched import batch_controller
 from twir_mj.envs.contact import SlipTracker, traction_ratio
 from twir_mj.envs.initial import InitNoise, episode_scenario
@@ -106,7 +106,7 @@ class RobotBatch:
         self._contact_forces = [env.plant.contact_forces if env.plant.measures_contact else None for env in self.envs]
         self.Ts = scenario.control_period
         self.n_periods = scenario.steps
-        self.controller = batch_controller(scenario.controller, self.Ts, n)
+        self.controller = batch_controller(scenario.controller, self.Ts, n, nominal_params(scenario))
         self.slip_tracker = SlipTracker(n)
         self.init_noise = init_noise
         self.threads = threads
@@ -365,7 +365,7 @@ class Robot:
         self.init_noise = init_noise
         self.Ts = scenario.control_period
         self.n_periods = scenario.steps
-        self.controller = build_controller(scenario.controller, self.Ts)
+        self.controller = scenario_controller(scenario)
         self._contact_forces = self.env.plant.contact_forces if self.env.plant.measures_contact else None
         self.has_traction = self._contact_forces is not None
         self.slip_tracker = SlipTracker(1)

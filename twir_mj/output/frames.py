@@ -26,6 +26,7 @@ from twir_mj.output.scene import (
     FOLLOW_CAMERA, RobotPose, add_segment, aim_follow_camera, camera_names, draw_reference, follow_camera, path_points,
 )
 from twir_mj.scenario.schema import Scenario
+from twir_mj.sim.robot import scenario_model, true_params
 
 __all__ = ["LiveScene", "OffscreenView", "BAR_SCALE"]
 
@@ -45,7 +46,7 @@ class LiveScene:
     def __init__(self, scenario: Scenario) -> None:
         from twir_mj.output.plots import is_trajectory
 
-        self.params = scenario.plant.params()
+        self.params = true_params(scenario)
         n = scenario.steps
         self.times = np.arange(n + 1) * scenario.control_period
         reference = scenario.reference.build()
@@ -124,17 +125,16 @@ class OffscreenView:
         import mujoco
 
         from twir_mj.output.render import VideoOptions
-        from twir_mj.plants.mjcf import build_model
         from twir_mj.plants.mujoco_plant import MujocoPlant
 
         self.scenario = scenario
         self.live = LiveScene(scenario)
-        self.params = scenario.plant.params()
+        self.params = true_params(scenario)
         self._pose: RobotPose | None = None  # None: the plant's own data are drawn as they are
         if isinstance(plant, MujocoPlant):
             self.model, self.data = plant.model, plant.data
         else:
-            self.model = build_model(self.params, friction=scenario.plant.friction)
+            self.model = scenario_model(scenario, self.params)
             self.data, self._pose = mujoco.MjData(self.model), RobotPose.of(self.model)
         options = VideoOptions(camera=camera, width=width, height=height)
         options.validate(camera_names(self.model))

@@ -44,6 +44,7 @@ from twir_mj.output.video_files import (
     sheet_times, write_sheet, write_video,
 )
 from twir_mj.progress import progress_bar
+from twir_mj.sim.robot import scenario_model, true_params
 
 __all__ = [
     "BackendError",
@@ -129,6 +130,7 @@ def render_frames(
     progress: Callable[[int, int], None] | None = None,
     segmentation: bool = False,
     times: Sequence[float] | None = None,
+    model: Any = None,
 ) -> Iterator[NDArray]:
     """Frames (H×W×3 uint8) replaying a run's log (arrays t, x, x_ref, dx_ref, d_hat, pos_xy).
 
@@ -142,13 +144,16 @@ def render_frames(
         progress: called as progress(done_frames, total_frames).
         times: the frame instants [s] (default: 0, 1/fps, … up to the log's end); each frame
             shows the logged row nearest to its instant.
+        model: the compiled MuJoCo model to draw (default: `build_model(params)`); it is changed
+            (offscreen size, quality), so pass one of your own.
     """
     select_backend()  # before mujoco is imported: it reads MUJOCO_GL then
     import mujoco
 
-    from twir_mj.plants.mjcf import build_model
+    if model is None:
+        from twir_mj.plants.mjcf import build_model
 
-    model = build_model(params) if friction is None else build_model(params, friction=friction)
+        model = build_model(params) if friction is None else build_model(params, friction=friction)
     options.validate(camera_names(model))
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, options.width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, options.height)
@@ -205,8 +210,9 @@ def render_result(result: Any, path: Path, options: VideoOptions, *, label: str 
     times = None if frames is None else sheet_times(float(log["t"][-1]), frames)
     update, close = progress_bar(label)
     try:
+        params = true_params(scenario)
         images = render_frames(
-            log, scenario.plant.params(), options=options, friction=scenario.plant.friction, progress=update, times=times
+            log, params, options=options, progress=update, times=times, model=scenario_model(scenario, params)
         )
         if frames is not None:
             return write_sheet(path, images, sheet_columns(frames))

@@ -45,8 +45,8 @@ from twir_mj.sim.conditions import (
 )
 from twir_mj.controllers.paper import RefSample
 from twir_mj.plants.api import Plant, check_plant_conditions
-from twir_mj.plants import make_plant
 from twir_mj.scenario.schema import Scenario
+from twir_mj.sim.robot import scenario_plant
 from twir_mj.sim.termination import FALL_PITCH, Termination, termination
 
 __all__ = ["Environment", "Observation", "StepInfo", "Termination", "FALL_PITCH"]
@@ -92,7 +92,7 @@ class Environment:
         if isinstance(plant, str):
             self.plant_name = plant
             check_plant_conditions(scenario, plant)  # before a MuJoCo plant is built
-            self.plant: Plant = make_plant(plant, scenario.plant.params(), friction=scenario.plant.friction)
+            self.plant: Plant = scenario_plant(scenario, plant)
         else:
             self.plant_name, self.plant = type(plant).__name__, plant
             check_plant_conditions(scenario, plant, self.plant_name)

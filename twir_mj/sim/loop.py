@@ -37,7 +37,8 @@ from twir_mj.controllers.paper import Controller
 from twir_mj.sim.environment import Environment, Observation
 from twir_mj.sim.termination import COMPLETED, DIVERGED, FALL_PITCH, Status, non_finite_torque, torque_finite
 from twir_mj.plants.api import Plant
-from twir_mj.scenario.schema import Scenario, build_controller
+from twir_mj.scenario.schema import Scenario
+from twir_mj.sim.robot import scenario_controller
 from twir_mj.model.state import NU, NX
 
 __all__ = ["SimResult", "simulate", "run_loop", "LoopStepper", "RunLog", "run_result", "log_arrays", "LOG_ARRAYS", "FALL_PITCH", "Status"]
@@ -260,7 +261,7 @@ def simulate(
         ScenarioError: a condition the plant cannot represent (before anything runs).
     """
     env = Environment(scenario, plant)
-    controller = build_controller(scenario.controller, scenario.control_period)
+    controller = scenario_controller(scenario)
     start = time.perf_counter()
     log, last, status, reason = run_loop(env, controller, progress=progress)
     wall = time.perf_counter() - start

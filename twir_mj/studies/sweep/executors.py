@@ -64,18 +64,16 @@ def _plant(scenario: Any, plant: str) -> Any:
     """The plant of one run: a name, or for MuJoCo a plant on a copy of a cached compiled model."""
     if plant != "mujoco":
         return plant
-    from twir_mj.plants.mjcf import build_model
-    from twir_mj.plants.mujoco_plant import MujocoPlant
+    from twir_mj.sim.robot import model_key, scenario_model, scenario_plant
 
-    params, friction = scenario.plant.params(), scenario.plant.friction
-    key = (params, friction)
+    key = model_key(scenario)
     model = _models.get(key)
     if model is None:
-        model = _models[key] = build_model(params, friction=friction)
+        model = _models[key] = scenario_model(scenario)
         while len(_models) > MODEL_CACHE_SIZE:
             _models.popitem(last=False)
     _models.move_to_end(key)
-    return MujocoPlant(params, model=copy.deepcopy(model), friction=friction)
+    return scenario_plant(scenario, "mujoco", copy.deepcopy(model))
 
 
 def execute(task: Task) -> dict[str, Any]:

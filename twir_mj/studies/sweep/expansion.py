@@ -114,7 +114,7 @@ def simulation_digest(scenario: Any) -> str:
     their data tells: name and description dropped, the plant's perturbation and its scale
     replaced by the parameters they give (`PlantSpec.params()`), the seed dropped where nothing
     draws random numbers (`draws_random_numbers`)."""
-    from dataclasses import asdict
+    from twir_mj.sim.robot import true_params
 
     data = scenario.model_dump(mode="python", round_trip=True)
     data.pop("name", None)
@@ -122,7 +122,7 @@ def simulation_digest(scenario: Any) -> str:
     plant = data["plant"]
     plant.pop("perturbation", None)
     plant.pop("perturbation_scale", None)
-    plant["params"] = asdict(scenario.plant.params())
+    plant["params"] = true_params(scenario).as_dict()
     if not draws_random_numbers(scenario):
         data.pop("seed", None)
     text = json.dumps(data, sort_keys=True, default=repr)
