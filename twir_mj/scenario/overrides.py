@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from twir_mj.errors import ScenarioError
+from twir_mj.scenario.paths import absolute_paths
 from twir_mj.scenario.yaml_input import display_source, one_line, parse_yaml, read_yaml
 
 if TYPE_CHECKING:
@@ -84,7 +85,7 @@ def load_with_overrides(path: str | Path, sets: Sequence[str] = (), *, duration:
         raise ScenarioError("--set", "(value)", f"expected at most {MAX_OVERRIDES} overrides (got {len(sets)})")
     path = Path(path)
     source = display_source(path)
-    data = read_yaml(path)
+    data = absolute_paths(read_yaml(path), path.parent)
     overrides = [parse_override(s) for s in sets]
     if duration is not None:
         if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):

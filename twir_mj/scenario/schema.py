@@ -26,6 +26,7 @@ from twir_mj.controllers.registry import CONTROLLER_KINDS, GAIN_TAGS, KIND_OPTIO
 from twir_mj.controllers.registry import ControllerSpec, build_controller
 from twir_mj.controllers.spec_base import Finite, NonNegFloat, PositiveFloat, StrictModel, StrictStr, listlike
 from twir_mj.errors import ScenarioError
+from twir_mj.scenario.paths import absolute_paths
 from twir_mj.model.params import DEFAULT_FRICTION, PAPER, PERTURBATIONS, Params, Perturbation, perturbed
 from twir_mj.model.state import STATE_NAMES
 from twir_mj.scenario.messages import describe, first_error
@@ -375,7 +376,7 @@ def load_scenario(path: str | Path) -> Scenario:
     The file is read within bounds (twir_mj.scenario.yaml_input: a regular file of at most 256 KiB, UTF-8,
     one YAML document, no duplicate key, at most 20,000 values and 32 levels, aliases expanded)."""
     path = Path(path)
-    data = read_yaml(path)
+    data = absolute_paths(read_yaml(path), path.parent)
     return parse_scenario(data, display_source(path), default_name=path.stem)
 
 

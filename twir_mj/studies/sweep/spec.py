@@ -37,6 +37,7 @@ from twir_mj.controllers.registry import CONTROLLER_KINDS
 from twir_mj.errors import ScenarioError
 from twir_mj.scenario.overrides import MAX_OVERRIDES, Override, parse_override, set_key
 from twir_mj.resources import resolve_scenario
+from twir_mj.scenario.paths import absolute_paths
 from twir_mj.scenario.yaml_input import one_line, read_yaml
 
 __all__ = ["SweepSpec", "RandomSpec", "load_sweep", "parse_overrides", "count_runs", "MAX_RUNS", "MAX_AXIS_CHARS",
@@ -256,7 +257,7 @@ def load_sweep(path: str | Path, overrides: Sequence[Override] = ()) -> tuple[Sw
     _check_keys(spec, str(path))
     base = Path(spec.base)
     base_path = resolve_scenario(spec.base) if len(base.parts) == 1 and not base.suffix else path.parent / base
-    base_data = read_yaml(base_path)
+    base_data = absolute_paths(read_yaml(base_path), base_path.parent)
     if not isinstance(base_data, dict):
         raise ScenarioError(str(base_path), "(top level)", "expected a mapping of keys to values")
     base_data.setdefault("name", base_path.stem)
