@@ -42,7 +42,7 @@ def close_names(word: str, candidates: Iterable[str], n: int = 3) -> list[str]:
     exact_case = [c for c in names if c.lower() == w and c != word]
     out: list[str] = []
     for c in exact_case + prefixed + similar:
-        if c not in out:
+        if c not in out and c != word:  # never the word itself
             out.append(c)
     return out[:n]
 

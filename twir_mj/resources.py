@@ -1,7 +1,8 @@
-"""The package's data: the robot model (models/*.xml) and the shipped scenarios (scenarios/*.yaml).
+"""The package's data: the robot model (models/*.xml), the shipped robots (robots/*.yaml) and the
+shipped scenarios (scenarios/*.yaml).
 
-Both are package data (`importlib.resources`), so an installed wheel finds them wherever it is;
-in a checkout, twir_mj/models and twir_mj/scenarios link to the top-level folders.
+All are package data (`importlib.resources`), so an installed wheel finds them wherever it is;
+in a checkout, twir_mj/models, twir_mj/robots and twir_mj/scenarios link to the top-level folders.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from pathlib import Path
 
 from twir_mj.errors import ScenarioError, close_names
 
-__all__ = ["models_dir", "scenarios_dir", "shipped_scenarios", "shipped_sweeps", "resolve_scenario", "SWEEPS_FOLDER"]
+__all__ = ["models_dir", "robots_dir", "shipped_robots", "scenarios_dir", "shipped_scenarios", "shipped_sweeps", "resolve_scenario", "SWEEPS_FOLDER"]
 
 
 def _data_dir(name: str) -> Path:
@@ -24,6 +25,18 @@ def _data_dir(name: str) -> Path:
 def models_dir() -> Path:
     """The folder of scene.xml and twir.xml."""
     return _data_dir("models")
+
+
+def robots_dir() -> Path:
+    """The folder of the shipped robots (paper.yaml, …) and the MJCF files they name."""
+    return _data_dir("robots")
+
+
+def shipped_robots() -> dict[str, Path]:
+    """Shipped robots by name (the file's stem: `paper`), `paper` first, then sorted: each a robot
+    YAML of robots/ (`scenario.robot_spec`), named by a scenario's `robot:`."""
+    found = {p.stem: p for p in sorted(robots_dir().glob("*.yaml"))}
+    return {k: found[k] for k in sorted(found, key=lambda k: (k != "paper", k))}
 
 
 def scenarios_dir() -> Path:

@@ -17,19 +17,21 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal, Optional
+from typing import Annotated, Any, Literal, Optional, Union
 
 import numpy as np
-from pydantic import Field, Strict, ValidationError, field_validator, model_validator
+from pydantic import AfterValidator, BeforeValidator, Discriminator, Field, Strict, Tag, ValidationError
+from pydantic import field_validator, model_validator  # noqa: F401 - for the specs' own validators
 
 from twir_mj.controllers.registry import CONTROLLER_KINDS, GAIN_TAGS, KIND_OPTIONS  # noqa: F401 - named here before
 from twir_mj.controllers.registry import ControllerSpec, build_controller
 from twir_mj.controllers.spec_base import Finite, NonNegFloat, PositiveFloat, StrictModel, StrictStr, listlike
-from twir_mj.errors import ScenarioError
+from twir_mj.errors import ScenarioError, did_you_mean
 from twir_mj.scenario.paths import absolute_paths
-from twir_mj.model.params import DEFAULT_FRICTION, PAPER, PERTURBATIONS, Params, Perturbation, perturbed
+from twir_mj.model.params import DEFAULT_FRICTION, PAPER, PERTURBATIONS, Params, Perturbation
 from twir_mj.model.state import STATE_NAMES
 from twir_mj.scenario.messages import describe, first_error
+from twir_mj.scenario.robot_spec import RobotFileError, RobotSpec, paper_robot, resolve_robot, rigid_body_problem, robot_value_problem
 from twir_mj.scenario.messages import short as _short  # noqa: F401 - its old name here (studies.sweep.spec)
 from twir_mj.scenario.signal_specs import (
     MAX_FREQUENCY,
@@ -69,6 +71,8 @@ __all__ = [
     # the specs of a scenario's parts
     "PlantSpec",
     "PerturbationScale",
+    "PerturbationDelta",
+    "RobotSpec",
     "InitialState",
     "StateComponents",
     "StateOffsets",
@@ -147,39 +151,87 @@ class PerturbationScale(StrictModel):
     C: PerturbationFactor = 1.0
 
 
-class PlantSpec(StrictModel):
-    """Plant parameters: the paper's nominal set plus a named perturbation (e.g. case3), and the
-    wheel–floor friction coefficient of the MuJoCo plant (the analytic model never slips)."""
+MAX_DELTA = 1e3
+"""Largest |Δ| of an explicit perturbation [kg, m, N·m·s/rad]: a robot's own bounds
+(robot_spec.MAX_MASS, MAX_LENGTH, MAX_DAMPING); the sum must still be physical (checked)."""
+Delta = Annotated[float, Strict(), Field(ge=-MAX_DELTA, le=MAX_DELTA, allow_inf_nan=False)]
 
-    perturbation: StrictStr = "none"
+
+class PerturbationDelta(StrictModel):
+    """An explicit perturbation: the Δ added to each of the robot's nominal M [kg], m [kg], l [m],
+    d [m], r [m], C [N·m·s/rad] (omitted ones are 0), as the paper's case 3 does (§4, item iii)."""
+
+    M: Delta = 0.0
+    m: Delta = 0.0
+    l: Delta = 0.0
+    d: Delta = 0.0
+    r: Delta = 0.0
+    C: Delta = 0.0
+
+    def perturbation(self) -> Perturbation:
+        """As a model.params.Perturbation."""
+        return Perturbation(dM=self.M, dm=self.m, dl=self.l, dd=self.d, dr=self.r, dC=self.C)
+
+
+PERTURBATION_TAGS = ("tagged-union[name]", "tagged-union[delta]")
+"""The tags of plant.perturbation's two forms; messages.describe drops a "tagged-union…" part from
+an error's key, so an error reads plant.perturbation, or plant.perturbation.M."""
+
+
+def _perturbation_form(value: Any) -> str:
+    return PERTURBATION_TAGS[1] if isinstance(value, (dict, PerturbationDelta)) else PERTURBATION_TAGS[0]
+
+
+def _known_perturbation(v: str) -> str:
+    if v not in PERTURBATIONS:
+        hint = did_you_mean(v, PERTURBATIONS)
+        raise ValueError(f"expected one of {', '.join(PERTURBATIONS)}{hint}, or a mapping of Δ on M, m, l, d, r, C")
+    return v
+
+
+PerturbationChoice = Annotated[
+    Union[
+        Annotated[StrictStr, AfterValidator(_known_perturbation), Tag(PERTURBATION_TAGS[0])],
+        Annotated[PerturbationDelta, Tag(PERTURBATION_TAGS[1])],
+    ],
+    Discriminator(_perturbation_form),
+]
+"""A named perturbation (none, case3) or an explicit mapping of Δ (PerturbationDelta)."""
+
+
+class PlantSpec(StrictModel):
+    """The true plant: the robot's nominal parameters plus a perturbation (a name, e.g. case3, or
+    a mapping of Δ on M, m, l, d, r, C), each Δ scaled by perturbation_scale, and the wheel–floor
+    friction coefficient of the MuJoCo plant (the analytic model never slips). Whether the sum
+    is physical is checked against the scenario's robot (`parse_scenario`)."""
+
+    perturbation: PerturbationChoice = "none"
     perturbation_scale: PerturbationScale = Field(default_factory=PerturbationScale)
     friction: PositiveFloat = DEFAULT_FRICTION
 
-    @field_validator("perturbation")
-    @classmethod
-    def _known(cls, v: str) -> str:
-        if v not in PERTURBATIONS:
-            raise ValueError(f"expected one of {', '.join(PERTURBATIONS)}")
-        return v
+    def delta(self) -> Perturbation:
+        """The perturbation's Δ as written (named or explicit), before perturbation_scale."""
+        if isinstance(self.perturbation, PerturbationDelta):
+            return self.perturbation.perturbation()
+        return PERTURBATIONS[self.perturbation]
 
-    @model_validator(mode="after")
-    def _physical(self) -> "PlantSpec":
-        try:
-            self.params()
-        except ValueError as exc:  # a scaled Δ that makes a parameter non-physical
-            raise ValueError(f"perturbation_scale: expected parameters that stay physical ({exc})") from None
-        return self
+    def perturbation_record(self) -> str | dict[str, float]:
+        """The perturbation as summary.json states it: its name, or the mapping of Δ."""
+        if isinstance(self.perturbation, PerturbationDelta):
+            return self.perturbation.model_dump()
+        return self.perturbation
 
-    def params(self) -> Params:
-        """The named perturbation's Δ, each scaled by perturbation_scale, added to the paper's set."""
-        delta = PERTURBATIONS[self.perturbation]
+    def params(self, base: Params = PAPER) -> Params:
+        """The perturbation's Δ, each scaled by perturbation_scale, added to `base` (the robot's
+        nominal parameters; default the paper's). Raises ValueError if the sum is not physical."""
+        delta = self.delta()
         k = self.perturbation_scale
         if k == PerturbationScale():
-            return perturbed(self.perturbation)
+            return delta.apply(base)
         scaled = Perturbation(
             dM=k.M * delta.dM, dm=k.m * delta.dm, dl=k.l * delta.dl, dd=k.d * delta.dd, dr=k.r * delta.dr, dC=k.C * delta.dC
         )
-        return scaled.apply(PAPER)
+        return scaled.apply(base)
 
 
 class _StateVector(StrictModel):
@@ -313,8 +365,18 @@ class EnvironmentSpec(StrictModel):
     payload: Optional[PayloadSpec] = None
 
 
+def _robot_value(value: Any) -> Any:
+    """`robot:` as written → a RobotSpec: a shipped name or a file is read (robot_spec.resolve_robot);
+    a mapping is validated as an inline robot."""
+    problem = robot_value_problem(value)
+    if problem:
+        raise ValueError(problem)
+    return resolve_robot(value)
+
+
 class Scenario(StrictModel):
-    """One closed-loop run, as written in a scenario file."""
+    """One closed-loop run, as written in a scenario file. `robot`: a shipped robot's name (paper,
+    the default), a robot file or an inline mapping (`twir_mj.scenario.robot_spec`)."""
 
     name: StrictStr
     description: StrictStr = ""
@@ -322,6 +384,7 @@ class Scenario(StrictModel):
     control_period: Annotated[PositiveFloat, Field(ge=MIN_CONTROL_PERIOD)] = 0.001  # T_s [s]
     # numpy's default_rng takes any non-negative int; 64 bits keep it exact in summary.json readers
     seed: Annotated[int, Strict(), Field(ge=0, lt=2**64)] = 0
+    robot: Annotated[RobotSpec, BeforeValidator(_robot_value)] = Field(default_factory=paper_robot)
     plant: PlantSpec = PlantSpec()
     initial_state: InitialState = InitialState()
     reference: ReferenceSpec
@@ -352,7 +415,9 @@ def parse_scenario(data: Any, source: str = "<scenario>", default_name: str = "s
         raise ScenarioError(source, "(top level)", "expected a mapping of keys to values")
     data = {"name": default_name} | data
     try:
-        scenario = Scenario.model_validate(data)
+        scenario = Scenario.model_validate(data, context={"source": source})  # a python controller's build errors name it
+    except RobotFileError as exc:  # the robot file's own error: it names that file
+        raise exc.error from None
     except ValidationError as exc:
         errors = exc.errors(include_url=False)
         key, msg = describe(first_error(errors), errors, Scenario)
@@ -367,7 +432,24 @@ def parse_scenario(data: Any, source: str = "<scenario>", default_name: str = "s
         raise ScenarioError(source, "duration", "expected a whole number of control periods")
     if n < 1:  # 1e-9 s is 0 periods within the tolerance above: a run of no period at all
         raise ScenarioError(source, "duration", f"expected at least one control period ({scenario.control_period:g} s)")
+    _check_true_plant(scenario, source)
     return scenario
+
+
+def _check_true_plant(scenario: Scenario, source: str) -> None:
+    """The robot with its (scaled) perturbation is still a physical robot (a described robot's
+    only: an MJCF robot's parameters are known once its model is read, `twir_mj.sim.robot`)."""
+    if scenario.robot.kind != "parameters":
+        return
+    plant = scenario.plant
+    key = "plant.perturbation_scale" if plant.perturbation_scale != PerturbationScale() else "plant.perturbation"
+    try:
+        true = plant.params(scenario.robot.params())
+    except ValueError as exc:  # a Δ that makes a parameter non-physical
+        raise ScenarioError(source, key, f"expected parameters that stay physical on robot {scenario.robot.label} ({exc})") from None
+    problem = rigid_body_problem(true)
+    if problem:
+        raise ScenarioError(source, key, f"expected a perturbed robot that is still rigid bodies ({problem})")
 
 
 def load_scenario(path: str | Path) -> Scenario:
