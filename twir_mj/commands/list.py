@@ -59,16 +59,37 @@ def entries(topic: str) -> list[tuple[str, str]]:
 
         return sorted((kind, _first_line(spec.__doc__)) for kind, spec in zip(CONTROLLER_KINDS, SPECS))
     if topic == "robots":
-        from twir_mj.model.params import PAPER, PERTURBATIONS
-
-        p = PAPER
-        rows = [("paper", f"the paper's robot (§4): M = {p.M} kg, m = {p.m} kg, l = {p.l} m, d = {p.d} m, r = {p.r} m, C = {p.C}")]
-        for name, dp in PERTURBATIONS.items():
-            if name != "none":
-                q = dp.apply(p)
-                rows.append((f"paper + plant.perturbation {name}", f"M = {q.M:g} kg, m = {q.m:g} kg, l = {q.l:g} m, d = {q.d:g} m, r = {q.r:g} m"))
-        return rows
+        return _robots()
     raise ValueError(f"unknown topic {topic!r}")
+
+
+def _robots() -> list[tuple[str, str]]:
+    """The shipped robots (robots/*.yaml, `paper` first) with their parameters (or their MJCF),
+    and the named perturbations a scenario's plant.perturbation adds to any of them."""
+    from twir_mj.errors import BadInput
+    from twir_mj.model.params import PERTURBATIONS
+    from twir_mj.resources import shipped_robots
+    from twir_mj.scenario.robot_spec import read_robot_file
+
+    rows = []
+    for name, path in shipped_robots().items():
+        try:
+            robot = read_robot_file(path, given=name)
+        except BadInput:  # a listing names what it cannot describe
+            rows.append((name, "(unreadable)"))
+            continue
+        if robot.kind == "mjcf":
+            figures = f"MJCF {path.parent.name}/{robot.mjcf.rsplit('/', 1)[-1]} (`twir validate --robot {name}` states its parameters)"
+        else:
+            p = robot.params()
+            given = f"; {', '.join(p.explicit_inertias)} given" if p.explicit_inertias else ""
+            figures = f"M = {p.M:g} kg, m = {p.m:g} kg, l = {p.l:g} m, d = {p.d:g} m, r = {p.r:g} m, C = {p.C:g}{given}"
+        rows.append((name, figures))
+    for name, dp in PERTURBATIONS.items():
+        if name != "none":
+            rows.append((f"plant.perturbation {name}", f"adds ΔM = {dp.dM:g} kg, Δm = {dp.dm:g} kg, Δl = {dp.dl:g} m, "
+                                                        f"Δd = {dp.dd:g} m, Δr = {dp.dr:g} m to any robot"))
+    return rows
 
 
 def _run(args: argparse.Namespace) -> int:

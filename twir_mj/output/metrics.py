@@ -14,6 +14,7 @@ import numpy as np
 
 from twir_mj.sim.conditions import slip_distance
 from twir_mj.sim.loop import SimResult
+from twir_mj.sim.robot import robot_record
 from twir_mj.model.state import S
 
 __all__ = [
@@ -125,7 +126,8 @@ def _summarize(result: SimResult) -> dict[str, Any]:
         "description": sc.description,
         "plant": result.plant,
         "controller": sc.controller.kind,
-        "perturbation": sc.plant.perturbation,
+        "perturbation": sc.plant.perturbation_record(),
+        "robot": robot_record(sc),
         "status": result.status,
         "reason": result.reason,
         "fell": result.fell,
