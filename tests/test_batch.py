@@ -118,7 +118,7 @@ def test_a_non_finite_torque_on_the_fast_path_ends_as_its_single_run(plant: str)
         batch = simulate_batch([*scenarios, base], plant)
     for b, s in zip(batch, [simulate(sc, plant) for sc in [*scenarios, base]]):
         _assert_equal(b, s)
-    assert [b.reason for b in batch] == ["lqr returned a non-finite torque", "lqr_dob returned a non-finite torque", ""]
+    assert [b.reason for b in batch] == ["lqr returned a non-finite torque at t = 0 s", "lqr_dob returned a non-finite torque at t = 0 s", ""]
 
 
 def test_a_condition_the_plant_cannot_represent_is_refused_as_simulate() -> None:
@@ -142,3 +142,28 @@ def test_what_the_fast_path_leaves_to_an_environment() -> None:
     assert fast_path_reason(_shipped("slope", 0.1)) == "environment.slope"
     assert fast_path_reason(_shipped("payload", 0.1)) == "environment.payload"
     assert simulate_batch([], "analytic") == []
+
+
+def test_given_controller_objects_run_instead_of_the_scenarios() -> None:
+    """simulate(controller=…) and simulate_batch(controllers=…) step the object given (here the
+    PD baseline on an lqr_dob scenario, with a slow-path robot beside it): each run is the run of
+    a scenario naming that controller, while the result's scenario is the one given; robots
+    without an object keep their scenario's (vectorised) controller."""
+    from twir_mj.errors import UsageError
+    from twir_mj.sim.robot import scenario_controller
+
+    base = _shipped("paper_case3", 0.2)
+    as_pd = with_changes(base, controller={"kind": "pd_cascade_dob"})
+    sloped = with_changes(base, environment={"slope": {"angle": 0.02}})
+    want = simulate(as_pd, "analytic")
+    got = simulate(base, "analytic", controller=scenario_controller(as_pd))
+    assert got.scenario is base and np.array_equal(got.u, want.u) and np.array_equal(got.x, want.x)
+    assert not np.array_equal(got.u, simulate(base, "analytic").u)
+    given = [scenario_controller(as_pd), None, scenario_controller(as_pd)]
+    batch = simulate_batch([base, base, sloped], "analytic", controllers=given)
+    _assert_equal(batch[0], got)
+    _assert_equal(batch[1], simulate(base, "analytic"))
+    _assert_equal(batch[2], simulate(sloped, "analytic", controller=scenario_controller(as_pd)))
+    assert [b.scenario for b in batch] == [base, base, sloped]
+    with pytest.raises(UsageError, match=r"controllers: expected one per scenario \(2\), or None \(got 1\)"):
+        simulate_batch([base, base], "analytic", controllers=[None])

@@ -101,7 +101,7 @@ def test_a_free_value_at_1e308_is_a_result_not_a_crash(tmp_path: Path, capsys, n
     assert summary["status"] == EXPECTED_STATUS.get(name, "diverged"), summary
     assert isinstance(summary["reason"], str) and summary["reason"], summary  # what happened, in words
     source = {"analytic": "analytic model: ", "mujoco": "MuJoCo: "}[plant]  # the plant that stopped, or the controller
-    assert summary["reason"].startswith(source) or summary["reason"].endswith("returned a non-finite torque"), summary
+    assert summary["reason"].startswith(source) or " returned a non-finite torque at t = " in summary["reason"], summary
     assert 0 <= summary["t_end"] < doc["duration"], summary  # t_end says when: before the end of the run
 
 

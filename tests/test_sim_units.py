@@ -155,7 +155,7 @@ def test_a_divergence_ends_before_the_controller_runs() -> None:
 def test_a_non_finite_torque_ends_the_run_as_diverged_and_is_not_applied() -> None:
     env, ctrl = StubEnv(6, end_at=None), StubController(nan_at=2)
     log, last, status, reason = run_loop(env, ctrl)
-    assert (last, status, reason) == (2, "diverged", "stub returned a non-finite torque")
+    assert (last, status, reason) == (2, "diverged", f"stub returned a non-finite torque at t = {2 * TS:.6g} s")
     assert np.isnan(log.u[2, 0]) and log.u[2, 1] == 1.0  # logged as returned
     assert len(env.actuated) == 2 and len(env.advanced) == 2
 

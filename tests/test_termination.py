@@ -41,7 +41,7 @@ def test_the_reasons_read_as_they_always_have() -> None:
     assert STATE_NOT_FINITE == "the plant's state is not finite"
     assert termination(_state(2.0)) == Termination("fell", "|θ| = 2 rad > π/2")
     assert termination(_state(-1.7453)) == Termination("fell", "|θ| = 1.745 rad > π/2")
-    assert non_finite_torque("lqr_dob") == Termination("diverged", "lqr_dob returned a non-finite torque")
+    assert non_finite_torque("lqr_dob", 0.0125) == Termination("diverged", "lqr_dob returned a non-finite torque at t = 0.0125 s")
     assert FALL_PITCH == math.pi / 2
 
 
@@ -92,7 +92,7 @@ def test_the_old_names_are_the_rules() -> None:
 
 @pytest.mark.parametrize(
     "literal",
-    [r"rad > π/2[\"']", r"returned a non-finite torque[\"']", r"[\"']the plant's state is not finite[\"']"],
+    [r"rad > π/2[\"']", r"returned a non-finite torque at t = ", r"[\"']the plant's state is not finite[\"']"],
 )
 def test_each_reason_is_written_once_in_the_package(literal: str) -> None:
     found = [p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("*.py") if re.search(literal, p.read_text("utf-8"))]

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import numbers
-from typing import Iterable
+from typing import Any, Iterable
 
 from twir_mj.errors import UsageError
 from twir_mj.plants.api import MUJOCO_ENGINES, PLANTS
 from twir_mj.scenario.schema import Scenario
 
-__all__ = ["MUJOCO_ENGINES", "checked_arguments"]  # MUJOCO_ENGINES: plants.api's, for the old names
+__all__ = ["MUJOCO_ENGINES", "checked_arguments", "checked_controllers"]  # MUJOCO_ENGINES: plants.api's, for the old names
 
 
 def _type_name(value: object) -> str:
@@ -40,4 +40,17 @@ def checked_arguments(
         raise UsageError(f"mujoco_engine: expected one of {', '.join(MUJOCO_ENGINES)} (got {mujoco_engine!r})")
     if threads < 1:
         raise UsageError(f"threads: expected at least 1 (got {threads})")
+    return listed
+
+
+def checked_controllers(controllers: object, n: int) -> list[Any]:
+    """simulate_batch's `controllers` (None, or one controller object or None per scenario) as a
+    list of n; TypeError for another type, UsageError for another length."""
+    if controllers is None:
+        return [None] * n
+    if isinstance(controllers, (str, bytes)) or not isinstance(controllers, Iterable):
+        raise TypeError(f"controllers: expected a sequence of controller objects or None (got {_type_name(controllers)})")
+    listed = list(controllers)
+    if len(listed) != n:
+        raise UsageError(f"controllers: expected one per scenario ({n}), or None (got {len(listed)})")
     return listed

@@ -43,11 +43,12 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.batch.arguments import MUJOCO_ENGINES, checked_arguments
+from twir_mj.batch.arguments import MUJOCO_ENGINES, checked_arguments, checked_controllers
 from twir_mj.batch.single import SingleRobot, fast_path_reason
 from twir_mj.batch.tables import BLOCK_PERIODS, BlockTables
 from twir_mj.plants.analytic_batch import AnalyticBatch
-from twir_mj.controllers.batched import batch_controller
+from twir_mj.controllers.batched import PerRobotControllers, batch_controller
+from twir_mj.controllers.paper import Controller
 from twir_mj.sim.conditions import Actuator, TractionLog
 from twir_mj.plants.api import check_plant_conditions
 from twir_mj.scenario.schema import Scenario
@@ -88,7 +89,10 @@ class _Robot:
 class _Fast:
     """The fast path's robots on (N, …) arrays (see the module docstring)."""
 
-    def __init__(self, scenarios: list[Scenario], plant: str, threads: int, mujoco_engine: str = "batch") -> None:
+    def __init__(
+        self, scenarios: list[Scenario], plant: str, threads: int, mujoco_engine: str = "batch",
+        controllers: Sequence[Controller | None] | None = None,
+    ) -> None:
         self.plant = plant
         self.mujoco_engine = mujoco_engine
         n = self.n = len(scenarios)
@@ -119,7 +123,7 @@ class _Fast:
         self.x_true = np.zeros((n, NX))
         self.pos_xy = np.zeros((n, 2))
         self._build_plants(scenarios, plant, threads)
-        self._build_controllers()
+        self._build_controllers(controllers or [None] * n)
         self.tables = BlockTables(self.robots, plant == "analytic", self.substeps, bool(self.pushed.any()))
         R = self.rows_max
         # time-major (rows, robots, …): a period writes one contiguous block per array
@@ -171,14 +175,21 @@ class _Fast:
         self.mujoco = engine(plants, threads)  # "batch": the plants' MjData are not kept
         self.substeps = max(r.substeps for r in self.robots)
 
-    def _build_controllers(self) -> None:
-        groups: dict[tuple[str, float], list[int]] = {}
+    def _build_controllers(self, given: Sequence[Controller | None]) -> None:
+        """One group per controller spec, control period and nominal robot (vectorised where
+        `batch_controller` can); a given controller object is a group of its own robot."""
+        groups: dict[tuple[Any, ...], list[int]] = {}
         for i, r in enumerate(self.robots):
-            groups.setdefault((r.scenario.controller.model_dump_json(), r.Ts, nominal_params(r.scenario)), []).append(i)
+            key = ("given", i) if given[i] is not None else (r.scenario.controller.model_dump_json(), r.Ts, nominal_params(r.scenario))
+            groups.setdefault(key, []).append(i)
         self.groups = []
         for gi, members in enumerate(groups.values()):
             first = self.robots[members[0]]
-            ctrl = batch_controller(first.scenario.controller, first.Ts, len(members), nominal_params(first.scenario))
+            obj = given[members[0]]
+            ctrl = (
+                PerRobotControllers.of([obj]) if obj is not None
+                else batch_controller(first.scenario.controller, first.Ts, len(members), nominal_params(first.scenario))
+            )
             self.groups.append((ctrl, np.array(members, dtype=np.intp)))
             for j, i in enumerate(members):
                 self.robots[i].group, self.robots[i].member = gi, j
@@ -282,7 +293,7 @@ class _Fast:
                 r = self.robots[int(live[j])]
                 r.last = k
                 if stop[j]:  # diverged or fell (termination's precedence), else the torque
-                    why = termination(x_true[j]) or non_finite_torque(self.groups[r.group][0].name)
+                    why = termination(x_true[j]) or non_finite_torque(self.groups[r.group][0].name, k * r.Ts)
                     r.status, r.reason = why.status, why.reason
             keep = ~end
             live, u_applied = live[keep], u_applied[keep]
@@ -350,6 +361,7 @@ def simulate_batch(
     threads: int = 2,
     progress: Callable[[int, int], None] | None = None,
     mujoco_engine: str = "batch",
+    controllers: Sequence[Controller | None] | None = None,
 ) -> list[SimResult]:
     """Run every scenario on `plant` ("mujoco" or "analytic") in lockstep; the results in order,
     each equal to `simulate(scenario, plant)`'s (see the module docstring).
@@ -361,6 +373,10 @@ def simulate_batch(
         progress: called as progress(done_periods, total_periods) every 500 periods.
         mujoco_engine: "batch" (`mujoco.batch.Batch`) or "pool" (the previous engine, one MjData
             per robot on a Python thread pool); the same results bit for bit.
+        controllers: None, or per scenario a controller object to run instead of the one the
+            scenario names (None: the scenario's; its built-in kinds keep the vectorised laws). A
+            given object is stepped on its own (`PerRobotControllers.of`), as `simulate(...,
+            controller=...)` would; the result's scenario still names the scenario's controller.
 
     Raises:
         TypeError: an argument of the wrong type (a scenario that is not a `Scenario`: its index
@@ -369,6 +385,7 @@ def simulate_batch(
         ScenarioError: a condition the plant cannot represent (before anything runs), as simulate.
     """
     scenarios = checked_arguments(scenarios, plant, threads, progress, mujoco_engine)
+    given = checked_controllers(controllers, len(scenarios))
     if not scenarios:
         return []
     for sc in scenarios:  # every robot, fast path included, before anything is built (as Environment)
@@ -376,12 +393,12 @@ def simulate_batch(
     slow = [i for i, sc in enumerate(scenarios) if fast_path_reason(sc)]
     slow_set = set(slow)
     fast = [i for i in range(len(scenarios)) if i not in slow_set]
-    singles = {i: SingleRobot(scenarios[i], plant) for i in slow}
+    singles = {i: SingleRobot(scenarios[i], plant, given[i]) for i in slow}
     start = time.perf_counter()
     # As run_loop: a robot that diverges overflows on the way, which its status says; numpy's
     # RuntimeWarnings would only say it again, on stderr (once around the whole loop).
     with np.errstate(over="ignore", invalid="ignore"):
-        engine = _Fast([scenarios[i] for i in fast], plant, threads, mujoco_engine) if fast else None
+        engine = _Fast([scenarios[i] for i in fast], plant, threads, mujoco_engine, [given[i] for i in fast]) if fast else None
         try:
             if engine is not None:
                 engine.run(progress, list(singles.values()))
@@ -403,7 +420,7 @@ def simulate_batch(
     if engine is not None:
         for j, i in enumerate(fast):
             if engine.robots[j].rerun:
-                results[i] = simulate(scenarios[i], plant)
+                results[i] = simulate(scenarios[i], plant, controller=given[i])
             else:
                 results[i] = engine.result(j, wall)
     return [r for r in results if r is not None]

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from twir_mj.controllers.paper import Controller
 from twir_mj.scenario.schema import Scenario
 from twir_mj.sim.environment import Environment
 from twir_mj.sim.robot import scenario_controller
@@ -30,10 +31,10 @@ class SingleRobot:
     """One robot as its own Environment and controller, stepped by `sim.loop.LoopStepper`
     (run_loop's body, one period per call) inside the batch's loop."""
 
-    def __init__(self, scenario: Scenario, plant: str) -> None:
+    def __init__(self, scenario: Scenario, plant: str, controller: Controller | None = None) -> None:
         self.scenario = scenario
         self.env = Environment(scenario, plant)  # raises ScenarioError here, as simulate
-        self.controller = scenario_controller(scenario)
+        self.controller = scenario_controller(scenario) if controller is None else controller
         self.n = self.env.n_periods + 1  # rows at t_0 … t_N
         self.stepper: LoopStepper | None = None
 

@@ -18,7 +18,7 @@ Interface (robots selected by an index array `rows`, or by `ix`: a slice or an i
 
 from __future__ import annotations
 
-from typing import Any, Union
+from typing import Any, Sequence, Union
 
 import numpy as np
 from numpy.typing import NDArray
@@ -113,6 +113,16 @@ class PerRobotControllers:
         self.name = self.controllers[0].name
         self.n = n
         self.d_hat = np.zeros((n, NU))
+
+    @classmethod
+    def of(cls, controllers: Sequence[control.Controller]) -> "PerRobotControllers":
+        """Existing controller objects (robot i: controllers[i]) behind the batch interface."""
+        self = cls.__new__(cls)
+        self.controllers = list(controllers)
+        self.name = self.controllers[0].name
+        self.n = len(self.controllers)
+        self.d_hat = np.zeros((self.n, NU))
+        return self
 
     def reset(self, rows: Rows, x0: Array) -> None:
         for j, i in enumerate(rows):

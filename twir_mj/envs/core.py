@@ -209,9 +209,8 @@ class RobotBatch:
             if len(bad):  # the controller returned a non-finite torque: diverged, as in `simulate`
                 ended |= np.isin(robots, bad)
                 self.diverged[bad] = True
-                reason = non_finite_torque(self.controller.name).reason
                 for i in bad:
-                    self.reason[i] = reason
+                    self.reason[i] = non_finite_torque(self.controller.name, float(self.t[i])).reason
             reward[at] = reward[at] - np.where(ok, cost, 0.0) - np.where(ended, self.weights.fall_penalty, 0.0)
             terms[at, :REWARD_FALL] = terms[at, :REWARD_FALL] - np.where(ok[:, None], parts, 0.0)
             terms[at, REWARD_FALL] = terms[at, REWARD_FALL] - np.where(ended, self.weights.fall_penalty, 0.0)
@@ -420,7 +419,7 @@ class Robot:
             cost = costs[0]
             if ok and not self._command():  # a non-finite torque: diverged, as in `simulate`
                 ended = self.diverged = True
-                self.reason = non_finite_torque(controller.name).reason
+                self.reason = non_finite_torque(controller.name, obs.t).reason
             reward = reward - (cost if ok else 0.0) - (self.weights.fall_penalty if ended else 0.0)
             if ok:
                 terms[:REWARD_FALL] = terms[:REWARD_FALL] - parts[0]

@@ -156,7 +156,7 @@ class LoopStepper:
         if ended is not None:
             return self._end(ended.status, ended.reason)
         if not torque_finite(u):
-            why = non_finite_torque(controller.name)
+            why = non_finite_torque(controller.name, obs.t)
             return self._end(why.status, why.reason)
         u_applied = env.actuate(u)
         log.u_applied[k] = u_applied
@@ -248,6 +248,7 @@ def simulate(
     scenario: Scenario,
     plant: str | Plant = "mujoco",
     *,
+    controller: Controller | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> SimResult:
     """Run `scenario` on a plant ("mujoco", "analytic", or a Plant object).
@@ -255,13 +256,16 @@ def simulate(
     Args:
         scenario: the validated scenario.
         plant: plant name or an already built plant (its parameters are the plant's truth).
+        controller: a controller object to run instead of the one the scenario names (which the
+            result's scenario, hence summary.json, still records); it is reset at t_0.
         progress: called as progress(done_steps, total_steps) every few hundred steps.
 
     Raises:
         ScenarioError: a condition the plant cannot represent (before anything runs).
     """
     env = Environment(scenario, plant)
-    controller = scenario_controller(scenario)
+    if controller is None:
+        controller = scenario_controller(scenario)
     start = time.perf_counter()
     log, last, status, reason = run_loop(env, controller, progress=progress)
     wall = time.perf_counter() - start

@@ -64,9 +64,10 @@ def fell_reason(theta: float) -> str:
     return f"|θ| = {abs(theta):.4g} rad > π/2"
 
 
-def non_finite_torque(controller: str) -> Termination:
-    """The termination of a run whose controller (by name) returned a torque that is not finite."""
-    return Termination(DIVERGED, f"{controller} returned a non-finite torque")
+def non_finite_torque(controller: str, t: float) -> Termination:
+    """The termination of a run whose controller (by name) returned a torque that is not finite
+    at control instant t [s]."""
+    return Termination(DIVERGED, f"{controller} returned a non-finite torque at t = {t:.6g} s")
 
 
 def termination(x_true: Array, failure: str = "") -> Termination | None:
