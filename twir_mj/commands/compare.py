@@ -11,7 +11,7 @@ from pathlib import Path
 
 from twir_mj.commands.options import add_out, add_plant, add_scenario
 from twir_mj.commands.options import load_scenario_arg
-from twir_mj.controllers.registry import CONTROLLER_KINDS
+from twir_mj.controllers.registry import BUILTIN_KINDS
 from twir_mj.errors import EXIT_OK, UsageError
 
 __all__ = ["add_parser", "parse_kinds"]
@@ -20,7 +20,9 @@ __all__ = ["add_parser", "parse_kinds"]
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("compare", help="run one scenario with several controllers; table, compare.json, plots")
     add_scenario(p, duration_help="set the scenario's duration [s] (the same as --set duration=S)")
-    p.add_argument("--controllers", required=True, help=f"comma-separated, of: {', '.join(CONTROLLER_KINDS)}")
+    p.add_argument("--controllers", required=True,
+                   help=f"comma-separated, of: {', '.join(BUILTIN_KINDS)}, a Python factory path/file.py:name or "
+                        "pkg.module:name (its code runs), or python (the scenario's own python controller)")
     add_out(p, required=False, help="output directory for compare.json, compare.png, scenario.yaml, provenance.json "
                                     "and index.html (default: print the table only)")
     add_plant(p)
@@ -28,11 +30,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def parse_kinds(text: str) -> list[str]:
-    """The controller kinds of a comma-separated list; UsageError on an unknown or repeated kind."""
-    kinds = [k.strip() for k in text.split(",") if k.strip()]
-    bad = [k for k in kinds if k not in CONTROLLER_KINDS]
+    """The controllers of a comma-separated list: built-in kinds, `python`, and factory references
+    (a file's path made absolute against the working directory); UsageError on an unknown or
+    repeated one."""
+    from twir_mj.controllers.python import is_factory_reference
+    from twir_mj.scenario.paths import resolve, split_factory
+
+    kinds = []
+    for k in (k.strip() for k in text.split(",")):
+        if k and is_factory_reference(k):
+            where, name, is_file = split_factory(k)
+            k = f"{resolve(where, None)}:{name}" if is_file and name else k
+        if k:
+            kinds.append(k)
+    bad = [k for k in kinds if k not in BUILTIN_KINDS and k != "python" and not is_factory_reference(k)]
     if not kinds or bad:
-        raise UsageError(f"--controllers: expected a comma-separated list of {', '.join(CONTROLLER_KINDS)} (got {text!r})")
+        raise UsageError(f"--controllers: expected a comma-separated list of {', '.join(BUILTIN_KINDS)} or "
+                         f"path/file.py:name (got {text!r})")
     if len(set(kinds)) != len(kinds):
         raise UsageError(f"--controllers: each controller once (got {text!r})")
     return kinds

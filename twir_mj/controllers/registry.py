@@ -9,22 +9,27 @@ built on the *nominal* parameters, never on the plant's.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
-from typing import Annotated, Any, ClassVar, Literal, Union
+from typing import Annotated, Any, ClassVar, Literal, Optional, Union
 
 import numpy as np
-from pydantic import Discriminator, Field, Strict, Tag, TypeAdapter, model_validator
+from pydantic import Discriminator, Field, Strict, Tag, TypeAdapter, ValidationInfo, create_model, field_validator, model_validator
 
 from twir_mj.controllers import baselines
 from twir_mj.controllers import paper as control
+from twir_mj.controllers import python
 from twir_mj.controllers.spec_base import Finite, NonNegFloat, PositiveFloat, StrictModel, StrictStr, listlike
 from twir_mj.model.equations import linear_ab, numeric_jacobian
+from twir_mj.errors import ScenarioError
 from twir_mj.model.params import PAPER, Params
 
 __all__ = [
     "ControllerSpec",
     "SPECS",
     "CONTROLLER_KINDS",
+    "BUILTIN_KINDS",
+    "PythonSpec",
     "KIND_OPTIONS",
     "GAIN_TAGS",
     "GainSpec",
@@ -266,17 +271,20 @@ class LqrDobRobustSpec(_GainLawSpec):
     heading_error_limit: PositiveFloat | None = 0.1
 
     def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
+        from twir_mj.controllers import robust
+
         law, A, B = self._designed_law(nominal)
         mu = self.traction_mu
-        traction = None if mu is None else control.traction_torque(nominal.M + 2 * nominal.m, nominal.g, nominal.r, mu)
-        return control.WithRobustObserver(
+        n = nominal
+        tyre = None if mu is None else robust.Tyre(n.M + 2 * n.m, n.M, n.l, n.r, n.d, n.C, n.g, mu)
+        return robust.WithRobustObserver(
             law,
             control.CompoundDisturbanceObserver(A, B, Ts),
             self.kind,
             Ts,
             q_bandwidth=self.q_bandwidth,
             estimate_limit=self.estimate_limit,
-            traction_limit=traction,
+            tyre=tyre,
             torque_limit=self.torque_limit,
             position_error_limit=self.position_error_limit,
             heading_error_limit=self.heading_error_limit,
@@ -292,6 +300,117 @@ class TrackingDobRobustSpec(LqrDobRobustSpec):
         return control.TrackingLaw(K, A, B)
 
 
+def _json_value(value: Any, where: str) -> None:
+    """That an option's value is what a scenario file can hold (it is written to scenario.yaml):
+    None, a bool, a finite number, a string, or a list or mapping (string keys) of those."""
+    if value is None or isinstance(value, (bool, str, int)):
+        return
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"{where}: expected a finite number (got {value!r})")
+        return
+    if isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            _json_value(v, f"{where}[{i}]")
+        return
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise ValueError(f"{where}: expected string keys (got {k!r})")
+            _json_value(v, f"{where}.{k}")
+        return
+    raise ValueError(f"{where}: expected a value a scenario file can hold (a number, string, list or mapping; "
+                     f"got {type(value).__name__})")
+
+
+RobustObserverOptions = create_model(  # type: ignore[call-overload]
+    "RobustObserverOptions",
+    __base__=StrictModel,
+    __doc__="The options of observer: robust, as lqr_dob_robust has them (its fields, units and defaults).",
+    **{f: (info.annotation, info) for f, info in LqrDobRobustSpec.model_fields.items() if f not in ("kind", "gain")},
+)
+
+
+class PythonSpec(StrictModel):
+    """A controller written in Python (`controllers.python`): `factory` "pkg.module:name" or
+    "path/file.py:name" (a relative path: relative to the scenario file's folder), called as
+    factory(params=, control_period=, A=, B=, **options); it returns a law, wrapped by `observer`
+    (none; paper: eq. 16, 24 as lqr_dob; robust: as lqr_dob_robust, its options under
+    `observer_options`), or a controller (observer: none). `name`: what logs and tables call it
+    (default "file:name"). The factory is loaded as the scenario is validated and called as the
+    controller is built. A scenario naming Python code runs that code."""
+
+    kind: Literal["python"]
+    factory: StrictStr
+    options: dict[StrictStr, Any] = {}
+    observer: Literal["none", "paper", "robust"] = "none"
+    observer_options: Optional[RobustObserverOptions] = None  # type: ignore[valid-type]
+    name: Optional[Annotated[StrictStr, Field(min_length=1, max_length=80)]] = None
+
+    @field_validator("factory")
+    @classmethod
+    def _loadable(cls, v: str) -> str:
+        try:
+            python.load_factory(v)
+        except python.FactoryError as exc:
+            raise ValueError(exc.expected) from None
+        return v
+
+    @field_validator("options")
+    @classmethod
+    def _plain(cls, v: dict[str, Any]) -> dict[str, Any]:
+        for k, value in v.items():
+            _json_value(value, k)
+        return v
+
+    @model_validator(mode="after")
+    def _callable_so(self, info: ValidationInfo) -> "PythonSpec":
+        if self.observer_options is not None and self.observer != "robust":
+            raise ValueError("observer_options: expected only with observer: robust")
+        try:
+            python.check_signature(python.load_factory(self.factory), self.options)
+        except python.FactoryError as exc:
+            raise ValueError(exc.expected if exc.expected.startswith("options:") else f"factory: {exc.expected}") from None
+        # the file this spec was read from, for the errors of build() (not a field: equality ignores it)
+        object.__setattr__(self, "scenario_source", (info.context or {}).get("source", "<scenario>"))
+        return self
+
+    @property
+    def label(self) -> str:
+        """The controller's name in logs, tables and reasons."""
+        return self.name or python.default_name(self.factory)
+
+    def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
+        """Call the factory on the nominal model and wrap what it returns. Raises ScenarioError
+        naming the scenario, controller.factory and what was expected (it raises, a wrong type)."""
+        source = getattr(self, "scenario_source", "<scenario>")
+        try:
+            made = python.adapt(python.call_factory(self.factory, nominal, Ts, self.options), self.label,
+                                law_only=self.observer != "none")
+        except python.FactoryError as exc:
+            raise ScenarioError(source, "controller.factory", f"{exc.expected} ({self.factory})") from None
+        if isinstance(made, python.CheckedController):
+            return made  # type: ignore[return-value]
+        if self.observer != "robust":
+            return _compensated(made, self.observer == "paper", self.label, Ts, nominal)
+        o = self.observer_options or RobustObserverOptions()
+        mu = o.traction_mu
+        A, B = linear_ab(nominal)
+        traction = None if mu is None else control.traction_torque(nominal.M + 2 * nominal.m, nominal.g, nominal.r, mu)
+        return control.WithRobustObserver(
+            made,
+            control.CompoundDisturbanceObserver(A, B, Ts),
+            self.label,
+            Ts,
+            q_bandwidth=o.q_bandwidth,
+            estimate_limit=o.estimate_limit,
+            traction_limit=traction,
+            torque_limit=o.torque_limit,
+            position_error_limit=o.position_error_limit,
+            heading_error_limit=o.heading_error_limit,
+        )
+
+
 SPECS: tuple[type[StrictModel], ...] = (
     LqrSpec,
     LqrDobSpec,
@@ -302,6 +421,7 @@ SPECS: tuple[type[StrictModel], ...] = (
     PDCascadeDobSpec,
     LqrDobRobustSpec,
     TrackingDobRobustSpec,
+    PythonSpec,
 )
 """Every controller kind's spec: the registry."""
 
@@ -310,6 +430,10 @@ ControllerSpec = Annotated[Union[SPECS], Field(discriminator="kind")]  # type: i
 
 CONTROLLER_KINDS: tuple[str, ...] = tuple(spec.model_fields["kind"].annotation.__args__[0] for spec in SPECS)
 """Controller names, the same in YAML and on the command line."""
+
+BUILTIN_KINDS: tuple[str, ...] = tuple(k for k in CONTROLLER_KINDS if k != "python")
+"""The kinds that build with their defaults from the name alone (`twir compare --controllers`, a
+sweep's `controllers:`); `python` needs its `factory` (on the command line, the factory itself)."""
 
 KIND_OPTIONS: dict[str, tuple[str, ...]] = {
     kind: tuple(f for f, info in spec.model_fields.items() if f != "kind")

@@ -9,6 +9,9 @@ DIR/compare.png (overlaid errors, torques), beside DIR/scenario.yaml, provenance
 
 A controller named like the scenario's own keeps the scenario's options (gain, Q, γ …); the
 others get their defaults, except that the lqr/tracking family inherits the scenario's `gain`.
+An item that is a factory reference ("path/file.py:name", "pkg.module:name") is a `kind: python`
+controller (observer: none, no options), or the scenario's own python controller where it names
+the same factory; it is labelled by its name ("file:name", `controllers.python.default_name`).
 """
 
 from __future__ import annotations
@@ -16,22 +19,38 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from twir_mj.controllers import python
 from twir_mj.controllers.registry import controller_spec
+from twir_mj.errors import ScenarioError
 from twir_mj.progress import ProgressFn
 from twir_mj.scenario.schema import Scenario, with_changes
 from twir_mj.sim.loop import SimResult, simulate
+from twir_mj.sim.robot import scenario_controller
 from twir_mj.model.state import S
 
-__all__ = ["compare", "controller_for", "metrics_of", "plot_compare", "COMPARE_JSON", "COMPARE_PNG"]
+__all__ = ["compare", "controller_for", "label_of", "metrics_of", "plot_compare", "COMPARE_JSON", "COMPARE_PNG"]
 
 COMPARE_JSON = "compare.json"
 COMPARE_PNG = "compare.png"
 _GAIN_KINDS = ("lqr", "lqr_dob", "tracking", "tracking_dob")
 
 
-def controller_for(scenario: Scenario, kind: str) -> Any:
-    """The controller spec `kind` gets in this comparison (see the module docstring)."""
+def label_of(scenario: Scenario, kind: str) -> str:
+    """What the comparison calls `kind`: the kind, or a python controller's name."""
     own = scenario.controller
+    if own.kind == "python" and kind in ("python", own.factory):
+        return own.label
+    return python.default_name(kind) if python.is_factory_reference(kind) else kind
+
+
+def controller_for(scenario: Scenario, kind: str) -> Any:
+    """The controller spec `kind` (a kind, or an absolute factory reference) gets in this
+    comparison (see the module docstring)."""
+    own = scenario.controller
+    if python.is_factory_reference(kind):
+        if own.kind == "python" and own.factory == kind:
+            return own
+        return {"kind": "python", "factory": kind}
     if kind == own.kind:
         return own
     if kind in _GAIN_KINDS and own.kind in _GAIN_KINDS and "gain" in own.model_fields_set:
@@ -71,8 +90,19 @@ def compare(scenario: Scenario, kinds: Sequence[str], plant: str = "mujoco", *,
     metrics: dict[str, dict] = {}
     results: dict[str, SimResult] = {}
     per_run = [0]  # control periods of one run, known from the first progress call
-    for i, kind in enumerate(kinds):
-        sc = with_changes(scenario, f"{scenario.name} with controller {kind}", controller=controller_for(scenario, kind))
+    labels = [label_of(scenario, kind) for kind in kinds]
+    if len(set(labels)) != len(labels):
+        raise ScenarioError("--controllers", "(value)", f"expected controllers of distinct names (got {', '.join(labels)})")
+    if "python" in kinds and scenario.controller.kind != "python":
+        raise ScenarioError("--controllers", "python", "expected a factory (path/file.py:name or pkg.module:name): "
+                            "the scenario's controller is not a python one")
+    scenarios = [with_changes(scenario, "--controllers" if python.is_factory_reference(kind) else
+                              f"{scenario.name} with controller {kind}", controller=controller_for(scenario, kind))
+                 for kind in kinds]
+    for sc in scenarios:  # a python controller's factory called once before any run (its errors: exit 2)
+        if sc.controller.kind == "python":
+            scenario_controller(sc)
+    for i, (kind, sc) in enumerate(zip(labels, scenarios)):
         tick = None
         if progress is not None:
             def tick(done: int, total: int, i: int = i) -> None:
@@ -81,7 +111,8 @@ def compare(scenario: Scenario, kinds: Sequence[str], plant: str = "mujoco", *,
         results[kind] = simulate(sc, plant, progress=tick)
         if progress is not None and per_run[0]:
             progress((i + 1) * per_run[0], len(kinds) * per_run[0])
-        metrics[kind] = metrics_of(results[kind], None if descriptions is None else descriptions.get(kind))
+        own = descriptions.get(kind, descriptions.get(sc.controller.kind)) if descriptions is not None else None
+        metrics[kind] = metrics_of(results[kind], own)
     return metrics, results
 
 
@@ -94,8 +125,9 @@ def _fmt(v: Any, spec: str = ".4f") -> str:
 
 def table(metrics: dict[str, dict]) -> str:
     """The comparison as a plain-text table."""
+    w = max([16] + [len(name) + 1 for name in metrics])
     head = (
-        f"{'controller':16s}{'status':>10s}{'rms x':>9s}{'rms θ':>9s}{'rms ψ':>9s}{'fin x':>9s}{'fin θ':>9s}"
+        f"{'controller':{w}s}{'status':>10s}{'rms x':>9s}{'rms θ':>9s}{'rms ψ':>9s}{'fin x':>9s}{'fin θ':>9s}"
         f"{'fin ψ':>9s}{'max|u|':>9s}{'rms du/dt':>11s}{'t_fall':>8s}{'µs/step':>9s}"
     )
     lines = [head]
@@ -103,7 +135,7 @@ def table(metrics: dict[str, dict]) -> str:
         rms, fin = m["rms_error"], m["final_error"]
         us = m["compute_per_step_mean_s"]
         lines.append(
-            f"{name:16s}{m['status']:>10s}{_fmt(rms['x']):>9s}{_fmt(rms['theta']):>9s}{_fmt(rms['psi']):>9s}"
+            f"{name:{w}s}{m['status']:>10s}{_fmt(rms['x']):>9s}{_fmt(rms['theta']):>9s}{_fmt(rms['psi']):>9s}"
             f"{_fmt(fin['x']):>9s}{_fmt(fin['theta']):>9s}{_fmt(fin['psi']):>9s}{_fmt(m['max_abs_torque'], '.3f'):>9s}"
             f"{_fmt(m['rms_torque_rate'], '.2f'):>11s}{_fmt(m['time_to_fall'], '.3f'):>8s}"
             f"{_fmt(None if us is None else us * 1e6, '.1f'):>9s}"
