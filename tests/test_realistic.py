@@ -178,10 +178,14 @@ def test_robust_limits_hold_and_the_observer_integrates_the_applied_torque() -> 
     assert isinstance(c, control.WithRobustObserver)
     trac = control.traction_torque(PAPER.M + 2 * PAPER.m, PAPER.g, PAPER.r, 0.8)
     assert c.traction_limit == pytest.approx(trac) and trac == pytest.approx(0.1068, abs=1e-4)
+    assert c.tyre is not None and c.tyre.at_rest() == pytest.approx(trac)
     log, last, status, _ = run_loop(env, c)
     assert status == "completed"
     assert np.max(np.abs(log.d_hat[: last + 1])) <= 1.0  # estimate_limit
-    assert np.max(np.abs(log.u[: last + 1] + log.d_hat[: last + 1])) <= trac + 1e-12  # the law inside traction
+    law = log.u[: last + 1] + log.d_hat[: last + 1]  # the law's torque after the traction bound
+    for k in range(last + 1):  # a setpoint: the bearing term is 0, each tyre inside its capacity
+        cap = np.array(c.tyre.capacity(log.x[k]))
+        assert np.all(np.abs(law[k]) <= cap + 1e-12) and np.all(cap <= 1.2 * trac)
     np.testing.assert_array_equal(c._u, log.u_applied[last])  # anti-windup: what the motors held
 
 
@@ -195,6 +199,87 @@ def test_reference_governor_keeps_the_setpoint_near() -> None:
     ref = control.RefSample(np.array([1.5, 0.0, 0.4, 0, 0, 0]), np.zeros(6))
     c.reset(x)
     np.testing.assert_allclose(c.step(0.0, x, ref), law.command(0.0, x, control.RefSample(np.array([0.3, 0, 0.1, 0, 0, 0]), np.zeros(6))))
+
+
+def _tyre(mu: float = 0.8):
+    from twir_mj.controllers.robust import Tyre
+
+    p = PAPER
+    return Tyre(p.M + 2 * p.m, p.M, p.l, p.r, p.d, p.C, p.g, mu)
+
+
+def _feedforward_only(tyre):
+    """The tracking law (33) with K = 0 (its feedforward alone) inside the robust traction bound."""
+    from twir_mj.model.equations import linear_ab
+
+    A, B = linear_ab(PAPER)
+    law = control.TrackingLaw(np.zeros((2, 6)), A, B)
+    return law, control.WithRobustObserver(law, control.CompoundDisturbanceObserver(A, B, 0.001), "t", 0.001, tyre=tyre)
+
+
+def test_traction_bound_passes_the_bearing_torque_and_clips_the_inertial_feedforward() -> None:
+    """On a circle at 0.8 m/s, 0.8 rad/s the tracking law's feedforward is the bearings' C ω_i at
+    the reference's wheel speeds (eq. 1–3's friction terms): 0.116 and 0.126 N·m, above the tyre's
+    0.107 N·m at μ = 0.8. Turning at those speeds, the bearing absorbs it: nothing is clipped. The
+    same wheels entering a tighter turn ask an inertial feedforward the tyre must pass: clipped."""
+    tyre = _tyre()
+    law, c = _feedforward_only(tyre)
+    v, w = 0.8, 0.8
+    x = np.array([0.0, 0.0, 0.0, v, 0.0, w])
+    ref = control.RefSample(x.copy(), np.array([v, 0.0, w, 0.0, 0.0, 0.0]))
+    want = PAPER.C * (v + np.array([-1.0, 1.0]) * PAPER.d * w / 2) / PAPER.r
+    np.testing.assert_allclose(law.command(0.0, x, ref), want, rtol=1e-9)
+    assert np.all(want > tyre.at_rest())  # a plain clip of the law would cut it
+    c.reset(x)
+    np.testing.assert_allclose(c.step(0.0, x, ref), want, rtol=1e-12)
+    # the same feedforward while the wheels stand still: the tyre would carry it, so it is bounded
+    c.reset(np.zeros(6))
+    u = c.step(0.0, np.zeros(6), ref)
+    np.testing.assert_allclose(u, tyre.capacity(np.zeros(6)), rtol=1e-12)
+    # entering a tighter turn at 100 rad/s² of yaw acceleration (eq. 33's feedforward: 2.6e-3 N·m
+    # per rad/s², differential): the bearings' share passes, the inertial share is clipped
+    acc = control.RefSample(x.copy(), np.array([v, 0.0, w, 0.0, 0.0, 100.0]))
+    ask = law.command(0.0, x, acc)
+    b = tyre.bearing_torque(x, x)
+    np.testing.assert_allclose(b, want, rtol=1e-12)
+    cap = min(tyre.capacity(x))
+    assert abs(ask[1] - ask[0]) / 2 > 0.2 > cap  # the inertial part alone: 0.26 N·m a wheel
+    c.reset(x)
+    u = c.step(0.0, x, acc)
+    np.testing.assert_allclose((u - b)[1] - (u - b)[0], 2 * cap, rtol=1e-12)
+    np.testing.assert_allclose((u - b)[0] + (u - b)[1], 0.0, atol=1e-15)
+
+
+def test_a_spinning_wheel_gets_no_more_bearing_allowance_than_the_reference_asks() -> None:
+    """A wheel spinning at 50 rad/s on a 0.3 m/s reference: the bearing share is C ω at the
+    reference's wheel speed, not at the spin's (no loop through a slip)."""
+    tyre = _tyre()
+    x = np.array([0.0, 0.0, 0.0, 50 * PAPER.r, 0.0, 0.0])
+    xd = np.array([0.0, 0.0, 0.0, 0.3, 0.0, 0.0])
+    np.testing.assert_allclose(tyre.bearing_torque(x, xd), [PAPER.C * 0.3 / PAPER.r] * 2, rtol=1e-12)
+    np.testing.assert_array_equal(tyre.bearing_torque(x, np.zeros(6)), [0.0, 0.0])  # a setpoint: the plain bound
+
+
+def test_tyre_capacity_follows_the_load_and_the_friction_circle() -> None:
+    tyre = _tyre()
+    rest = control.traction_torque(PAPER.M + 2 * PAPER.m, PAPER.g, PAPER.r, 0.8)
+    assert tyre.capacity(np.zeros(6)) == pytest.approx((rest, rest), rel=1e-12)
+    v, w = 0.8, 2.0  # a left turn of 0.4 m radius: a_y = 1.6 m/s²
+    cap_l, cap_r = tyre.capacity(np.array([0.0, 0.0, 0.0, v, 0.0, w]))
+    assert cap_l < rest < cap_r  # the load moves to the outer (right) wheel
+    grip = math.sqrt(0.8**2 - (v * w / PAPER.g) ** 2) / 0.8
+    assert (cap_l + cap_r) / 2 == pytest.approx(rest * grip, rel=1e-12)  # the friction circle
+
+
+def test_allocation_keeps_the_balance_before_the_heading() -> None:
+    """A heading demand of ±1 N·m with a common (balance) demand of 0.05 N·m, at rest: the common
+    part is kept whole and the heading gets what is left; a plain clip would give ±0.107, no common."""
+    tyre = _tyre()
+    T = tyre.at_rest()
+    out = tyre.allocate(np.array([0.05 - 1.0, 0.05 + 1.0]), np.zeros(6), np.zeros(6))
+    assert (out[0] + out[1]) / 2 == pytest.approx(0.05, rel=1e-12)
+    np.testing.assert_allclose(out, [0.05 - (T - 0.05), T], rtol=1e-12)
+    np.testing.assert_allclose(tyre.allocate(np.array([-1.0, -1.0]), np.zeros(6), np.zeros(6)), [-T, -T], rtol=1e-12)
 
 
 # --- the realistic scenarios ------------------------------------------------------------------

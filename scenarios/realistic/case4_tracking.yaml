@@ -9,7 +9,7 @@ seed: 0
 plant: {perturbation: case3, friction: 0.8}
 initial_state: {x: 0.0, theta: 0.1, psi: 1.5707963267948966, dx: 1.125, dpsi: 0.25}
 reference: {kind: circle, speed: 1.125, yaw_rate: 0.25, psi0: 1.5707963267948966}
-controller: {kind: tracking_dob_robust, gain: paper_eq45, traction_mu: 1.6}
+controller: {kind: tracking_dob_robust, gain: paper_eq45}
 disturbances:
   # eq. (46): d = [0.3 sin(t + π/6) + 0.2, 0.4 sin(2t + π/4) − 0.2] N·m, unknown to the controller
   - kind: sinusoid

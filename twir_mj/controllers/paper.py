@@ -45,6 +45,7 @@ __all__ = [
     "TrackingLaw",
     "WithRobustObserver",
     "traction_torque",
+    "Tyre",
 ]
 
 Vector = NDArray[np.float64]
@@ -350,94 +351,14 @@ class TrackingLaw(StateFeedbackLaw):
         return self._minus_k() @ (x - ref.x) - self.feedforward(ref)
 
 
-def _clip(v: Vector, limit: float) -> Vector:
-    """v clipped to ±limit (np.minimum/np.maximum: a few times cheaper than np.clip on 2 values)."""
-    return np.minimum(np.maximum(v, -limit), limit)
+_ROBUST = ("WithRobustObserver", "traction_torque", "Tyre")
+"""Names of `twir_mj.controllers.robust`, re-exported here (imported on first use: robust imports
+this module)."""
 
 
-def traction_torque(nominal_total_mass: float, g: float, r: float, mu: float) -> float:
-    """The torque [N·m] one wheel can pass to the floor on a level floor at rest: μ (M + 2m) g r / 2,
-    half the robot's weight on each wheel (`nominal_total_mass` = M + 2m [kg], radius r [m])."""
-    return mu * nominal_total_mass * g * r / 2
+def __getattr__(name: str) -> object:
+    if name in _ROBUST:
+        from twir_mj.controllers import robust
 
-
-class WithRobustObserver(WithObserver):
-    """The paper's compensation made fit for slip and saturation: u = sat_m(sat_f(law) − Q[d̂]).
-
-    - Q-filter: the compound observer's estimate d̂_k (eq. 24, unchanged) is passed through a
-      first-order low-pass of bandwidth `q_bandwidth` [rad/s] (discretised exactly at T_s:
-      d̄_k = d̄_{k−1} + α (d̂_k − d̄_{k−1}), α = 1 − exp(−ω_q T_s)), so that the estimate no
-      longer differentiates a slip at 1/(T_s b) gain; then bounded to ±`estimate_limit` [N·m]
-      (what a motor can deliver: a larger estimate cannot be compensated anyway).
-    - traction: the floor carries the net wheel torque u + d ≈ u + d̄ = law, so the law's torque
-      is kept inside ±`traction_limit` [N·m] per wheel (normal load × μ estimated on board, see
-      `traction_torque`) before the compensation is subtracted.
-    - motors: the total command is clipped to ±`torque_limit` [N·m].
-    - reference governor: the law sees the setpoint moved to within ±`position_error_limit` [m]
-      and ±`heading_error_limit` [rad] of the state, so that a far setpoint asks for a torque the
-      floor can carry instead of saturating the traction limit (the paper's 1.5 m error alone
-      asks 1.3 N·m, ten times what the nominal robot's tyres pass on μ = 0.8).
-    - anti-windup: the observer integrates the torque actually applied (`note_applied`: after
-      these limits, the actuator's latency and the motors' torque–speed line), so a saturated
-      period is not read as a disturbance and the estimate recovers when the limit releases.
-
-    With every option None this is
-    `WithObserver`, torque for torque.
-    """
-
-    def __init__(
-        self,
-        law: Law,
-        observer: CompoundDisturbanceObserver,
-        name: str,
-        Ts: float,
-        *,
-        q_bandwidth: float | None = None,
-        estimate_limit: float | None = None,
-        traction_limit: float | None = None,
-        torque_limit: float | None = None,
-        position_error_limit: float | None = None,
-        heading_error_limit: float | None = None,
-    ) -> None:
-        super().__init__(law, observer, name)
-        self.position_error_limit = position_error_limit
-        self.heading_error_limit = heading_error_limit
-        self.alpha = None if q_bandwidth is None else float(1.0 - np.exp(-q_bandwidth * Ts))
-        self.estimate_limit = estimate_limit
-        self.traction_limit = traction_limit
-        self.torque_limit = torque_limit
-        self.d_raw = np.zeros(NU)  # the paper's estimate d̂_k before the Q-filter [N·m]
-
-    def reset(self, x0: Vector) -> None:
-        super().reset(x0)
-        self.d_raw = np.zeros(NU)
-
-    def _governed(self, x: Vector, ref: RefSample) -> RefSample:
-        """The reference moved to within ±position_error_limit [m] of x and ±heading_error_limit
-        [rad] of ψ (a reference governor: the law sees a reachable setpoint). x and ψ do not enter
-        A (eq. 13), so the tracking law's feedforward A x_d − ẋ_d is unchanged."""
-        if self.position_error_limit is None and self.heading_error_limit is None:
-            return ref
-        xd = ref.x.copy()
-        for i, lim in ((S.X, self.position_error_limit), (S.PSI, self.heading_error_limit)):
-            if lim is not None:
-                e = float(x[i] - xd[i])
-                xd[i] = x[i] - (lim if e > lim else -lim if e < -lim else e)
-        return RefSample(xd, ref.dx)
-
-    def step(self, t: float, x: Vector, ref: RefSample) -> Vector:
-        if not self._first:
-            self.d_raw = self.observer.update(x, self._u)
-            d = self.d_raw if self.alpha is None else self.d_hat + self.alpha * (self.d_raw - self.d_hat)
-            if self.estimate_limit is not None:
-                d = _clip(d, self.estimate_limit)
-            self.d_hat = d
-        self._first = False
-        v = self.law.command(t, x, self._governed(x, ref))
-        if self.traction_limit is not None:
-            v = _clip(v, self.traction_limit)
-        u = v - self.d_hat
-        if self.torque_limit is not None:
-            u = _clip(u, self.torque_limit)
-        self._u = u
-        return u
+        return getattr(robust, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
