@@ -140,7 +140,7 @@ def aim_follow_camera(cam: Any, x: Array, x_ref: Array, pos_xy: Array, height: f
 
 @dataclass(frozen=True)
 class RobotPose:
-    """Poses the robot model (models/twir.xml) from a paper state x and a floor position, as
+    """Poses the robot model (models/twir.xml, or an imported MJCF) from a paper state x and a floor position, as
     `twir render` replays a log: qpos from `sensing.embed_state`, the root at pos_xy, the wheels
     turned by their own odometry, φ_{L,R} = (x ∓ d ψ / 2) / r − θ; velocities zero."""
 
@@ -150,16 +150,21 @@ class RobotPose:
     """qpos address of the left wheel's hinge."""
     wheel_right: int
     """qpos address of the right wheel's hinge."""
+    through_site: bool = False
+    """The chassis frame is not the paper frame (an imported MJCF: `sensing.imu_frame`): the axle
+    midpoint, not the chassis origin, is put at pos_xy."""
 
     @classmethod
     def of(cls, model: Any) -> "RobotPose":
         """The qpos addresses of `model`'s root and wheel joints."""
         from twir_mj.plants.mjcf import NAMES
+        from twir_mj.plants.sensing import imu_frame
 
         def address(joint: str) -> int:
             return int(model.joint(joint).qposadr[0])
 
-        return cls(address(NAMES.root_joint), address(NAMES.left_wheel), address(NAMES.right_wheel))
+        through_site = imu_frame(model) is not None
+        return cls(address(NAMES.root_joint), address(NAMES.left_wheel), address(NAMES.right_wheel), through_site)
 
     def apply(self, model: Any, data: Any, params: Any, x: Array, pos_xy: Sequence[float]) -> None:
         """Set `data`'s qpos for state x at floor position `pos_xy` [m], zero its qvel, and compute
@@ -169,7 +174,10 @@ class RobotPose:
         from twir_mj.plants.sensing import embed_state
 
         qpos, _ = embed_state(model, params, x, params.r)
-        qpos[self.root : self.root + 2] = pos_xy
+        if self.through_site:  # embed_state put the axle midpoint at x (cos ψ, sin ψ): move it to pos_xy
+            qpos[self.root : self.root + 2] += np.asarray(pos_xy, float) - x[S.X] * np.array([math.cos(x[S.PSI]), math.sin(x[S.PSI])])
+        else:
+            qpos[self.root : self.root + 2] = pos_xy
         qpos[self.wheel_left] = (x[S.X] - params.d * x[S.PSI] / 2) / params.r - x[S.THETA]
         qpos[self.wheel_right] = (x[S.X] + params.d * x[S.PSI] / 2) / params.r - x[S.THETA]
         data.qpos[:] = qpos

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from twir_mj.model.params import Params
 
-__all__ = ["Parts", "PaperFrame", "Extraction", "ExtractionError", "extract", "round_collider", "subtree"]
+__all__ = ["Parts", "PaperFrame", "Extraction", "ExtractionError", "extract", "inertia_about", "round_collider", "subtree"]
 
 Vector = NDArray[np.float64]
 
@@ -127,7 +127,7 @@ def round_collider(model: mujoco.MjModel, data: mujoco.MjData, joint: int, bodie
     return best
 
 
-def _inertia_about(model: mujoco.MjModel, data: mujoco.MjData, bodies: tuple[int, ...], point: Vector) -> Vector:
+def inertia_about(model: mujoco.MjModel, data: mujoco.MjData, bodies: tuple[int, ...], point: Vector) -> Vector:
     """World-frame inertia tensor [kg·m²] of `bodies` about `point` (parallel-axis theorem), (3, 3)."""
     total = np.zeros((3, 3))
     for b in bodies:
@@ -201,7 +201,7 @@ def extract(model: mujoco.MjModel, parts: Parts) -> Extraction:
     if np.hypot(offset[0], offset[1]) > OFFSET_WARN:
         warnings.append(f"l: the chassis CoM is {offset[0]:+.3g} m forward and {offset[1]:+.3g} m left of the axle "
                         "midpoint's vertical (the paper's model has it above the axle)")
-    Ic = P.T @ _inertia_about(model, data, chassis, com) @ P
+    Ic = P.T @ inertia_about(model, data, chassis, com) @ P
     n_extra = len(chassis) - 1
     chassis_name = label(model, mujoco.mjtObj.mjOBJ_BODY, parts.chassis)
     parts_text = f"body {chassis_name}" + (f" + {n_extra} subtree bod{'y' if n_extra == 1 else 'ies'}" if n_extra else "")
@@ -212,7 +212,7 @@ def extract(model: mujoco.MjModel, parts: Parts) -> Extraction:
     wheel = []
     for j, bodies, g in zip((parts.left, parts.right), wheel_sets, colliders):
         mass = float(sum(model.body_mass[b] for b in bodies))
-        Iw = P.T @ _inertia_about(model, data, bodies, data.geom_xpos[g]) @ P
+        Iw = P.T @ inertia_about(model, data, bodies, data.geom_xpos[g]) @ P
         armature = float(model.dof_armature[model.jnt_dofadr[j]])
         wheel.append((mass, Iw[1, 1] + armature, Iw[2, 2], float(model.geom_size[g, 0]),
                       float(model.dof_damping[model.jnt_dofadr[j]]), armature, float(model.dof_frictionloss[model.jnt_dofadr[j]])))

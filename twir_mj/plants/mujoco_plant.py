@@ -5,8 +5,11 @@ models/twir.xml). Conditions:
 - push(t): data.xfrc_applied on the chassis, a horizontal world-frame force at its CoM.
 - set_slope(angle, direction): gravity tilted by `angle` (the floor stays the world's xy plane,
   so θ is measured from the floor normal).
-- set_friction(mu): the wheel and floor geoms' sliding friction (MuJoCo takes the larger).
-- add_payload(mass, height): the chassis' mass, CoM and inertias become plant_api.payload_params'.
+- set_friction(mu): the wheel and floor geoms' sliding friction (MuJoCo takes the larger), and
+  that of the explicit contact pairs between them (an imported MJCF's, `plants.mjcf_import`).
+- add_payload(mass, height): the chassis' mass, CoM and inertias become plant_api.payload_params';
+  on an imported MJCF (own chassis frame, bodies under the chassis) a point mass at `height` above
+  the axle is added to the chassis body instead (`_add_point_mass`).
 
 Traction (`contact_forces`): the wheel–floor contact forces of the last physics step of each
 control period, per wheel (normal, |tangential|) [N], read from each wheel's contact sensor
@@ -29,7 +32,7 @@ from twir_mj.plants.mjcf import DEFAULT_FRICTION, NAMES, build_model
 from twir_mj.model.params import Params
 from twir_mj.signals.disturbances import no_disturbance, pair_sampler
 from twir_mj.plants.api import DisturbanceFn, PushFn, payload_params
-from twir_mj.plants.sensing import CONTACT_DIM, SensorLayout, StateSensor, embed_state
+from twir_mj.plants.sensing import CONTACT_DIM, SensorLayout, StateSensor, embed_state, imu_frame
 from twir_mj.model.state import NX, S
 
 __all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "rest_height", "wheel_contact_forces"]
@@ -98,8 +101,20 @@ class MujocoPlant:
         self._params0 = params
         self._as_built = {  # what conditions change, restored by reset()
             name: getattr(self.model, name).copy()
-            for name in ("body_mass", "body_ipos", "body_inertia", "geom_friction", *SET_CONST_FIELDS)
+            for name in ("body_mass", "body_ipos", "body_inertia", "body_iquat", "geom_friction", "pair_friction",
+                         *SET_CONST_FIELDS)
         }
+        wheel_geoms = {int(self.model.geom(NAMES.wheel_collision(w)).id) for w in (NAMES.left_wheel, NAMES.right_wheel)}
+        floor = int(self.model.geom(NAMES.floor).id)
+        self._friction_pairs = [  # explicit wheel–floor contact pairs (none in models/twir.xml)
+            k for k in range(self.model.npair)
+            if {int(self.model.pair_geom1[k]), int(self.model.pair_geom2[k])} & wheel_geoms
+            and floor in (int(self.model.pair_geom1[k]), int(self.model.pair_geom2[k]))
+        ]
+        # the chassis body is the paper's body (models/twir.xml) or not (an imported MJCF)
+        children = [b for b in range(self.model.nbody) if int(self.model.body_parentid[b]) == self._chassis]
+        wheel_bodies = {int(self.model.joint(w).bodyid[0]) for w in (NAMES.left_wheel, NAMES.right_wheel)}
+        self._paper_chassis = imu_frame(self.model) is None and set(children) == wheel_bodies
         self._gravity0 = self.model.opt.gravity.copy()
 
     can_slip = True
@@ -131,15 +146,20 @@ class MujocoPlant:
         """Wheel–floor sliding friction coefficient, from now on (MuJoCo takes the larger of the pair)."""
         for name in (NAMES.wheel_collision(NAMES.left_wheel), NAMES.wheel_collision(NAMES.right_wheel), NAMES.floor):
             self.model.geom_friction[self.model.geom(name).id, 0] = mu
+        for k in self._friction_pairs:  # a pair's friction is its own (both tangential directions)
+            self.model.pair_friction[k, :2] = mu
         mujoco.mj_forward(self.model, self.data)  # mj_step1's contacts carry the friction
 
     def add_payload(self, mass: float, height: float) -> None:
         """Fix a payload to the body from now on (see the module docstring)."""
         p = payload_params(self.params, mass, height)
         b = self._chassis
-        self.model.body_mass[b] = p.M
-        self.model.body_ipos[b] = (0.0, 0.0, p.l)
-        self.model.body_inertia[b] = (p.I1, p.I2, p.I3)
+        if self._paper_chassis:
+            self.model.body_mass[b] = p.M
+            self.model.body_ipos[b] = (0.0, 0.0, p.l)
+            self.model.body_inertia[b] = (p.I1, p.I2, p.I3)
+        else:
+            self._add_point_mass(mass, height)
         self.params = p
         # the constants MuJoCo derives from the masses (the contacts' regularisation weights
         # body_invweight0/dof_invweight0, …) as a model compiled with this body has them;
@@ -149,6 +169,30 @@ class MujocoPlant:
         mujoco.mj_setConst(self.model, self.data)
         mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
         mujoco.mj_forward(self.model, self.data)
+
+    def _add_point_mass(self, mass: float, height: float) -> None:
+        """Add a point mass [kg] `height` [m] above the axle midpoint (the imu site) to the chassis
+        body: its mass, CoM and inertia about the new CoM (parallel-axis theorem, re-diagonalised)."""
+        model, b = self.model, self._chassis
+        site = model.site(NAMES.imu_site)
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, site.quat)
+        point = site.pos + rot.reshape(3, 3) @ np.array([0.0, 0.0, height])  # chassis frame [m]
+        mujoco.mju_quat2Mat(rot, model.body_iquat[b])
+        R = rot.reshape(3, 3)
+        m0, c0 = float(model.body_mass[b]), model.body_ipos[b].copy()
+        total = m0 + mass
+        com = (m0 * c0 + mass * point) / total
+        u, v = c0 - com, point - com
+        tensor = R @ np.diag(model.body_inertia[b]) @ R.T
+        tensor += m0 * (u @ u * np.eye(3) - np.outer(u, u)) + mass * (v @ v * np.eye(3) - np.outer(v, v))
+        values, vectors = np.linalg.eigh(tensor)
+        if np.linalg.det(vectors) < 0:
+            vectors[:, 0] = -vectors[:, 0]
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, vectors.ravel())
+        model.body_mass[b], model.body_ipos[b] = total, com
+        model.body_inertia[b], model.body_iquat[b] = values, quat
 
     @property
     def timestep(self) -> float:

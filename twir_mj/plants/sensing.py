@@ -28,7 +28,7 @@ from twir_mj.plants.mjcf import NAMES
 from twir_mj.model.params import Params
 from twir_mj.model.state import NX, S
 
-__all__ = ["SensorLayout", "StateSensor", "wrap_angle", "heading_roll_pitch", "embed_state",
+__all__ = ["SensorLayout", "StateSensor", "wrap_angle", "heading_roll_pitch", "embed_state", "imu_frame",
            "QUAT_DIM", "GYRO_DIM", "AXLE_DIM", "FLOOR_DIM", "CONTACT_DIM"]
 
 Vector = NDArray[np.float64]
@@ -177,11 +177,28 @@ class StateSensor:
         return np.array(data.sensordata[self._axle_xy])
 
 
+def imu_frame(model: mujoco.MjModel) -> tuple[Vector, Vector] | None:
+    """The imu site's position [m] and quaternion in the chassis body frame, or None where the chassis
+    frame is the paper frame itself (models/twir.xml: the site at the origin, unrotated). An
+    imported MJCF (`plants.mjcf_import`) keeps its own chassis frame and carries the paper frame
+    (axle midpoint; x forward, y left, z up) on this site."""
+    site = model.site(NAMES.imu_site)
+    pos, quat = np.array(site.pos, dtype=float), np.array(site.quat, dtype=float)
+    if not pos.any() and quat[0] == 1.0 and not quat[1:].any():
+        return None
+    return pos, quat
+
+
 def embed_state(model: mujoco.MjModel, params: Params, x: Vector, height: float) -> tuple[Vector, Vector]:
     """qpos, qvel placing the robot at paper state `x`, rolling without slip, axle at `height`.
 
-    The axle midpoint starts at x·(cos ψ, sin ψ) in the world, so that odometry reads x.
+    The axle midpoint starts at x·(cos ψ, sin ψ) in the world, so that odometry reads x. Where the
+    chassis frame is not the paper frame (`imu_frame`), the paper frame (the imu site) is placed
+    so, and the chassis body follows it (`_embed_through_site`).
     """
+    frame = imu_frame(model)
+    if frame is not None:
+        return _embed_through_site(model, params, x, height, *frame)
     root = model.joint(NAMES.root_joint)
     qadr, vadr = int(root.qposadr[0]), int(root.dofadr[0])
     qadr_l = int(model.joint(NAMES.left_wheel).qposadr[0])
@@ -209,4 +226,42 @@ def embed_state(model: mujoco.MjModel, params: Params, x: Vector, height: float)
     qvel[vadr + 3 : vadr + 6] = rot.reshape(3, 3).T @ omega_world
     qvel[vadr_l] = (dx - d * dpsi / 2) / r - dth
     qvel[vadr_r] = (dx + d * dpsi / 2) / r - dth
+    return qpos, qvel
+
+
+def _embed_through_site(
+    model: mujoco.MjModel, params: Params, x: Vector, height: float, site_pos: Vector, site_quat: Vector
+) -> tuple[Vector, Vector]:
+    """embed_state for a chassis whose frame differs from the paper frame: the imu site (position
+    `site_pos` [m], orientation `site_quat` in the chassis frame) takes the pose and velocity the
+    chassis frame takes in models/twir.xml; the chassis origin o follows, q_body = q_paper q_site⁻¹,
+    o = a − R_body s, v_o = v_a + ω × (o − a) (the free joint's linear velocity is the origin's)."""
+    root = model.joint(NAMES.root_joint)
+    qadr, vadr = int(root.qposadr[0]), int(root.dofadr[0])
+    wheels = [model.joint(name) for name in (NAMES.left_wheel, NAMES.right_wheel)]
+    pos, th, psi, dx, dth, dpsi = (x[i] for i in S)
+    r, d = params.r, params.d
+    qpos = model.qpos0.copy()
+    qvel = np.zeros(model.nv)
+    heading = np.array([math.cos(psi), math.sin(psi), 0.0])
+    q_paper, q_body, site_inv = np.empty(4), np.empty(4), np.empty(4)
+    mujoco.mju_mulQuat(q_paper, np.array([math.cos(psi / 2), 0.0, 0.0, math.sin(psi / 2)]),
+                       np.array([math.cos(th / 2), 0.0, math.sin(th / 2), 0.0]))
+    mujoco.mju_negQuat(site_inv, site_quat)
+    mujoco.mju_mulQuat(q_body, q_paper, site_inv)
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, q_body)
+    R = rot.reshape(3, 3)
+    arm = -(R @ site_pos)  # from the axle midpoint to the chassis origin, world [m]
+    qpos[qadr : qadr + 3] = pos * heading + np.array([0.0, 0.0, height]) + arm
+    qpos[qadr + 3 : qadr + 7] = q_body
+    left = np.array([-math.sin(psi), math.cos(psi), 0.0])
+    omega_world = dpsi * np.array([0.0, 0.0, 1.0]) + dth * left
+    qvel[vadr : vadr + 3] = dx * heading + np.cross(omega_world, arm)
+    qvel[vadr + 3 : vadr + 6] = R.T @ omega_world
+    wl, wr = (int(w.qposadr[0]) for w in wheels)
+    qpos[wl] = qpos[wr] = pos / r - th
+    vl, vr = (int(w.dofadr[0]) for w in wheels)
+    qvel[vl] = (dx - d * dpsi / 2) / r - dth
+    qvel[vr] = (dx + d * dpsi / 2) / r - dth
     return qpos, qvel
