@@ -58,7 +58,7 @@ def test_rerunning_scenario_yaml_gives_the_same_log_bit_for_bit(tmp_path: Path, 
     assert (first / "log.npz").read_bytes() == (second / "log.npz").read_bytes()
     _arrays_bitwise_equal(first / "log.npz", second / "log.npz")
     a, b = (json.loads((d / "summary.json").read_text()) for d in (first, second))
-    for timing in ("wall_time_s", "compute_per_step_mean_s"):  # the machine's, not the run's
+    for timing in ("wall_time_s", "compute_per_step_mean_s", "compute_per_step_max_s", "compute_over_period"):  # the machine's
         a.pop(timing), b.pop(timing)
     assert a == b
     if seed is not None:  # the seed mattered: the sensed state is not the true one, and another seed differs

@@ -41,5 +41,5 @@ def make(*, params, control_period: float, A: np.ndarray, B: np.ndarray,
     """The pole-placement law on the robot's nominal A, B (params and T_s are not needed here)."""
     wanted = speed * np.asarray(poles, dtype=float)
     if wanted.shape != (6,) or not np.all(wanted < 0):
-        raise ValueError(f"poles: expected 6 negative numbers (got {list(wanted)})")
+        raise ValueError(f"poles: expected 6 negative numbers (got {wanted.tolist()})")
     return StateFeedback(np.asarray(control.place(A, B, wanted)))

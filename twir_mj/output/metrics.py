@@ -105,6 +105,16 @@ def traction_figures(result: SimResult) -> dict[str, Any]:
     return out
 
 
+def _compute_over_period(extras: dict[str, float], Ts: float) -> dict[str, float | None]:
+    """The controller's compute time per control period as a fraction of T_s: mean and max (1 or
+    more: it would not keep up with a real loop at T_s, on this machine); None where not measured."""
+    out: dict[str, float | None] = {}
+    for k in ("mean", "max"):
+        v = extras.get(f"compute_per_step_{k}_s")
+        out[k] = float(v) / Ts if v is not None else None
+    return out
+
+
 def summarize(result: SimResult) -> dict[str, Any]:
     """The figures of summary.json (see README, "Outputs"); a figure that overflows (a diverged
     run's 1e300 torques squared) is null, without a warning on stderr."""
@@ -149,6 +159,9 @@ def _summarize(result: SimResult) -> dict[str, Any]:
         "d_hat_rms_error_after_2s": finite(d_rms) if d_rms is not None else None,
         "wall_time_s": result.wall_time,
         "compute_per_step_mean_s": result.extras.get("compute_per_step_mean_s"),
+        # can it run on the robot's loop: the controller's time per period (this machine) beside T_s
+        "compute_per_step_max_s": result.extras.get("compute_per_step_max_s"),
+        "compute_over_period": _compute_over_period(result.extras, sc.control_period),
     }
     out |= traction_figures(result)
     return out

@@ -90,6 +90,27 @@ def _same_runs(spec: SweepSpec, source: str, a: Run, b: Run, sa: Any, sb: Any) -
         f"are the same simulation{because})", 400))
 
 
+def _build_python(scenario: Any, built: dict[tuple[Any, ...], ScenarioError | None]) -> None:
+    """A python controller built once per distinct spec, period and robot, before any run: its
+    factory is called (`controllers.python`), so one that raises or returns the wrong type for some
+    options is found here (ScenarioError), not in a worker. Built-in kinds: nothing to do."""
+    if scenario.controller.kind != "python":
+        return
+    from twir_mj.sim.robot import nominal_params, scenario_controller
+
+    key = (repr(scenario.controller), scenario.control_period, repr(nominal_params(scenario)))
+    if key not in built:
+        try:
+            scenario_controller(scenario)
+            built[key] = None
+        except ScenarioError as exc:  # under the options' key where there are options: what a sweep varies
+            built[key] = ScenarioError(exc.source, "controller.options", exc.expected) if scenario.controller.options else exc
+        while len(built) > VALIDATION_CACHE_SIZE:
+            built.pop(next(iter(built)))
+    if built[key] is not None:
+        raise built[key]  # type: ignore[misc]
+
+
 def validate_runs(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run], source: str,
                   base_source: str = "<base>", overrides: Sequence[Override] = (),
                   plant: str | None = "mujoco") -> list[float]:
@@ -109,6 +130,7 @@ def validate_runs(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run],
     same: ScenarioError | None = None
 
     cache: dict[str, Any] = {}
+    built: dict[tuple[Any, ...], ScenarioError | None] = {}
     n_valid = 0
     any_valid: dict[tuple[str, Value | None], bool] = {}
     first_error: dict[tuple[str, Value | None], ScenarioError] = {}
@@ -136,6 +158,7 @@ def validate_runs(spec: SweepSpec, base: Mapping[str, Any], runs: Sequence[Run],
             try:
                 if plant is not None:
                     check_plant_conditions(scenario, plant)
+                _build_python(scenario, built)
             except ScenarioError as exc:
                 error = ScenarioError(base_source, exc.key, exc.expected)
             else:
