@@ -5,6 +5,7 @@
     python benchmarks/realistic.py limits [--duration S] [--jobs N]
     python benchmarks/realistic.py ablation [--duration S] [--jobs N]
     python benchmarks/realistic.py imu [--duration S] [--jobs N]
+    python benchmarks/realistic.py class [--duration S] [--jobs N]
 
 `table`: scenarios/realistic/case1–3, case4_tracking on MuJoCo, each with the paper's controller
 (lqr_dob / tracking_dob), plain LQR (lqr / tracking) and the robust kind of the file; final errors
@@ -13,7 +14,10 @@ robust kind from θ0 ∈ {0.25, 0.30, 0.35} rad on μ ∈ {0.6, 0.8, 1.0}. `limi
 with its robust kind where it stops working: lower μ, longer latency, sensor noise on the rates.
 `imu`: the four realistic cases with the exact state instead of their sensor.model imu, and imu
 variants: coarser encoders, a heading filter leaning on odometry, an uncalibrated gyro bias, speeds
-from one-period differences. `ablation`: realistic cases 1, 3 and 4 with one part of the robust kind switched off at a time
+from one-period differences. `class`: the accelerating references of issue 20's class (speed
+profile, figure-eight, rounded square) under realistic case 3's conditions at the robust tracking
+kind's defaults, on both robots, μ 0.6 and 1.0 (the circles and turns: scenarios/sweeps/realistic_class.yaml).
+`ablation`: realistic cases 1, 3 and 4 with one part of the robust kind switched off at a time
 (and the paper's scenarios at μ = 0.8 without the motor model or latency). Prints Markdown tables.
 """
 
@@ -54,6 +58,11 @@ def run(args: tuple[str, dict, float]) -> dict:
         upd["sensor"] = {"noise_std": changes["noise"]}
     if "sensor" in changes:
         upd["sensor"] = changes["sensor"]
+    if "reference" in changes:  # a moving reference, started from rest
+        upd["reference"] = changes["reference"]
+        upd["controller"] = controller_spec(kind="tracking_dob_robust")
+    if "robot" in changes:
+        upd["plant"] = (upd.get("plant") or sc.plant.model_dump()) | {"perturbation": changes["robot"]}
     sc = with_changes(sc, f"{name} {changes}", **upd)
     r = simulate(sc, "mujoco")
     s = summarize(r)
@@ -82,7 +91,7 @@ def _fmt(v: float | None, f: str = ".2e") -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=("table", "grid", "limits", "ablation", "imu"))
+    ap.add_argument("what", choices=("table", "grid", "limits", "ablation", "imu", "class"))
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args(argv)
@@ -102,6 +111,17 @@ def main(argv: list[str] | None = None) -> int:
         jobs.append(("case3", {"sensor": {"model": "imu", "imu": {"gyro_calibration_time": 0.0}}}, a.duration))
         jobs.append(("case3", {"sensor": {"model": "imu", "imu": {"gyro_bias": [0.005, -0.005, 0.005], "gyro_calibration_time": 0.0}}}, a.duration))
         jobs.append(("case3", {"sensor": {"model": "imu", "imu": {"speed_window": 1}}}, a.duration))
+    elif a.what == "class":
+        refs = (
+            {"kind": "speed_profile", "distance": 2.0, "max_speed": 0.8, "max_accel": 0.5},
+            {"kind": "figure_eight", "speed": 0.6, "period": 20.0},
+            {"kind": "rounded_square", "speed": 0.6, "side": 1.0, "radius": 0.3},
+            {"kind": "rounded_square", "speed": 0.8, "side": 1.0, "radius": 0.5},
+        )
+        for ref in refs:
+            for robot in ("none", "case3"):
+                for mu in (0.6, 1.0):
+                    jobs.append(("case3", {"reference": ref, "robot": robot, "mu": mu}, a.duration))
     elif a.what == "ablation":
         for case in ("case1", "case3", "case4_tracking"):
             paper = "tracking_dob" if "tracking" in case else "lqr_dob"
@@ -128,7 +148,10 @@ def main(argv: list[str] | None = None) -> int:
           "| max T/N | max T/N after 50 ms | lift [s] | slip [m] | max abs u [N·m] |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        items = [(k, v) for k, v in r["changes"].items() if k != "controller"]
+        items = [(k, v) for k, v in r["changes"].items() if k not in ("controller", "reference")]
+        if "reference" in r["changes"]:
+            ref = r["changes"]["reference"]
+            items.insert(0, ("", " ".join(f"{v}" for v in ref.values())))
         items += [(k, v) for k, v in r["changes"].get("controller", {}).items() if k != "kind"]
         ch = ", ".join(f"{k} {'off' if v is None else v}" for k, v in items) or "—"
         print(f"| {r['case']} | {ch} | {r['controller']} | {r['status']} | {r['t_end']:.3f} | {_fmt(r['final_x'])} "

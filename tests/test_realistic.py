@@ -312,6 +312,37 @@ def test_compare_runs_on_realistic_case3() -> None:
     assert all(m["max_traction_ratio"] is not None for m in metrics.values())
 
 
+CLASS_CELLS = [  # (robot, speed [m/s], yaw rate [rad/s]): from rest, tilted 0.35 rad, μ 0.6, IMU, motors, latency
+    ("none", 0.8, 0.8),
+    ("none", 0.8, -0.8),
+    ("case3", 0.8, -0.8),
+    ("case3", 0.0, 0.8),
+]
+
+
+@pytest.mark.parametrize(("robot", "speed", "yaw_rate"), CLASS_CELLS)
+def test_class_cells_complete_with_the_defaults(robot: str, speed: float, yaw_rate: float) -> None:
+    """A few of scenarios/sweeps/realistic_class.yaml's hardest cells, 2 s each (before issue 20's
+    fix the circles fell within 0.4-0.9 s): the robust tracking kind at its defaults completes."""
+    sc = realistic(
+        "case3",
+        2.0,
+        controller=controller_spec(kind="tracking_dob_robust"),
+        reference={"kind": "circle", "speed": speed, "yaw_rate": yaw_rate, "psi0": 0.0},
+        initial_state={"theta": 0.35},
+        plant={"perturbation": robot, "friction": 0.6},
+    )
+    assert simulate(sc, "mujoco").status == "completed"
+
+
+def test_case4_tracking_starts_with_the_defaults() -> None:
+    """The shipped case 4 without an override (it fell at 0.42 s with the old traction bound)."""
+    sc = realistic("case4_tracking", 2.0)
+    assert sc.controller.traction_mu == 0.8 and "traction_mu" not in sc.controller.model_fields_set
+    s = summarize(simulate(sc, "mujoco"))
+    assert s["status"] == "completed" and s["wheel_lift_time"] == 0.0
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", CASES)
 def test_realistic_case_done_when(name: str) -> None:
