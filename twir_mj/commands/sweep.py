@@ -92,13 +92,15 @@ def _run(args: argparse.Namespace) -> int:
     first = next(iter(scenarios.values()), None)  # the plant and period the theory is drawn for
     plant = first.plant.model_dump(exclude_unset=True) if first is not None else None
     period = first.control_period if first is not None else 1e-3
-    from twir_mj.sim.robot import scenario_controller
+    from twir_mj.sim.robot import nominal_params, scenario_controller
 
     controllers = {k: scenario_controller(s) for k, s in scenarios.items()}
+    nominal = nominal_params(first) if first is not None else None  # the theory's robot
     about = [f"Base scenario: {Path(base_source).name}" + (f", with --set {', '.join(args.overrides)}" if args.overrides
                                                              else "") + f"; sweep file {Path(args.sweep).name}."]
     paths = write_report(labelled, list(spec.grid), out, title=spec.description or Path(args.sweep).stem,
-                         base_plant=plant, control_period=period, plant=args.plant, controllers=controllers, about=about)
+                         base_plant=plant, control_period=period, plant=args.plant, controllers=controllers, about=about,
+                         nominal=nominal)
     record_files(out, [p.name for p in paths] + ["index.html"])
     paths.append(write_index(out, kind="sweep"))
     counts = {s: sum(r["status"] == s for r in rows) for s in ("completed", "fell", "diverged", "failed")}

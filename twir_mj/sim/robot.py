@@ -67,7 +67,8 @@ def _import(key: tuple[Any, ...]) -> "ImportedRobot":
     from twir_mj.plants.mjcf_import import import_robot
 
     path, chassis, left, right, source, _ = key
-    return import_robot(path, chassis=chassis, left_wheel=left, right_wheel=right, source=source)
+    del source  # errors name the MJCF itself (import_robot's default), the file that is to change
+    return import_robot(path, chassis=chassis, left_wheel=left, right_wheel=right)
 
 
 def imported_robot(scenario: Scenario) -> "ImportedRobot":

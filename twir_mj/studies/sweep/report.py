@@ -164,8 +164,10 @@ def _default_loop(kind: str, Ts: float) -> Loop | str:
 
 
 def theory_params(base_plant: dict[str, Any], keys: tuple[str, str],
-                  ranges: tuple[tuple[float, float], tuple[float, float]]) -> tuple[np.ndarray, np.ndarray, list[list[Any]]]:
-    """(xs, ys, the true Params at each (y, x)) on a THEORY_POINTS² grid of two perturbation-scale axes."""
+                  ranges: tuple[tuple[float, float], tuple[float, float]],
+                  nominal: Any = None) -> tuple[np.ndarray, np.ndarray, list[list[Any]]]:
+    """(xs, ys, the true Params at each (y, x)) on a THEORY_POINTS² grid of two perturbation-scale axes,
+    the perturbation added to `nominal` (the scenario's robot, `sim.robot.nominal_params`; default the paper's)."""
     from twir_mj.scenario.schema import PlantSpec
 
     xs = np.linspace(*ranges[0], THEORY_POINTS)
@@ -177,7 +179,8 @@ def theory_params(base_plant: dict[str, Any], keys: tuple[str, str],
             scale = dict(base_plant.get("perturbation_scale", {}))
             scale[keys[0].removeprefix(SCALE_PREFIX)] = float(x)
             scale[keys[1].removeprefix(SCALE_PREFIX)] = float(y)
-            row.append(PlantSpec.model_validate({**base_plant, "perturbation_scale": scale}).params())
+            spec = PlantSpec.model_validate({**base_plant, "perturbation_scale": scale})
+            row.append(spec.params() if nominal is None else spec.params(nominal))
         grid.append(row)
     return xs, ys, grid
 
@@ -192,12 +195,13 @@ def theory_map(base_plant: dict[str, Any], keys: tuple[str, str], ranges: tuple[
     return xs, ys, _rho(grid, loop or (PAPER_K, True), Ts)
 
 
-def _rho(grid: list[list[Any]], loop: Loop, Ts: float) -> np.ndarray:
+def _rho(grid: list[list[Any]], loop: Loop, Ts: float, nominal: Any = None) -> np.ndarray:
     from twir_mj.model.params import PAPER
     from twir_mj.model.stability import spectral_radius
 
     K, observer = loop
-    return np.array([[spectral_radius(p, PAPER, K, Ts, observer) for p in row] for row in grid])
+    nominal = PAPER if nominal is None else nominal
+    return np.array([[spectral_radius(p, nominal, K, Ts, observer) for p in row] for row in grid])
 
 
 def _loop_text(loop: Loop) -> str:
@@ -206,7 +210,7 @@ def _loop_text(loop: Loop) -> str:
 
 
 def _theory(rows: list[dict[str, Any]], kx: str, ky: str, controllers: list[str], base_plant: dict[str, Any] | None,
-            Ts: float, loops: Mapping[str, Loop | str]) -> tuple[list[str], dict[str, Any]]:
+            Ts: float, loops: Mapping[str, Loop | str], nominal: Any = None) -> tuple[list[str], dict[str, Any]]:
     """The summary's theory section and each controller's (xs, ys, ρ) to draw."""
     lines = ["## The linear theory", ""]
     drawn: dict[str, Any] = {}
@@ -216,7 +220,7 @@ def _theory(rows: list[dict[str, Any]], kx: str, ky: str, controllers: list[str]
     xs = [x for r in rows if (x := _number(_values(r).get(kx))) is not None]
     ys = [y for r in rows if (y := _number(_values(r).get(ky))) is not None]
     try:  # a scale the plant cannot take (beyond its bound, non-physical): no theory, said so
-        txs, tys, grid = theory_params(base_plant, (kx, ky), ((min(xs), max(xs)), (min(ys), max(ys))))
+        txs, tys, grid = theory_params(base_plant, (kx, ky), ((min(xs), max(xs)), (min(ys), max(ys))), nominal)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         return lines + [f"Not computed over ({kx}, {ky}): {one_line(f'{type(exc).__name__}: {exc}', 200)}.", ""], drawn
     lines += [f"Spectral radius ρ of the sampled loop (nominal design, true model linearised at upright) on "
@@ -227,7 +231,7 @@ def _theory(rows: list[dict[str, Any]], kx: str, ky: str, controllers: list[str]
             lines.append(f"- {c}: {loop}.")
             continue
         try:
-            rho = _rho(grid, loop, Ts)
+            rho = _rho(grid, loop, Ts, nominal)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             lines.append(f"- {c}: not computed ({one_line(f'{type(exc).__name__}: {exc}', 200)}).")
             continue
@@ -239,12 +243,14 @@ def _theory(rows: list[dict[str, Any]], kx: str, ky: str, controllers: list[str]
 
 def write_report(rows: list[dict[str, Any]], grid_keys: Sequence[str], out: Path, *, title: str,
                  base_plant: dict[str, Any] | None = None, control_period: float = 1e-3, plant: str | None = None,
-                 controllers: Mapping[str, Any] | None = None, about: Sequence[str] = ()) -> list[Path]:
+                 controllers: Mapping[str, Any] | None = None, about: Sequence[str] = (),
+                 nominal: Any = None) -> list[Path]:
     """DIR/summary.md, DIR/map_<controller>.png (two grid axes or more) or DIR/axis.png (one).
 
     plant: the plant the runs ran on (stated); controllers: each kind's built controller (the
     theory's loop, `theory_loop`; default: the kind with its default options); about: lines
-    stated under the title (the base scenario, overrides)."""
+    stated under the title (the base scenario, overrides); nominal: the robot's nominal Params the
+    controllers were designed on and the perturbation is added to (default the paper's)."""
     written: list[Path] = []
     n = len(rows)
     counts = {s: sum(_status(r) == s for r in rows) for s in STATUS_CODES}
@@ -267,7 +273,7 @@ def write_report(rows: list[dict[str, Any]], grid_keys: Sequence[str], out: Path
         kx, ky = grid_keys[0], grid_keys[1]
         loops = {c: theory_loop(controllers[c]) if controllers and c in controllers else _default_loop(c, control_period)
                  for c in kinds}
-        theory_lines, drawn = _theory(rows, kx, ky, kinds, base_plant, control_period, loops)
+        theory_lines, drawn = _theory(rows, kx, ky, kinds, base_plant, control_period, loops, nominal)
         lines += theory_lines
         for c in kinds:
             written.append(_map(rows, c, kx, ky, drawn.get(c), out / map_name(c)))
