@@ -13,7 +13,7 @@ import sys
 import threading
 from typing import Sequence
 
-from twir_mj.commands import compare, linearize, plot, render, reproduce, run, sweep, tune, validate, view
+from twir_mj.commands import compare, linearize, plot, render, reproduce, robot, run, sweep, tune, validate, view
 from twir_mj.commands import list as list_
 from twir_mj.errors import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, BadInput, UsageError
 from twir_mj.progress import is_quiet, set_quiet
@@ -21,7 +21,7 @@ from twir_mj.output.provenance import set_command
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "UsageError"]
 
-COMMAND_MODULES = (run, linearize, render, view, plot, reproduce, validate, compare, sweep, tune, list_)
+COMMAND_MODULES = (run, linearize, render, view, plot, reproduce, validate, compare, sweep, tune, robot, list_)
 """The subcommands, in the order `twir --help` lists them."""
 
 

@@ -159,7 +159,11 @@ def _import_cached(path: Path, mtime_ns: int, chassis: str | None, left: str, ri
     except ExtractionError as e:
         raise ScenarioError(source, e.key, e.expected) from None
     del mtime_ns  # part of the cache key only
-    return ImportedRobot(path, ex.params, ex.sources, ex.warnings, (chassis, left, right), spec)
+    warnings = ex.warnings
+    if model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL:
+        warnings += ("option cone is pyramidal: with a large plant.friction (the default 20) MuJoCo's pyramid cannot "
+                     "carry the robot's weight on the wheels; write cone=\"elliptic\" or set a realistic plant.friction",)
+    return ImportedRobot(path, ex.params, ex.sources, warnings, (chassis, left, right), spec)
 
 
 def import_robot(
