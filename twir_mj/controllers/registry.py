@@ -393,22 +393,20 @@ class PythonSpec(StrictModel):
             return made  # type: ignore[return-value]
         if self.observer != "robust":
             return _compensated(made, self.observer == "paper", self.label, Ts, nominal)
-        o = self.observer_options or RobustObserverOptions()
-        mu = o.traction_mu
+        robust = _GivenLawRobustSpec(kind="lqr_dob_robust", **(self.observer_options or RobustObserverOptions()).model_dump())
+        object.__setattr__(robust, "given_law", made)
+        controller = robust.build(Ts, nominal)
+        controller.name = self.label
+        return controller
+
+
+class _GivenLawRobustSpec(LqrDobRobustSpec):
+    """lqr_dob_robust's own build around a law given to it (`given_law`, set after validation):
+    observer: robust wraps a python controller's law by the one implementation of that wrapping."""
+
+    def _designed_law(self, nominal: Params) -> tuple[control.Law, np.ndarray, np.ndarray]:
         A, B = linear_ab(nominal)
-        traction = None if mu is None else control.traction_torque(nominal.M + 2 * nominal.m, nominal.g, nominal.r, mu)
-        return control.WithRobustObserver(
-            made,
-            control.CompoundDisturbanceObserver(A, B, Ts),
-            self.label,
-            Ts,
-            q_bandwidth=o.q_bandwidth,
-            estimate_limit=o.estimate_limit,
-            traction_limit=traction,
-            torque_limit=o.torque_limit,
-            position_error_limit=o.position_error_limit,
-            heading_error_limit=o.heading_error_limit,
-        )
+        return self.__dict__["given_law"], A, B
 
 
 SPECS: tuple[type[StrictModel], ...] = (
