@@ -242,12 +242,11 @@ def test_traction_bound_passes_the_bearing_torque_and_clips_the_inertial_feedfor
     ask = law.command(0.0, x, acc)
     b = tyre.bearing_torque(x, x)
     np.testing.assert_allclose(b, want, rtol=1e-12)
-    cap = min(tyre.capacity(x))
-    assert abs(ask[1] - ask[0]) / 2 > 0.2 > cap  # the inertial part alone: 0.26 N·m a wheel
+    cap_l, cap_r = tyre.capacity(x)
+    assert abs(ask[1] - ask[0]) / 2 > 0.2 > max(cap_l, cap_r)  # the inertial part alone: 0.26 N·m a wheel
     c.reset(x)
     u = c.step(0.0, x, acc)
-    np.testing.assert_allclose((u - b)[1] - (u - b)[0], 2 * cap, rtol=1e-12)
-    np.testing.assert_allclose((u - b)[0] + (u - b)[1], 0.0, atol=1e-15)
+    np.testing.assert_allclose(u - b, [-cap_l, cap_r], rtol=1e-12)
 
 
 def test_a_spinning_wheel_gets_no_more_bearing_allowance_than_the_reference_asks() -> None:
@@ -271,15 +270,17 @@ def test_tyre_capacity_follows_the_load_and_the_friction_circle() -> None:
     assert (cap_l + cap_r) / 2 == pytest.approx(rest * grip, rel=1e-12)  # the friction circle
 
 
-def test_allocation_keeps_the_balance_before_the_heading() -> None:
-    """A heading demand of ±1 N·m with a common (balance) demand of 0.05 N·m, at rest: the common
-    part is kept whole and the heading gets what is left; a plain clip would give ±0.107, no common."""
+def test_allocation_bounds_each_tyre_share_by_its_own_capacity() -> None:
+    """In a left turn (0.8 m/s, 2 rad/s) the inner (left) tyre carries less: a demand of 1 N·m a
+    wheel above the bearings' share is cut to each wheel's own capacity."""
     tyre = _tyre()
-    T = tyre.at_rest()
-    out = tyre.allocate(np.array([0.05 - 1.0, 0.05 + 1.0]), np.zeros(6), np.zeros(6))
-    assert (out[0] + out[1]) / 2 == pytest.approx(0.05, rel=1e-12)
-    np.testing.assert_allclose(out, [0.05 - (T - 0.05), T], rtol=1e-12)
-    np.testing.assert_allclose(tyre.allocate(np.array([-1.0, -1.0]), np.zeros(6), np.zeros(6)), [-T, -T], rtol=1e-12)
+    x = np.array([0.0, 0.0, 0.0, 0.8, 0.0, 2.0])
+    b = tyre.bearing_torque(x, x)
+    out = tyre.allocate(b + 1.0, x, x)
+    np.testing.assert_allclose(out - b, tyre.capacity(x), rtol=1e-12)
+    np.testing.assert_allclose(tyre.allocate(b - 1.0, x, x) - b, -np.array(tyre.capacity(x)), rtol=1e-12)
+    small = b + np.array([0.01, -0.02])
+    np.testing.assert_array_equal(tyre.allocate(small, x, x), small)
 
 
 # --- the realistic scenarios ------------------------------------------------------------------

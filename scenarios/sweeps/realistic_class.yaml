@@ -4,7 +4,7 @@
 # exact state and the IMU, starts upright and tilted 0.35 rad, from rest onto references of 0,
 # 0.4 and 0.8 m/s turning at 0, ±0.4 and ±0.8 rad/s (both directions; radii 0.5, 1 and 2 m; speed 0
 # with a yaw rate turns on the spot, speed 0 and yaw rate 0 holds the start): 15 × 16 = 240 runs
-# of 4 s (the falls of issue 20 came within 0.6-0.9 s). Every cell must complete: the largest
+# of 3 s (the falls of issue 20 came within 0.4-0.9 s, every fall seen here within 1.3 s). Every cell must complete: the largest
 # lateral acceleration, v ω = 0.64 m/s², is 11 % of what the lowest floor carries (μ g = 5.9 m/s²),
 # so no cell is excluded on principle. Accelerating references (speed profile, figure-eight,
 # rounded square) and the shipped realistic cases are in `python benchmarks/realistic.py class`.
@@ -12,7 +12,7 @@
 base: ../realistic/case3.yaml
 description: "Realistic class: robust tracking kind, defaults; circles 0-0.8 m/s, both directions, 2 robots, mu 0.6/1.0, ideal/imu, tilt 0/0.35; every cell must complete"
 set:
-  duration: 4.0
+  duration: 3.0
   controller: {kind: tracking_dob_robust, gain: paper_eq45}
   reference: {kind: circle, speed: 0.0, yaw_rate: 0.0, psi0: 0.0}
 grid:

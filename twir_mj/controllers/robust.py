@@ -96,19 +96,15 @@ class Tyre:
         return max(k * (self.g / 2 - shift), 0.0), max(k * (self.g / 2 + shift), 0.0)
 
     def allocate(self, v: Vector, x: Vector, xd: Vector) -> Vector:
-        """The law's torque v (2,) [N·m] with each tyre's share v_i − C ω_i inside its capacity,
-        the common part (pitch and travel: the balance) first, the differential part (heading,
-        decoupled in eq. 13) in what is left: a plain clip per wheel would turn a large heading
-        demand into ±limit on the two wheels and leave no common torque to balance with."""
+        """The law's torque v (2,) [N·m] with each tyre's share v_i − b_i inside ±its capacity
+        (b: `bearing_torque`). Per wheel: a mixer that keeps the common (balance) part before the
+        differential (heading) one was tried and dropped: on the case-3 robot the heading loop
+        carries eq. 46's asymmetric load, and starving it felled held starts (docs/realistic.md)."""
         b = self.bearing_torque(x, xd)
-        t_l, t_r = float(v[U.LEFT] - b[U.LEFT]), float(v[U.RIGHT] - b[U.RIGHT])
         cap_l, cap_r = self.capacity(x)
-        lim = min(cap_l, cap_r)
-        c = min(max((t_l + t_r) / 2, -lim), lim)
-        delta = min(max((t_r - t_l) / 2, max(c - cap_l, -cap_r - c)), min(c + cap_l, cap_r - c))
         out = np.empty(NU)
-        out[U.LEFT] = b[U.LEFT] + c - delta
-        out[U.RIGHT] = b[U.RIGHT] + c + delta
+        out[U.LEFT] = b[U.LEFT] + min(max(float(v[U.LEFT] - b[U.LEFT]), -cap_l), cap_l)
+        out[U.RIGHT] = b[U.RIGHT] + min(max(float(v[U.RIGHT] - b[U.RIGHT]), -cap_r), cap_r)
         return out
 
 
@@ -122,7 +118,7 @@ class WithRobustObserver(WithObserver):
     - traction: each tyre carries the net wheel torque minus what its bearing absorbs,
       u + d − b ≈ u + d̄ − b = law − b, so law − b is kept inside the tyre's capacity
       (`Tyre.allocate`: the bearing's share b at the wheel speeds, the capacity from the normal
-      load and μ on board, the balance before the heading) before the compensation is subtracted.
+      load and μ on board) before the compensation is subtracted.
       The tracking law's feedforward of the bearings' C ω (eq. 33's a44, a54, a66 terms on a
       circle) is not clipped; its inertial part (ẋ_d's accelerations) loads the tyre and stays
       inside the bound. Without a `tyre`, the law is clipped to ±`traction_limit` [N·m] per wheel.
