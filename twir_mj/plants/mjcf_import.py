@@ -149,7 +149,7 @@ def _parts(model: mujoco.MjModel, source: str, chassis: str | None, left: str, r
 
 
 @functools.lru_cache(maxsize=32)
-def _import_cached(path: Path, mtime_ns: int, chassis: str | None, left: str, right: str) -> ImportedRobot:
+def _import_cached(path: Path, mtime_ns: tuple[int, int], chassis: str | None, left: str, right: str) -> ImportedRobot:
     source = str(path)
     spec = _load(path, source)
     model = _compile(spec, source)
@@ -175,7 +175,7 @@ def import_robot(
     chassis: the chassis body or its free joint (default: the free-jointed body above both
     wheels); left_wheel, right_wheel: the wheels' hinge joints (default "left_wheel",
     "right_wheel"); the left wheel is the one on the robot's left, which sets forward = left × up.
-    source: the name that error messages give (default the file). Cached per (path, mtime, names).
+    source: the name that error messages give (default the file). Cached per (path, mtime, size, names); an included file's change is not seen.
 
     Raises ScenarioError(source, key, expected) for anything it cannot use (a missing file or part,
     a joint that is not a hinge, a wheel without a round collision geom, wheels not on a common
@@ -184,9 +184,10 @@ def import_robot(
     p = Path(path).expanduser().resolve()
     left, right = left_wheel or DEFAULT_LEFT, right_wheel or DEFAULT_RIGHT
     try:
-        mtime = p.stat().st_mtime_ns
+        stat = p.stat()
+        mtime = (stat.st_mtime_ns, stat.st_size)
     except OSError:
-        mtime = -1
+        mtime = (-1, -1)
     try:
         return _import_cached(p, mtime, chassis, left, right)
     except ScenarioError as e:
