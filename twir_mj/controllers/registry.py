@@ -256,10 +256,18 @@ class LqrDobRobustSpec(_GainLawSpec):
 
     q_bandwidth [rad/s]: first-order low-pass on the estimate (null: none); estimate_limit
     [N·m]: bound of the filtered estimate (null: none); traction_mu: the friction coefficient
-    assumed on board, the law's torque kept inside μ (M + 2m) g r / 2 per wheel on the nominal
+    assumed on board: each tyre's share of the law's torque (the law minus the bearings' C ω,
+    `robust.Tyre`) kept inside its capacity, μ (M + 2m) g r / 2 per wheel at rest on the nominal
     parameters (null: no traction limit); torque_limit [N·m]: bound of the total command (null:
     none); position_error_limit [m], heading_error_limit [rad]: the setpoint seen by the law kept
     that close to x, ψ (a reference governor; null: none). All null: lqr_dob, torque for torque.
+
+    Defaults, from the nominal robot (eq. 45's K, eq. 13's A) and the stated on-board μ:
+    traction_mu 0.8, the middle of rubber on a hard floor (0.6–1.0), so T = 0.107 N·m;
+    q_bandwidth 100 rad/s, a decade above the unstable pole (7.9 rad/s) and 1/(10 T_s);
+    estimate_limit 1.0 N·m, Mgl = 0.75 N·m (the body's largest gravity torque) with a third to spare;
+    position_error_limit 0.3 m, an approach speed K_x e / K_ẋ = 0.15 m/s; heading_error_limit
+    0.1 rad, K_ψ e = 0.07 N·m = 2/3 T (docs/realistic.md says why each).
     """
 
     kind: Literal["lqr_dob_robust"]
