@@ -333,3 +333,29 @@ def test_a_broken_mjcf_is_bad_input_naming_it(tmp_path: Path, capsys) -> None:
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "broken.xml" in err and "Traceback" not in err
     assert not out.exists()
+
+
+# twir validate --robot ------------------------------------------------------------------------------------
+def test_validate_a_robot_file_states_its_parameters_and_passes(tmp_path: Path, capsys) -> None:
+    robot = write(tmp_path / "small.yaml", {"name": "small", **ROBOTS["tall"]})
+    out = tmp_path / "val"
+    assert main(["validate", "--robot", str(robot), "--duration", "0.2", "--out", str(out), "--quiet"]) == EXIT_OK
+    data = json.loads((out / "validation.json").read_text())
+    assert data["passed"] and data["perturbations"] == ["small"]
+    assert data["robot"]["nominal"] == Params(**ROBOTS["tall"]).as_dict()
+    assert data["robot"]["parameter_sources"]["J"] == "the paper's m r²/2"
+    sections = {c["section"] for c in data["checks"]}
+    assert {"linearisation", "eigenvalues", "open_loop", "closed_loop"} <= sections
+    assert len(data["parameters"]["small"]["checks"]) > 0 and all(c["ok"] for c in data["parameters"]["small"]["checks"])
+    text = capsys.readouterr().out
+    assert "robot small" in text and "I2 = " in text and "given in small.yaml" in text
+    assert "## The robot: small" in (out / "validation.md").read_text()
+
+
+@pytest.mark.parametrize("robot, words", [("heavvy", "did you mean 'heavy'"), ("nowhere/robot.yaml", "no file 'robot.yaml'")])
+def test_validate_an_unknown_robot_is_bad_input(tmp_path: Path, capsys, robot: str, words: str) -> None:
+    out = tmp_path / "val"
+    assert main(["validate", "--robot", robot, "--out", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--robot" in err and words in err
+    assert not out.exists()

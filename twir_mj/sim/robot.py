@@ -146,8 +146,8 @@ def scenario_controller(scenario: Scenario) -> "Controller":
 
 def robot_record(scenario: Scenario) -> dict[str, Any]:
     """summary.json's `robot`: its name, kind (parameters | mjcf), the file it was read from (None
-    inline), its MJCF, its nominal parameters [SI] and which of its inertias were given (for an
-    MJCF robot: where each parameter came from)."""
+    inline), its MJCF, its nominal parameters [SI], the inertias the paper's formulas gave, and
+    where each parameter came from (given, a formula, the default g; an MJCF's element)."""
     robot = scenario.robot
     p = nominal_params(scenario)
     out: dict[str, Any] = {
@@ -161,4 +161,15 @@ def robot_record(scenario: Scenario) -> dict[str, Any]:
         imported = imported_robot(scenario)
         out["mjcf"] = str(imported.path)
         out["parameter_sources"] = dict(imported.sources)
+    else:
+        where = "given" if robot.source is None else f"given in {Path(robot.source).name}"
+        out["parameter_sources"] = {
+            key: _FORMULAS[key] if key in p.derived else "the default 9.81 m/s²" if key == "g" and robot.g is None else where
+            for key in p.as_dict()
+        }
     return out
+
+
+_FORMULAS = {"J": "the paper's m r²/2", "K": "the paper's m r²/4", "I1": "the paper's M d²/2", "I2": "the paper's M l²/2",
+             "I3": "the paper's M d²/2"}
+"""The paper's formulas (§2) of the inertias a described robot leaves out."""

@@ -16,11 +16,12 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from twir_mj.plants.mjcf import NAMES, build_model
+from twir_mj.plants.mjcf import NAMES
 from twir_mj.model.equations import linear_ab
 from twir_mj.resources import scenarios_dir
 from twir_mj.scenario.schema import Scenario
 from twir_mj.sim.loop import SimResult, simulate
+from twir_mj.sim.robot import scenario_model, true_params
 from twir_mj.model.state import S, U
 from twir_mj.studies.validation.checks import (
     CAUSES,
@@ -129,7 +130,7 @@ class ClosedLoopRun:
     """One scenario on both plants: outcome, differences, contact figures, Checks and the runs."""
 
     scenario: str  # its name
-    perturbation: str
+    perturbation: str | dict[str, float]  # its name, or its mapping of Δ (PlantSpec.perturbation_record)
     status: ByPlant[str]
     t_end: ByPlant[float]  # [s]
     wall_time: ByPlant[float]  # [s]
@@ -153,13 +154,14 @@ def closed_loop(
 
     Args:
         scenario: the scenario to run.
-        model: the MuJoCo model to use (default: built from the scenario's parameters).
+        model: the MuJoCo model to use (default: the scenario's robot with its true parameters,
+            `sim.robot.scenario_model`: build_model's, or the user's MJCF).
         analytic: an already computed SimResult of the analytic plant, to reuse.
         progress: passed to simulate for the MuJoCo run.
     """
-    p = scenario.plant.params()
+    p = true_params(scenario)
     if model is None:
-        model = build_model(p, friction=scenario.plant.friction)
+        model = scenario_model(scenario, p)
     plant = ContactRecorder(p, model)
     res_mj = simulate(scenario, plant, progress=progress)
     res_an = simulate(scenario, "analytic") if analytic is None else analytic
@@ -253,7 +255,7 @@ def closed_loop(
     ]
     return ClosedLoopRun(
         scenario=name,
-        perturbation=scenario.plant.perturbation,
+        perturbation=scenario.plant.perturbation_record(),
         status=ByPlant(mujoco=res_mj.status, analytic=res_an.status),
         t_end=ByPlant(mujoco=res_mj.t_end, analytic=res_an.t_end),
         wall_time=ByPlant(mujoco=res_mj.wall_time, analytic=res_an.wall_time),

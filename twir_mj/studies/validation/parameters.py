@@ -162,9 +162,9 @@ class ModelFacts:
     rolling_radius_rel_deficit: float  # δ/(2r)
 
 
-def model_facts(p: Params) -> ModelFacts:
-    """ModelFacts of build_model(p) (the left wheel's collider stands for both)."""
-    model = build_model(p)
+def model_facts(p: Params, model: mujoco.MjModel | None = None) -> ModelFacts:
+    """ModelFacts of `model` (default build_model(p)) (the left wheel's collider stands for both)."""
+    model = build_model(p) if model is None else model
     geom = model.geom(NAMES.wheel_collision(NAMES.left_wheel))
     pen = rest_penetration(model, p)
     return ModelFacts(

@@ -160,4 +160,6 @@ def to_json(v: Validation) -> dict[str, Any]:
         "checks": [c for c in checks if c.section != "parameters"],
         "wall_time_s": v.wall_time,
     }
+    if v.robot is not None:  # `twir validate --robot`: the robot and where its parameters came from
+        out["robot"] = v.robot
     return jsonable(out)

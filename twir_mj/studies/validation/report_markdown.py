@@ -74,6 +74,30 @@ def _header(data: dict[str, Any], command: str, add: Callable[[str], None]) -> N
     add("")
 
 
+_UNITS = {"M": "kg", "m": "kg", "l": "m", "d": "m", "r": "m", "C": "N·m·s/rad", "g": "m/s²"}
+
+
+def _robot(data: dict[str, Any], add: Callable[[str], None]) -> None:
+    """`twir validate --robot`: the robot's nominal parameters, and where each came from."""
+    rec = data.get("robot")
+    if rec is None:
+        return
+    add(f"## The robot: {rec['name']}")
+    add("")
+    where = rec.get("mjcf") or rec.get("source") or "inline"
+    add(f"Described by {'its MJCF' if rec['kind'] == 'mjcf' else 'parameters'} ({where}). Every section below uses "
+        "these nominal parameters: the closed forms, the analytic plant and the controllers' design"
+        + ("; the MuJoCo plant is the user's own model, prepared in memory." if rec["kind"] == "mjcf" else "."))
+    add("")
+    sources = rec.get("parameter_sources") or {}
+    add("| parameter | value | from |")
+    add("|---|---|---|")
+    for key, value in rec["nominal"].items():
+        came = sources.get(key, "")
+        add(f"| {key} [{_UNITS.get(key, 'kg·m²')}] | {format_value(value, '.6g')} | {came} |")
+    add("")
+
+
 def _failures(data: dict[str, Any], add: Callable[[str], None]) -> None:
     """Every check beyond its tolerance, with its cause (failures first)."""
     add("## Differences beyond tolerance, and their causes")
@@ -276,6 +300,6 @@ def to_markdown(data: dict[str, Any], command: str) -> str:
     lines: list[str] = []
     add = lines.append
     _header(data, command, add)
-    for section in (_failures, _parameters, _linearisation, _open_loop, _closed_loop, _contact, _options, _tolerances):
+    for section in (_robot, _failures, _parameters, _linearisation, _open_loop, _closed_loop, _contact, _options, _tolerances):
         section(data, add)
     return "\n".join(lines)
