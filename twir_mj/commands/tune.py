@@ -10,13 +10,16 @@ from pathlib import Path
 from twir_mj.commands.options import add_out, add_plant, add_workers
 from twir_mj.errors import EXIT_OK, UsageError
 
-__all__ = ["add_parser"]
+__all__ = ["add_parser", "TUNES_FOLDER"]
+
+TUNES_FOLDER = "sweeps/tunes"
+"""The shipped tune files' folder under scenarios/ (inside sweeps/: a tune file is no scenario)."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("tune", help="tune a controller's options over a scenario distribution (Optuna TPE); "
                                     "study.db (resumable), best.yaml, index.md")
-    p.add_argument("tune", help="tune YAML file, or a shipped tune's name (e.g. tunes/robust_floor)")
+    p.add_argument("tune", help="tune YAML file, or a shipped tune's name (e.g. sweeps/tunes/robust_floor)")
     add_out(p, help="output directory; rerunning the same tune into it resumes its study (more trials: raise trials:)")
     add_workers(p, 1, help="worker processes sharing the study (default 1: one process, the same trials every time)")
     p.add_argument("--force", action="store_true",
@@ -26,12 +29,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _resolve(name: str) -> str:
-    """A file, or a shipped tune's name (tunes/robust_floor, the files of scenarios/tunes/) resolved to
+    """A file, or a shipped tune's name (sweeps/tunes/robust_floor, the files of scenarios/sweeps/tunes/) resolved to
     its file ("did you mean" for a typo)."""
     from twir_mj.resources import resolve_scenario, scenarios_dir
 
-    folder = Path(str(scenarios_dir())) / "tunes"
-    shipped = {f"tunes/{p.stem}": p for p in sorted(folder.glob("*.yaml"))} if folder.is_dir() else {}
+    folder = Path(str(scenarios_dir())) / TUNES_FOLDER
+    shipped = {f"{TUNES_FOLDER}/{p.stem}": p for p in sorted(folder.glob("*.yaml"))} if folder.is_dir() else {}
     return str(resolve_scenario(name, shipped=shipped, what="tune"))
 
 
