@@ -18,7 +18,7 @@ from conftest import assert_page_shows_its_figures
 
 from twir_mj.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from twir_mj.controllers.paper import PAPER_K
-from twir_mj.controllers.registry import CONTROLLER_KINDS, build_controller, controller_spec
+from twir_mj.controllers.registry import BUILTIN_KINDS, build_controller, controller_spec
 from twir_mj.scenario.schema import load_scenario
 from twir_mj.studies.sweep import FINGERPRINT_FILE, RESULTS_FILE, SWEEP_COPY, read_results
 from twir_mj.studies.sweep.report import AXIS_FIGURE, theory_loop
@@ -70,7 +70,7 @@ def test_a_controller_kind_set_by_an_axis_names_each_runs_column_and_map(tmp_pat
     assert not (out / "map_lqr_dob.png").exists()
 
 
-@pytest.mark.parametrize("kind", CONTROLLER_KINDS)
+@pytest.mark.parametrize("kind", BUILTIN_KINDS)  # python: no default factory
 def test_the_theory_applies_to_each_kind_whose_sampled_loop_it_models(kind: str) -> None:
     """Static linear feedback near upright with the unfiltered compound observer (the *_dob
     kinds) or without one: the theory's loop; the robust kinds' Q-filter is a state it lacks."""

@@ -19,8 +19,9 @@ from __future__ import annotations
 import control
 import numpy as np
 
-DEFAULT_POLES = (-1.0, -2.0, -5.0, -8.0, -50.0, -200.0)
-"""Slow position and heading, fast pitch modes [1/s]: the paper's robot stays up on cases 1–3 with it."""
+DEFAULT_POLES = (-1.0, -2.0, -4.0, -6.0, -8.0, -10.0)
+"""Closed-loop poles [1/s] within the bandwidth a 1 ms loop on MuJoCo carries: −50, −200 stay up on the
+analytic plant but fall on MuJoCo within 0.03 s (docs/your_controller.md)."""
 
 
 class StateFeedback:
