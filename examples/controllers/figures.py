@@ -18,6 +18,7 @@ CONTROLLERS = {
 }
 CASES = ["paper_case1", "paper_case2", "paper_case3", "robots/heavy_setpoint", "robots/heavy_uncertain"]
 EXAMPLES = sorted(p.name for p in HERE.glob("*.yaml") if not p.name.startswith("sweep"))
+MUJOCO_ONLY = ("pole_placement_realistic.yaml",)  # an IMU: the analytic plant has none
 
 
 def _row(label: str, where: str, r) -> str:
@@ -37,8 +38,9 @@ def main() -> None:
             for case, r in zip(CASES, twir_mj.simulate_batch(runs, plant)):
                 print(_row(label, case, r), flush=True)
     for plant in ("mujoco", "analytic"):
-        runs = [twir_mj.load_scenario(HERE / name) for name in EXAMPLES]
-        for name, r in zip(EXAMPLES, twir_mj.simulate_batch(runs, plant)):
+        names = [n for n in EXAMPLES if plant == "mujoco" or n not in MUJOCO_ONLY]
+        runs = [twir_mj.load_scenario(HERE / name) for name in names]
+        for name, r in zip(names, twir_mj.simulate_batch(runs, plant)):
             print(_row(r.scenario.controller.label, f"examples/controllers/{name}", r), flush=True)
 
 

@@ -13,7 +13,8 @@ controller:
   kind: python
   factory: pole_placement.py:make
   observer: robust
-  observer_options: {q_bandwidth: 100.0}
+  # lqr_dob_robust's Q-filter (100 rad/s) makes this law fall at 4.8 s here; without it, it completes
+  observer_options: {q_bandwidth: null}
 disturbances:
   - kind: sinusoid                     # eq. (46)
     amplitude: [0.3, 0.4]
