@@ -13,6 +13,7 @@ import hashlib
 import itertools
 import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -44,9 +45,62 @@ class Run:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def _user_files(base: Mapping[str, Any], spec: "SweepSpec") -> dict[str, str]:
+    """The sha256 of every file of the user's that the runs read (a robot file and its MJCF, a
+    controller factory's .py), named in the base or in a grid axis; "missing" for one that is not
+    there (the run's validation says so). So a resume after the user edited one of them runs again
+    instead of reusing results of the old file. Files an MJCF includes are not followed."""
+    from twir_mj.scenario.paths import is_robot_path, resolve, split_factory
+
+    named: list[str] = []
+
+    def add_robot(value: Any) -> None:
+        if isinstance(value, str) and is_robot_path(value):
+            named.append(resolve(value, None))
+            if not value.lower().endswith(".xml"):
+                try:
+                    from twir_mj.scenario.robot_spec import read_robot_file
+
+                    mjcf = read_robot_file(resolve(value, None)).mjcf
+                except (ScenarioError, ValueError, OSError):  # refused by the runs' validation
+                    mjcf = None
+                if mjcf:
+                    named.append(mjcf)
+        elif isinstance(value, Mapping) and isinstance(value.get("mjcf"), str):
+            named.append(resolve(value["mjcf"], None))
+
+    def add_factory(value: Any) -> None:
+        if isinstance(value, str):
+            where, _, is_file = split_factory(value)
+            if is_file:
+                named.append(resolve(where, None))
+
+    add_robot(base.get("robot"))
+    controller = base.get("controller")
+    if isinstance(controller, Mapping):
+        add_factory(controller.get("factory"))
+    for key, values in spec.grid.items():
+        for value in values:
+            if key == "robot":
+                add_robot(value)
+            elif key == "controller.factory":
+                add_factory(value)
+    out: dict[str, str] = {}
+    for path in sorted(set(named)):
+        try:
+            out[path] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        except OSError:
+            out[path] = "missing"
+    return out
+
+
 def context_digest(base: Mapping[str, Any], spec: "SweepSpec", plant: str) -> str:
-    """What every run of a sweep shares, as a short digest (part of each run's id)."""
+    """What every run of a sweep shares, as a short digest (part of each run's id): the base, the
+    sweep's `set`, the plant and the contents of the user's files the runs read (`_user_files`)."""
     data = {"base": base, "set": spec.set, "plant": plant}
+    files = _user_files(base, spec)
+    if files:  # only then: the ids of sweeps that read no user file stay what they were
+        data["files"] = files
     try:
         text = json.dumps(data, sort_keys=True, default=str)
     except TypeError:  # keys of mixed types (YAML allows `1:` beside `name:`): not sortable
@@ -112,9 +166,10 @@ def draws_random_numbers(scenario: Any) -> bool:
 def simulation_digest(scenario: Any) -> str:
     """A digest equal for two validated Scenarios exactly when they simulate the same, as far as
     their data tells: name and description dropped, the plant's perturbation and its scale
-    replaced by the parameters they give (`PlantSpec.params()`), the seed dropped where nothing
+    replaced by the parameters they give (`sim.robot.true_params`), the robot by its nominal
+    parameters (`sim.robot.nominal_params`), the seed dropped where nothing
     draws random numbers (`draws_random_numbers`)."""
-    from twir_mj.sim.robot import true_params
+    from twir_mj.sim.robot import nominal_params, true_params
 
     data = scenario.model_dump(mode="python", round_trip=True)
     data.pop("name", None)
@@ -123,6 +178,7 @@ def simulation_digest(scenario: Any) -> str:
     plant.pop("perturbation", None)
     plant.pop("perturbation_scale", None)
     plant["params"] = true_params(scenario).as_dict()
+    data["robot"] = nominal_params(scenario).as_dict()  # what the controller is designed on
     if not draws_random_numbers(scenario):
         data.pop("seed", None)
     text = json.dumps(data, sort_keys=True, default=repr)
