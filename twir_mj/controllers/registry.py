@@ -268,6 +268,13 @@ class LqrDobRobustSpec(_GainLawSpec):
     estimate_limit 1.0 N·m, Mgl = 0.75 N·m (the body's largest gravity torque) with a third to spare;
     position_error_limit 0.3 m, an approach speed K_x e / K_ẋ = 0.15 m/s; heading_error_limit
     0.1 rad, K_ψ e = 0.07 N·m = 2/3 T (docs/realistic.md says why each).
+
+    speed_governor_time [s] (null: off; on only with traction_mu): the law sees the reference's
+    speeds and accelerations, and the error limits, × s ∈ [0, 1], ds/dt = ((1 − s) − δ/T)/τ with
+    δ the motors' largest driving shortfall (held torque below the command in the wheel's direction
+    of motion, from `note_applied`): a wheel too fast for its motor's torque–speed line slows the
+    reference instead of losing balance. Default 0.5 s = 4 × the unstable pole's time constant
+    (1/7.9 rad/s): slower than the balance loop, faster than eq. 46's 2 rad/s.
     """
 
     kind: Literal["lqr_dob_robust"]
@@ -277,6 +284,7 @@ class LqrDobRobustSpec(_GainLawSpec):
     torque_limit: PositiveFloat | None = None
     position_error_limit: PositiveFloat | None = 0.3
     heading_error_limit: PositiveFloat | None = 0.1
+    speed_governor_time: PositiveFloat | None = 0.5
 
     def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
         from twir_mj.controllers import robust
@@ -296,6 +304,7 @@ class LqrDobRobustSpec(_GainLawSpec):
             torque_limit=self.torque_limit,
             position_error_limit=self.position_error_limit,
             heading_error_limit=self.heading_error_limit,
+            speed_governor_time=self.speed_governor_time,
         )
 
 

@@ -23,6 +23,9 @@ __all__ = ["traction_torque", "Tyre", "WithRobustObserver"]
 Vector = NDArray[np.float64]
 
 
+_HISTORY = 8  # commands the speed governor compares the held torque with (latencies 0–7 periods)
+
+
 def _clip(v: Vector, limit: float) -> Vector:
     """v clipped to ±limit (np.minimum/np.maximum: a few times cheaper than np.clip on 2 values)."""
     return np.minimum(np.maximum(v, -limit), limit)
@@ -147,8 +150,10 @@ class WithRobustObserver(WithObserver):
         torque_limit: float | None = None,
         position_error_limit: float | None = None,
         heading_error_limit: float | None = None,
+        speed_governor_time: float | None = None,
     ) -> None:
         super().__init__(law, observer, name)
+        self.speed_governor_time = speed_governor_time
         self.position_error_limit = position_error_limit
         self.heading_error_limit = heading_error_limit
         self.alpha = None if q_bandwidth is None else float(1.0 - math.exp(-q_bandwidth * Ts))
@@ -157,23 +162,63 @@ class WithRobustObserver(WithObserver):
         self.traction_limit = tyre.at_rest() if tyre is not None else traction_limit
         self.torque_limit = torque_limit
         self.d_raw = np.zeros(NU)  # the paper's estimate d̂_k before the Q-filter [N·m]
+        self.Ts = Ts
+        self.speed_scale = 1.0  # the speed governor's s ∈ [0, 1]
+        self.shortfall = 0.0  # the motors' largest driving shortfall over the last period [N·m]
+        self._commands: list[Vector] = []  # the last commands, newest first (the shortfall's candidates)
+        self._x = np.zeros(6)  # the last sensed state (the wheels' driving direction)
 
     def reset(self, x0: Vector) -> None:
         super().reset(x0)
         self.d_raw = np.zeros(NU)
+        self.speed_scale = 1.0
+        self.shortfall = 0.0
+        self._commands = []
+        self._x = np.array(x0, dtype=float)
+
+    def note_applied(self, u_applied: Vector) -> None:
+        """The torque the motors hold over the coming period; with the speed governor on, its
+        driving shortfall: per wheel, how far the held torque falls short of the command in the
+        wheel's direction of motion, against the nearest of the last `_HISTORY` commands (a
+        latency of up to that many periods holds an older command exactly: no shortfall)."""
+        super().note_applied(u_applied)
+        if self.speed_governor_time is None or self.tyre is None or not self._commands:
+            return
+        w = self.tyre.wheel_speeds(self._x)
+        held = self._u
+        worst = 0.0
+        for i in range(NU):
+            sigma = 1.0 if w[i] >= 0.0 else -1.0
+            short = min(sigma * float(c[i] - held[i]) for c in self._commands)
+            worst = max(worst, short)
+        self.shortfall = worst
+        # ds/dt = ((1 − s) − shortfall / T) / τ: s falls while the motors cannot hold the drive,
+        # recovers to 1 with the time constant τ when they can (T: the tyre's capacity at rest)
+        k = self.Ts / self.speed_governor_time
+        s = self.speed_scale + k * ((1.0 - self.speed_scale) - worst / self.tyre.at_rest())
+        self.speed_scale = min(max(s, 0.0), 1.0)
 
     def _governed(self, x: Vector, ref: RefSample) -> RefSample:
         """The reference moved to within ±position_error_limit [m] of x and ±heading_error_limit
         [rad] of ψ (a reference governor: the law sees a reachable setpoint). x and ψ do not enter
         A (eq. 13), so the tracking law's feedforward A x_d − ẋ_d is unchanged."""
-        if self.position_error_limit is None and self.heading_error_limit is None:
+        s = self.speed_scale
+        if self.position_error_limit is None and self.heading_error_limit is None and s == 1.0:
             return ref
         xd = ref.x.copy()
+        dxd = ref.dx
+        if s != 1.0:
+            # the speed governor: the law sees the reference's speeds and accelerations × s, and
+            # is asked to catch up with at most s × the error limits
+            dxd = ref.dx * s
+            xd[S.DX] *= s
+            xd[S.DPSI] *= s
         for i, lim in ((S.X, self.position_error_limit), (S.PSI, self.heading_error_limit)):
             if lim is not None:
+                lim = lim * s
                 e = float(x[i] - xd[i])
                 xd[i] = x[i] - (lim if e > lim else -lim if e < -lim else e)
-        return RefSample(xd, ref.dx)
+        return RefSample(xd, dxd)
 
     def tyre_share(self, v: Vector, x: Vector, xd: Vector) -> Vector:
         """The law's torque v (2,) [N·m] kept inside traction: by `Tyre.allocate` when the tyre
@@ -195,4 +240,8 @@ class WithRobustObserver(WithObserver):
         if self.torque_limit is not None:
             u = _clip(u, self.torque_limit)
         self._u = u
+        if self.speed_governor_time is not None:
+            self._x = np.array(x, dtype=float)
+            self._commands.insert(0, u.copy())
+            del self._commands[_HISTORY:]
         return u
