@@ -125,6 +125,18 @@
          forces and changes nothing of the simulation. -->
     <contact name="left_wheel_contact" geom1="left_wheel_collision" data="force" num="1"/>
     <contact name="right_wheel_contact" geom1="right_wheel_collision" data="force" num="1"/>
+    <!-- Slip: the sliding speed of each wheel's material point at its contact, v_c = v_g + ω ×
+         (p_c − p_g), in the contact's tangent plane (sensing.sliding_speed): the same contact's
+         position and normal (world frame), and the wheel collider's position, linear and angular
+         velocity (world frame). Position and velocity-stage sensors: they change nothing. -->
+    <contact name="left_wheel_contact_point" geom1="left_wheel_collision" data="pos normal" num="1"/>
+    <contact name="right_wheel_contact_point" geom1="right_wheel_collision" data="pos normal" num="1"/>
+    <framepos name="left_wheel_centre" objtype="geom" objname="left_wheel_collision"/>
+    <framepos name="right_wheel_centre" objtype="geom" objname="right_wheel_collision"/>
+    <framelinvel name="left_wheel_linvel" objtype="geom" objname="left_wheel_collision"/>
+    <framelinvel name="right_wheel_linvel" objtype="geom" objname="right_wheel_collision"/>
+    <frameangvel name="left_wheel_angvel" objtype="geom" objname="left_wheel_collision"/>
+    <frameangvel name="right_wheel_angvel" objtype="geom" objname="right_wheel_collision"/>
   </sensor>
 
   <keyframe>

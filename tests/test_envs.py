@@ -276,7 +276,7 @@ def test_bad_arguments_are_one_line_errors() -> None:
 
 
 def test_mujoco_info_has_traction_and_slip() -> None:
-    from twir_mj.sim.conditions import slip_distance
+    from twir_mj.sim.conditions import odometry_drift
 
     from twir_mj.sim.conditions import LIFT_FORCE
 
@@ -294,7 +294,7 @@ def test_mujoco_info_has_traction_and_slip() -> None:
     assert ok.any() and np.all(traction[ok] <= mu * (1 + 1e-6)) and np.max(traction[ok]) > 0.99 * mu  # sliding
     assert np.max(np.abs(slip)) > 1e-3  # the wheels spin: odometry runs ahead of the path
     x_true, pos = np.array([i["x_true"] for _, i in rows]), np.array([i["pos_xy"] for _, i in rows])
-    assert abs(slip[-1]) == pytest.approx(slip_distance(x_true, pos), rel=1e-9, abs=1e-12)  # summary.json's
+    assert abs(slip[-1]) == pytest.approx(odometry_drift(x_true, pos), rel=1e-9, abs=1e-12)  # summary.json's odometry_drift
     calm = BalanceEnv("paper_case3", "mujoco", residual=True, duration=0.3)
     rows, _, _ = _episode(calm)
     assert abs(rows[-1][1]["slip"]) < 1e-3 and np.all(np.array(rows[-1][1]["traction"]) < 1.0)

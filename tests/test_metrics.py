@@ -185,10 +185,10 @@ def test_observer_error_series_and_rates() -> None:
 
 def test_traction_figures_from_the_plants_extras_and_the_slip_from_the_log() -> None:
     """No contact figures (the analytic plant): all null. Given (MuJoCo), they are copied, NaN as
-    null; slip_distance = |odometry distance − axle path along the heading| at the end: an axle
-    that moved 0.1 m less than the wheels rolled, along ψ = 0.3, slipped 0.1 m."""
+    null; odometry_drift = |odometry distance − axle path along the heading| at the end: an
+    axle that moved 0.1 m less than the wheels rolled, along ψ = 0.3, drifted 0.1 m."""
     assert summarize(result())["max_traction_ratio"] is None
-    assert summarize(result())["slip_distance"] is None
+    assert summarize(result())["odometry_drift"] is None
     x = np.zeros((N, 6))
     x[:, S.X], x[:, S.PSI] = 0.5 * T, 0.3  # rolled 2 m along ψ = 0.3
     r = result(x=x)
@@ -197,17 +197,17 @@ def test_traction_figures_from_the_plants_extras_and_the_slip_from_the_log() -> 
     r.extras |= {"max_traction_ratio": 0.8, "max_traction_ratio_after_50ms": 0.25, "wheel_lift_time": math.nan}
     s = summarize(r)
     assert (s["max_traction_ratio"], s["max_traction_ratio_after_50ms"], s["wheel_lift_time"]) == (0.8, 0.25, None)
-    assert s["slip_distance"] == pytest.approx(0.1, abs=1e-12)
-    # a diverged run (NaN state or position) has no slip figure, nor one without x_true
+    assert s["odometry_drift"] == pytest.approx(0.1, abs=1e-12)
+    # a diverged run (NaN state or position) has no drift figure, nor one without x_true
     x_nan = x.copy()
     x_nan[-1] = np.nan
     r.logs = {"x_true": x_nan}
-    assert summarize(r)["slip_distance"] is None
+    assert summarize(r)["odometry_drift"] is None
     r.logs = {"x_true": x}
     r.pos_xy[-1] = np.nan
-    assert summarize(r)["slip_distance"] is None
+    assert summarize(r)["odometry_drift"] is None
     r.logs = {}
-    assert summarize(r)["slip_distance"] is None
+    assert summarize(r)["odometry_drift"] is None
 
 
 def test_observer_error_is_null_for_a_run_shorter_than_2_s() -> None:

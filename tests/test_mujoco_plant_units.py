@@ -298,7 +298,7 @@ def test_reset_undoes_every_condition() -> None:
 def test_contact_forces_at_rest_carry_the_weight_with_no_traction(plant: MujocoPlant) -> None:
     plant.reset(np.zeros(NX))
     c = plant.contact_forces()
-    assert c.shape == (2, 2)
+    assert c.shape == (2, 3)  # normal, |tangential| [N], sliding speed [m/s] (tests/test_slip.py)
     np.testing.assert_allclose(c[:, 0], WEIGHT / 2, rtol=0.01)  # half the weight per wheel, from reset on
     assert np.all(np.abs(c[:, 1]) < 1e-3 * WEIGHT)
     run(plant, 3)
@@ -322,7 +322,7 @@ def test_a_robot_in_the_air_has_no_wheel_contact() -> None:
     p = MujocoPlant(PAPER)
     p.rest_height = 0.2  # placed 17 cm above the floor
     p.reset(np.zeros(NX))
-    np.testing.assert_array_equal(p.contact_forces(), np.zeros((2, 2)))
+    np.testing.assert_array_equal(p.contact_forces(), np.zeros((2, 3)))
 
 
 def test_only_wheel_contacts_are_counted() -> None:

@@ -16,7 +16,7 @@ import pytest
 
 from conftest import ROOT, SCENARIOS
 from twir_mj.controllers import paper as control
-from twir_mj.sim.conditions import Actuator, Motor, TractionLog, slip_distance, wheel_speeds
+from twir_mj.sim.conditions import Actuator, Motor, TractionLog, odometry_drift, wheel_speeds
 from twir_mj.controllers.registry import build_controller, controller_spec
 from twir_mj.sim.environment import Environment
 from twir_mj.output.metrics import summarize
@@ -119,7 +119,7 @@ def test_traction_log_figures() -> None:
     assert fig["wheel_lift_time"] == pytest.approx(0.05)
     x = np.zeros((3, 6))
     x[:, S.X] = [0.0, 1.0, 2.0]
-    assert slip_distance(x, np.array([[0.0, 0.0], [0.9, 0.0], [1.8, 0.0]])) == pytest.approx(0.2)
+    assert odometry_drift(x, np.array([[0.0, 0.0], [0.9, 0.0], [1.8, 0.0]])) == pytest.approx(0.2)
 
 
 def test_summary_has_traction_keys_on_mujoco_only() -> None:

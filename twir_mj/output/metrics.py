@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from twir_mj.sim.conditions import slip_distance
+from twir_mj.sim.conditions import odometry_drift
 from twir_mj.sim.loop import SimResult
 from twir_mj.sim.robot import robot_record
 from twir_mj.model.state import S
@@ -88,20 +88,25 @@ def max_rate(values: np.ndarray, period: float) -> np.ndarray:
     return np.max(np.abs(np.diff(values, axis=0)), axis=1) / period
 
 
+TRACTION_KEYS = ("max_traction_ratio", "max_traction_ratio_after_50ms", "wheel_lift_time",
+                 "slip_distance", "slip_distance_left", "slip_distance_right", "slip_time")
+"""summary.json's figures from conditions.TractionLog (its docstring defines them)."""
+
+
 def traction_figures(result: SimResult) -> dict[str, Any]:
-    """max_traction_ratio (whole run, after the first 50 ms), wheel_lift_time [s] and slip_distance
-    [m] (conditions.TractionLog, conditions.slip_distance); None where the plant measures no
-    contact forces (the analytic plant)."""
-    keys = ("max_traction_ratio", "max_traction_ratio_after_50ms", "wheel_lift_time")
+    """max_traction_ratio (whole run, after the first 50 ms), wheel_lift_time [s], slip_distance
+    (the larger wheel's, and each wheel's) [m], slip_time [s] (conditions.TractionLog) and
+    odometry_drift [m] (conditions.odometry_drift: odometry against the axle's path, not slip);
+    None where the plant measures no contact (the analytic plant) or a figure is not finite."""
     if "max_traction_ratio" not in result.extras:
-        return {k: None for k in (*keys, "slip_distance")}
+        return {k: None for k in (*TRACTION_KEYS, "odometry_drift")}
     out: dict[str, Any] = {}
-    for k in keys:
-        v = result.extras[k]
+    for k in TRACTION_KEYS:
+        v = result.extras.get(k, math.nan)
         out[k] = float(v) if math.isfinite(v) else None
     x_true = result.logs.get("x_true")
     ok = x_true is not None and np.all(np.isfinite(x_true)) and np.all(np.isfinite(result.pos_xy))
-    out["slip_distance"] = slip_distance(x_true, result.pos_xy) if ok else None
+    out["odometry_drift"] = odometry_drift(x_true, result.pos_xy) if ok else None
     return out
 
 

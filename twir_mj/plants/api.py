@@ -22,7 +22,8 @@ if TYPE_CHECKING:
     from twir_mj.scenario.schema import Scenario
 
 __all__ = ["Plant", "DisturbanceFn", "PushFn", "ConditionError", "payload_params", "zero_disturbance", "PLANTS",
-           "PlantCaps", "PLANT_CAPS", "check_plant_conditions", "BatchPlant", "MUJOCO_ENGINES"]
+           "PlantCaps", "PLANT_CAPS", "check_plant_conditions", "BatchPlant", "MUJOCO_ENGINES",
+           "CONTACT_NORMAL", "CONTACT_TANGENTIAL", "CONTACT_SLIDING"]
 
 Vector = NDArray[np.float64]
 Rows = NDArray[np.intp]
@@ -35,6 +36,10 @@ PushFn = Callable[[float], Vector]
 
 PLANTS = ("mujoco", "analytic")
 """Plant names, the same in code (`twir_mj.plants.make_plant`) and on the command line."""
+
+CONTACT_NORMAL, CONTACT_TANGENTIAL, CONTACT_SLIDING = 0, 1, 2
+"""Columns of a wheel's row of `Plant.contact_forces`: normal force [N], |tangential| force [N],
+sliding speed of the wheel's material point at the contact on the floor [m/s]."""
 
 MUJOCO_ENGINES = ("batch", "pool")
 """The batched engine's MuJoCo engines (`twir_mj.plants.mujoco_batch.ENGINES`): "batch"
@@ -153,7 +158,8 @@ class Plant(Protocol):
         """Fix a payload of `mass` [kg] at `height` [m] above the axle from now on (payload_params)."""
 
     def contact_forces(self) -> Vector:
-        """Each wheel's (normal, |tangential|) contact force [N], shape (2, 2); ConditionError where
+        """Each wheel's normal and |tangential| contact force [N] and sliding speed [m/s], shape
+        (2, 3) (columns CONTACT_NORMAL, CONTACT_TANGENTIAL, CONTACT_SLIDING); ConditionError where
         `measures_contact` is False."""
         ...
 

@@ -51,6 +51,14 @@ class Names:
     right_speed_sensor: str = "right_wheel_speed"
     left_contact_sensor: str = "left_wheel_contact"
     right_contact_sensor: str = "right_wheel_contact"
+    left_contact_point_sensor: str = "left_wheel_contact_point"
+    right_contact_point_sensor: str = "right_wheel_contact_point"
+    left_wheel_centre_sensor: str = "left_wheel_centre"
+    right_wheel_centre_sensor: str = "right_wheel_centre"
+    left_wheel_linvel_sensor: str = "left_wheel_linvel"
+    right_wheel_linvel_sensor: str = "right_wheel_linvel"
+    left_wheel_angvel_sensor: str = "left_wheel_angvel"
+    right_wheel_angvel_sensor: str = "right_wheel_angvel"
 
     def wheel_collision(self, wheel: str) -> str:
         return f"{wheel}_collision"

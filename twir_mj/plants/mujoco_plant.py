@@ -11,11 +11,14 @@ models/twir.xml). Conditions:
   on an imported MJCF (own chassis frame, bodies under the chassis) a point mass at `height` above
   the axle is added to the chassis body instead (`_add_point_mass`).
 
-Traction (`contact_forces`): the wheel–floor contact forces of the last physics step of each
-control period, per wheel (normal, |tangential|) [N], read from each wheel's contact sensor
-(models/twir.xml: the contact-frame force, the values mj_contactForce gives) right after that
-step, so the batched engine (`twir_mj.plants.mujoco_batch`) reads the same numbers from sensordata. They
-change nothing of the simulation.
+Traction (`contact_forces`): the wheel–floor contact of the last physics step of each control
+period, per wheel: normal and |tangential| force [N], read from each wheel's contact sensor
+(models/twir.xml: the contact-frame force, the values mj_contactForce gives), and the sliding
+speed [m/s] of the wheel's material point at the contact (`sensing.sliding_speed_squared`, from
+the contact-point and wheel frame sensors), right after that step, so the batched engine
+(`twir_mj.plants.mujoco_batch`) reads the same numbers from sensordata. They change nothing of the
+simulation. The forces are the step's; the positions and velocities the sensors read are those
+the step started from (mj_step1's), the velocity the previous step's solver left.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from twir_mj.plants.mjcf import DEFAULT_FRICTION, NAMES, build_model
 from twir_mj.model.params import Params
 from twir_mj.signals.disturbances import no_disturbance, pair_sampler
 from twir_mj.plants.api import DisturbanceFn, PushFn, payload_params
-from twir_mj.plants.sensing import CONTACT_DIM, SensorLayout, StateSensor, embed_state, imu_frame
+from twir_mj.plants.sensing import CONTACT_DIM, SensorLayout, StateSensor, embed_state, imu_frame, sliding_speed_squared
 from twir_mj.model.state import NX, S
 
 __all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "rest_height", "wheel_contact_forces"]
@@ -87,7 +90,7 @@ class MujocoPlant:
         self._ctrl_r = int(self.model.actuator(NAMES.right_wheel).id)
         self._chassis = int(self.model.body(NAMES.chassis).id)
         self._contact_adr = self.sensor.layout.contact
-        self._contact = np.zeros((2, 2))  # per wheel (L, R): normal, |tangential| [N]
+        self._contact = np.zeros((2, 3))  # per wheel (L, R): normal, |tangential| [N], sliding speed [m/s]
         self.imu_enabled = False  # enable_imu(): measure the accelerometer once per period
         self._imu_site = int(self.model.site(NAMES.imu_site).id)
         self._accel = np.zeros(3)
@@ -299,8 +302,10 @@ class MujocoPlant:
         self._after_period()
 
     def contact_forces(self) -> Vector:
-        """Wheel–floor contact forces of the last physics step, shape (2, 2): rows left, right
-        wheel; columns normal force and |tangential| force [N] (zeros: the wheel has no contact)."""
+        """Wheel–floor contact of the last physics step, shape (2, 3): rows left, right wheel;
+        columns (plants.api.CONTACT_NORMAL, CONTACT_TANGENTIAL, CONTACT_SLIDING) normal force,
+        |tangential| force [N] and the sliding speed of the wheel's material point at the contact
+        on the floor [m/s] (zeros: the wheel has no contact)."""
         return self._contact.copy()
 
     def enable_imu(self) -> None:
@@ -323,12 +328,14 @@ class MujocoPlant:
         self._accel[:] = self._acc6[3:]
 
     def _measure_contacts(self) -> None:
-        """The wheel–floor contact forces of the current data (after mj_step2 or mj_forward), from
-        the wheels' contact sensors (`wheel_contact_forces`)."""
-        sd = self.data.sensordata
+        """The wheel–floor contact of the current data (after mj_step2 or mj_forward), from the
+        wheels' contact sensors (`wheel_contact_forces`) and their sliding speeds
+        (`sensing.sliding_speed_squared`)."""
+        sd = self.data.sensordata.tolist()
         c = self._contact
+        layout = self.sensor.layout
         for w, adr in enumerate(self._contact_adr):
-            c[w] = wheel_contact_forces(sd[adr : adr + CONTACT_DIM].tolist())
+            c[w] = (*wheel_contact_forces(sd[adr : adr + CONTACT_DIM]), math.sqrt(sliding_speed_squared(sd, layout, w)))
 
     def _after_step(self) -> None:
         """Hook called after every physics step (after mj_step2: the new state, with the contacts

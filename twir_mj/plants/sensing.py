@@ -13,12 +13,18 @@ What the robot measures, as a real one would:
 Where each of those sensors (and the wheels' contact sensors) sits in `data.sensordata` is worked
 out once, by `SensorLayout.of(model)`: `StateSensor`, `mujoco_plant.MujocoPlant` (IMU reading,
 contact forces) and the batched engine (`mujoco_batch`) all read through it.
+
+Slip (`sliding_speed_squared`): each wheel's sliding speed on the floor, the speed of the wheel's
+material point at its contact, v_c = v_g + ω × (p_c − p_g) (v_g, ω: the wheel collider's linear and
+angular velocity at its centre p_g; p_c: MuJoCo's contact point), in the contact's tangent plane;
+from sensors only (contact position and normal, framepos, framelinvel, frameangvel).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -29,7 +35,8 @@ from twir_mj.model.params import Params
 from twir_mj.model.state import NX, S
 
 __all__ = ["SensorLayout", "StateSensor", "wrap_angle", "heading_roll_pitch", "embed_state", "imu_frame",
-           "QUAT_DIM", "GYRO_DIM", "AXLE_DIM", "FLOOR_DIM", "CONTACT_DIM"]
+           "QUAT_DIM", "GYRO_DIM", "AXLE_DIM", "FLOOR_DIM", "CONTACT_DIM", "CONTACT_POINT_DIM", "FRAME_DIM",
+           "sliding_speed_squared"]
 
 Vector = NDArray[np.float64]
 
@@ -44,6 +51,11 @@ FLOOR_DIM = 2
 CONTACT_DIM = 3
 """Values read of a wheel's contact sensor (data="force"): the contact-frame force (normal,
 tangent 1, tangent 2) [N]."""
+CONTACT_POINT_DIM = 6
+"""Values of a wheel's contact-point sensor (data="pos normal"): the contact's world position
+(x, y, z) [m], then its unit normal (world frame); zeros where the wheel has no contact."""
+FRAME_DIM = 3
+"""Values of a frame sensor (framepos, framelinvel, frameangvel): world (x, y, z) [m, m/s, rad/s]."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +81,14 @@ class SensorLayout:
     """Right wheel's hinge speed [rad/s]."""
     contact: tuple[int, int]
     """Left and right wheels' contact sensors (CONTACT_DIM values each)."""
+    contact_point: tuple[int, int]
+    """Left and right wheels' contact position and normal (CONTACT_POINT_DIM values each)."""
+    wheel_centre: tuple[int, int]
+    """Left and right wheel colliders' world position (FRAME_DIM values each) [m]."""
+    wheel_linvel: tuple[int, int]
+    """Left and right wheel colliders' world linear velocity at their centre (FRAME_DIM) [m/s]."""
+    wheel_angvel: tuple[int, int]
+    """Left and right wheels' world angular velocity (FRAME_DIM values each) [rad/s]."""
     nsensordata: int
     """Length of sensordata."""
 
@@ -92,6 +112,11 @@ class SensorLayout:
             dphi_l=adr(NAMES.left_speed_sensor),
             dphi_r=adr(NAMES.right_speed_sensor),
             contact=(adr(NAMES.left_contact_sensor, CONTACT_DIM), adr(NAMES.right_contact_sensor, CONTACT_DIM)),
+            contact_point=(adr(NAMES.left_contact_point_sensor, CONTACT_POINT_DIM),
+                           adr(NAMES.right_contact_point_sensor, CONTACT_POINT_DIM)),
+            wheel_centre=(adr(NAMES.left_wheel_centre_sensor, FRAME_DIM), adr(NAMES.right_wheel_centre_sensor, FRAME_DIM)),
+            wheel_linvel=(adr(NAMES.left_wheel_linvel_sensor, FRAME_DIM), adr(NAMES.right_wheel_linvel_sensor, FRAME_DIM)),
+            wheel_angvel=(adr(NAMES.left_wheel_angvel_sensor, FRAME_DIM), adr(NAMES.right_wheel_angvel_sensor, FRAME_DIM)),
             nsensordata=int(model.nsensordata),
         )
 
@@ -109,6 +134,27 @@ class SensorLayout:
     def axle_xy_values(self) -> slice:
         """sensordata[axle_xy_values]: the axle midpoint's world (x, y) on the floor plane [m]."""
         return slice(self.axle, self.axle + FLOOR_DIM)
+
+
+def sliding_speed_squared(sd: Any, layout: SensorLayout, wheel: int) -> Any:
+    """|v_c,t|² [m²/s²] of wheel `wheel` (0 left, 1 right) from sensordata `sd`: (nsensordata,)
+    for one robot (a float) or (n, nsensordata) for n (an (n,) array), by the same operations in
+    the same order, so that the square root (math.sqrt, np.sqrt: both correctly rounded) gives the
+    same bits either way. v_c = v_g + ω × (p_c − p_g) is the velocity of the wheel's material point
+    at MuJoCo's contact point p_c; its component along the contact normal n is removed (the floor
+    does not move). 0 where the wheel has no contact (the sensor's normal is zero)."""
+    p, g, v, w = layout.contact_point[wheel], layout.wheel_centre[wheel], layout.wheel_linvel[wheel], layout.wheel_angvel[wheel]
+    cols = sd.T if getattr(sd, "ndim", 1) == 2 else sd
+    rx, ry, rz = cols[p] - cols[g], cols[p + 1] - cols[g + 1], cols[p + 2] - cols[g + 2]
+    wx, wy, wz = cols[w], cols[w + 1], cols[w + 2]
+    nx, ny, nz = cols[p + 3], cols[p + 4], cols[p + 5]
+    cx = cols[v] + (wy * rz - wz * ry)
+    cy = cols[v + 1] + (wz * rx - wx * rz)
+    cz = cols[v + 2] + (wx * ry - wy * rx)
+    vn = cx * nx + cy * ny + cz * nz
+    found = nx * nx + ny * ny + nz * nz  # 1 with a contact, 0 without
+    tx, ty, tz = cx - vn * nx, cy - vn * ny, cz - vn * nz
+    return (tx * tx + ty * ty + tz * tz) * found
 
 
 def wrap_angle(a: float) -> float:

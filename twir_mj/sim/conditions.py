@@ -26,10 +26,10 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.plants.api import Plant
+from twir_mj.plants.api import CONTACT_NORMAL, CONTACT_SLIDING, CONTACT_TANGENTIAL, Plant
 from twir_mj.model.state import NU, NX
 
-__all__ = ["Sensor", "Actuator", "Motor", "TimedEvents", "EVENT_TIME_TOL", "wheel_speeds", "TractionLog", "TRANSIENT", "LIFT_FORCE", "slip_distance", "ImuConfig", "ImuSensor"]
+__all__ = ["Sensor", "Actuator", "Motor", "TimedEvents", "EVENT_TIME_TOL", "wheel_speeds", "TractionLog", "TRANSIENT", "LIFT_FORCE", "CREEP_SPEED", "odometry_drift", "ImuConfig", "ImuSensor"]
 
 Vector = NDArray[np.float64]
 Array = NDArray[np.float64]
@@ -163,15 +163,21 @@ TRANSIENT = 0.05
 """The start's transient excluded from `max_traction_ratio_after_50ms` [s]."""
 LIFT_FORCE = 1e-6
 """A normal force at or below this [N] is a wheel off the floor."""
+CREEP_SPEED = 0.05
+"""A loaded wheel sliding faster than this [m/s] slips (`slip_time`); slower is the soft contact's
+creep. At μ = 20, where no wheel slides, MuJoCo's creep on every shipped scenario stays below
+0.044 m/s (push.yaml's 20 N impulse, at T/N = 0.45) and below 0.005 m/s after the first 50 ms
+elsewhere (docs/realistic.md, "Slip")."""
 
 
 class TractionLog:
-    """Per-instant contact forces of both wheels: `forces[k]` = [[N_L, T_L], [N_R, T_R]] [N].
+    """Per-instant contact of both wheels: `forces[k]` = [[N_L, T_L], [N_R, T_R]] [N] and
+    `sliding[k]` = [s_L, s_R] [m/s].
 
-    The environment records, at every control instant t_k, each wheel's contact force from a plant
-    that measures them (`MujocoPlant.contact_forces`: normal N and |tangential| T of the last physics
-    step of the period before t_k) into a `TractionLog`; a plant without contacts (the analytic one)
-    records nothing and every figure is None. Figures (summary.json):
+    The environment records, at every control instant t_k, each wheel's contact from a plant that
+    measures it (`MujocoPlant.contact_forces`: normal N, |tangential| T and sliding speed s of the
+    last physics step of the period before t_k) into a `TractionLog`; a plant without contacts (the
+    analytic one) records nothing and every figure is None. Figures (summary.json):
 
     - `max_traction_ratio`: max over the wheels and instants of T / N, over the whole run and after
       `TRANSIENT` (the first 50 ms: the settling of the soft contact and the start's first torques).
@@ -179,19 +185,35 @@ class TractionLog:
       counted as lift, not as a ratio.
     - `wheel_lift_time`: total time [s] during which at least one wheel carried no load (N ≤
       `LIFT_FORCE`), each instant standing for one control period.
-    - `slip_distance` (`slip_distance` below, from the logged states): |odometry distance − the
-      axle's path along its heading| at the end of the run [m].
+    - `slip_distance_left`, `slip_distance_right`: each wheel's sliding distance on the floor [m],
+      ∫ s dt with s the sliding speed of its material point at the contact, counted while the wheel
+      is loaded (N > `LIFT_FORCE`); `slip_distance` the larger of the two. Sampled once per control
+      period: row k's s (the period's last physics step) stands for the whole period before t_k,
+      Σ_{k=1…last} s_k T_s (row 0, the start, stands for no period); tests/test_slip.py checks it
+      against the sum over every physics step. Near 0 while the wheels roll (MuJoCo's creep,
+      `CREEP_SPEED`), large when a wheel spins or skids.
+    - `slip_time`: total time [s] during which a loaded wheel slid faster than `CREEP_SPEED`, each
+      row 1…last standing for one control period.
+    - Each slip figure is NaN where the plant's reading had no sliding speed (a (2, 2) one).
+    - `odometry_drift` (`output.metrics`, from the logged states, `odometry_drift` below): what
+      slip_distance used to be; not slip (the soft contact's rolling radius r − δ/2).
     """
 
     def __init__(self, n_rows: int) -> None:
         self.forces = np.full((n_rows, 2, 2), np.nan)
+        self.sliding = np.full((n_rows, 2), np.nan)
 
-    def record(self, k: int, forces: Array) -> None:
+    def record(self, k: int, contact: Array) -> None:
+        """Row k from a plant's contact reading (2, 3) (plants.api's CONTACT_* columns) or (2, 2)
+        (forces only: no sliding speed)."""
         if k < len(self.forces):
-            self.forces[k] = forces
+            self.forces[k] = contact[:, (CONTACT_NORMAL, CONTACT_TANGENTIAL)]
+            if contact.shape[1] > CONTACT_SLIDING:
+                self.sliding[k] = contact[:, CONTACT_SLIDING]
 
     def figures(self, t: Array, last: int, period: float) -> dict[str, float]:
-        """max_traction_ratio (whole run, and after TRANSIENT), wheel_lift_time [s], over rows 0…last."""
+        """max_traction_ratio (whole run, and after TRANSIENT), wheel_lift_time [s], slip_distance
+        (per wheel and the larger) [m] and slip_time [s], over rows 0…last (see the class docstring)."""
         f = self.forces[: last + 1]
         normal, tangential = f[:, :, 0], f[:, :, 1]
         loaded = normal > LIFT_FORCE
@@ -203,13 +225,30 @@ class TractionLog:
             "max_traction_ratio": float(np.max(per_row)) if per_row.size else math.nan,
             "max_traction_ratio_after_50ms": float(np.max(per_row[late])) if late.any() else math.nan,
             "wheel_lift_time": float(np.count_nonzero(lifted) * period),
+        } | self._slip(loaded[1:], last, period)
+
+    def _slip(self, loaded: NDArray[np.bool_], last: int, period: float) -> dict[str, float]:
+        """The slip figures over rows 1…last; `loaded` (last, 2): those rows' loaded wheels."""
+        s = self.sliding[1 : last + 1]
+        if np.isnan(s).any():
+            return {k: math.nan for k in ("slip_distance", "slip_distance_left", "slip_distance_right", "slip_time")}
+        s = np.where(loaded, s, 0.0)
+        left, right = (float(np.sum(s[:, w]) * period) for w in range(2))
+        return {
+            "slip_distance": max(left, right),
+            "slip_distance_left": left,
+            "slip_distance_right": right,
+            "slip_time": float(np.count_nonzero(np.any(s > CREEP_SPEED, axis=1)) * period),
         }
 
 
-def slip_distance(x_true: Array, pos_xy: Array) -> float:
+def odometry_drift(x_true: Array, pos_xy: Array) -> float:
     """|odometry distance − the axle's path along the heading| at the end [m]: x_true[:, 0] is the
     distance the wheels rolled (odometry), Σ Δpos_xy · (cos ψ, sin ψ) the distance the axle moved
-    along its heading (ψ at the start of each period)."""
+    along its heading (ψ at the start of each period). Not slip: on MuJoCo's soft contact the wheel
+    rolls on r − δ/2 (δ its penetration), so odometry over-reads the path by δ/(2r), 0.25–0.35 %
+    of the distance (docs/validation.md), with no sliding at all; the wheels' sliding is
+    TractionLog's slip_distance."""
     if len(x_true) < 2:
         return 0.0
     d = np.diff(pos_xy, axis=0)
