@@ -108,3 +108,22 @@ def test_seed_is_an_override_with_its_own_name():
     with pytest.raises(ScenarioError) as err:
         load_with_overrides(CASE3, seed=-1)
     assert (err.value.source, err.value.key) == ("--seed -1", "seed")
+
+
+def test_a_path_given_with_set_is_from_the_working_directory_and_kept_absolute(tmp_path: Path, monkeypatch):
+    """Paths on the command line are relative to the working directory; the scenario keeps them
+    absolute, so its scenario.yaml in a run folder names the same files from anywhere."""
+    work, elsewhere = tmp_path / "work", tmp_path / "elsewhere"
+    work.mkdir(), elsewhere.mkdir()
+    (work / "bot.yaml").write_text("name: bot\nM: 1.0\nm: 0.05\nl: 0.1\nd: 0.2\nr: 0.04\nC: 0.01\n")
+    examples = Path(__file__).resolve().parent.parent / "examples" / "controllers"
+    (work / "mine.py").write_text((examples / "pole_placement.py").read_text())
+    scenario_file = elsewhere / "s.yaml"
+    scenario_file.write_text("duration: 0.1\nreference: {kind: setpoint}\ncontroller: {kind: lqr}\n")
+    monkeypatch.chdir(work)
+    sc = load_with_overrides(scenario_file, ["robot=bot.yaml", "controller={kind: python, factory: mine.py:make}"])
+    assert sc.robot.source == str(work / "bot.yaml")
+    assert sc.controller.factory == f"{work / 'mine.py'}:make"
+    monkeypatch.chdir(elsewhere)  # the dumped scenario means the same files from another folder
+    again = parse_scenario(sc.model_dump(mode="json", exclude_unset=True) | {"name": sc.name})
+    assert again.robot.source == str(work / "bot.yaml") and again.controller.factory == sc.controller.factory

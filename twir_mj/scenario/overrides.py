@@ -97,7 +97,7 @@ def load_with_overrides(path: str | Path, sets: Sequence[str] = (), *, duration:
         return parse_scenario(data, source, default_name=path.stem)
     if not isinstance(data, dict):
         raise ScenarioError(source, "(top level)", "expected a mapping of keys to values")
-    changed = apply(data, overrides)
+    changed = absolute_paths(apply(data, overrides), None)  # a path given on the command line: from the working directory
     try:
         return parse_scenario(changed, source, default_name=path.stem)
     except ScenarioError as err:
