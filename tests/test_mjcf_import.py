@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from fixtures.mjcf_variants import USER_NAMES, project_xml, users_style
+from fixtures.mjcf_variants import USER_NAMES, boxbot_cylinders, cylinder_wheels, project_xml, users_style
 from twir_mj.cli import main
 from twir_mj.controllers.paper import PAPER_QC, PAPER_RC, lqr_gain
 from twir_mj.errors import ScenarioError
@@ -23,6 +23,9 @@ from twir_mj.plants.mjcf_import import PARAMETER_ORDER, import_robot
 from twir_mj.plants.mujoco_plant import MujocoPlant
 from twir_mj.scenario.schema import parse_scenario
 from twir_mj.sim.loop import simulate
+from twir_mj.plants.analytic import AnalyticPlant
+from twir_mj.studies.validation.checks import (CLOSED_LOOP_DHAT_TOL, CLOSED_LOOP_PSI_TOL, CLOSED_LOOP_THETA_TOL,
+                                               CLOSED_LOOP_X_TOL)
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 EXTRACT_RTOL = 1e-9
@@ -170,3 +173,113 @@ def test_twir_robot_prints_every_parameter_with_its_source(capsys: pytest.Captur
     assert data["parameters"]["M"]["unit"] == "kg" and data["parameters"]["M"]["value"] == pytest.approx(1.1)
     assert main(["robot", str(ROBOTS / "boxbot.xml")]) == 2
     assert "left_wheel: no joint named 'left_wheel'" in capsys.readouterr().err
+
+
+BOXBOT_WHEELS = {"left_wheel": "wheel_left_joint", "right_wheel": "wheel_right_joint"}
+
+
+def _boxbot_with_cylinders(tmp_path: Path) -> Path:
+    (tmp_path / "boxbot_scene.xml").write_text((ROBOTS / "boxbot_scene.xml").read_text())
+    return _write(tmp_path, "boxbot_cyl.xml", boxbot_cylinders((ROBOTS / "boxbot.xml").read_text()))
+
+
+@pytest.mark.parametrize("pairs", [True, False])
+def test_cylinder_wheels_touch_the_floor_through_same_radius_spheres(tmp_path: Path, pairs: bool) -> None:
+    p = PAPER
+    robot = import_robot(_write(tmp_path, "cyl.xml", cylinder_wheels(users_style(project_xml(p), pairs=pairs))), **USER_NAMES)
+    _assert_params(robot.params, p)
+    assert "radius of cylinder geoms 'tyre_l', 'tyre_r' (touching the floor through same-radius spheres)" == robot.sources["r"]
+    assert any("cylinders (16 mm wide)" in w and "sphere of its radius" in w for w in robot.warnings)
+    model = robot.model()
+    for side, cylinder in (("left", "tyre_l"), ("right", "tyre_r")):
+        sphere = model.geom(f"{side}_wheel_collision")
+        cyl = model.geom(cylinder)
+        assert sphere.type[0] == 2 and sphere.size[0] == p.r and sphere.bodyid == cyl.bodyid  # mjGEOM_SPHERE
+        np.testing.assert_array_equal(sphere.pos, cyl.pos)
+        assert cyl.type[0] == 5 and cyl.contype == cyl.conaffinity == 0  # mjGEOM_CYLINDER, kept, not colliding
+        assert sphere.priority == 1 and np.all(sphere.solref == cyl.solref) and sphere.friction[0] == 20.0
+        assert cyl.id not in model.pair_geom1 and cyl.id not in model.pair_geom2
+    assert model.npair == (2 if pairs else 0)
+    plant = MujocoPlant(p, model)
+    plant.reset(np.zeros(6))
+    assert plant.data.ncon == 2  # one contact per wheel, as models/twir.xml's
+    # the prepared model reads back the same parameters, the sphere now being the collider
+    _assert_params(extract(model, Parts(model.body("chassis").id, model.joint("left_wheel").id,
+                                        model.joint("right_wheel").id)).params, p)
+
+
+def test_a_cylinder_wheeled_users_file_balances_like_its_sphere_twin_and_the_analytic_plant(tmp_path: Path) -> None:
+    sphere = import_robot(_write(tmp_path, "users.xml", users_style(project_xml(PAPER))), **USER_NAMES)
+    cylinder = import_robot(_write(tmp_path, "cyl.xml", cylinder_wheels(users_style(project_xml(PAPER)))), **USER_NAMES)
+    scenario = _case2()
+    twin = simulate(scenario, MujocoPlant(PAPER, sphere.model()))
+    got = simulate(scenario, MujocoPlant(PAPER, cylinder.model()))
+    analytic = simulate(scenario, AnalyticPlant(PAPER))
+    assert got.status == twin.status == analytic.status == "completed"
+    for name in ("x", "u", "d_hat"):  # the same physics: the sphere is the same collider, appended to the body
+        np.testing.assert_allclose(getattr(got, name), getattr(twin, name), rtol=0, atol=LOG_ATOL, err_msg=name)
+    dx = np.abs(got.x - analytic.x).max(axis=0)
+    assert dx[0] <= CLOSED_LOOP_X_TOL and dx[1] <= CLOSED_LOOP_THETA_TOL and dx[2] <= CLOSED_LOOP_PSI_TOL
+    assert np.abs(got.d_hat - analytic.d_hat).max() <= CLOSED_LOOP_DHAT_TOL
+
+
+def _turn_probe(robot, torque: float = 1.0, duration: float = 0.02) -> tuple[float, float | None, float]:
+    """Upright at rest, ±torque [N·m] on the wheels (a pure turn): the largest normal force per wheel
+    over its weight share, when both wheels left the floor (None: never), ψ̇ at the end over eq. (13)'s."""
+    import mujoco
+
+    p = robot.params
+    model = robot.model()
+    plant = MujocoPlant(p, model)
+    plant.reset(np.zeros(6))
+    data, share = plant.data, (p.M + 2 * p.m) * p.g / 2
+    most, airborne, force = 0.0, None, np.zeros(6)
+    for _ in range(int(round(duration / model.opt.timestep))):
+        data.ctrl[:] = [torque, -torque]
+        mujoco.mj_step(model, data)
+        normal = 0.0
+        for i in range(data.ncon):
+            mujoco.mj_contactForce(model, data, i, force)
+            normal += force[0]
+        most = max(most, normal / 2 / share)
+        airborne = data.time if airborne is None and data.ncon == 0 else airborne
+    A, B = linear_ab(p)
+    expected = float(B[5] @ [torque, -torque]) * (1 - np.exp(A[5, 5] * duration)) / -A[5, 5]
+    return most, airborne, plant.sense()[5] / expected
+
+
+def test_why_cylinder_contacts_are_replaced_their_rim_contacts_scrub_and_lift_the_wheels(tmp_path: Path) -> None:
+    path = _boxbot_with_cylinders(tmp_path)
+    kept = import_robot(path, **BOXBOT_WHEELS, sphere_contact=False)
+    replaced = import_robot(path, **BOXBOT_WHEELS)
+    assert any("sphere_contact=False" in w and "can lift the wheels" in w for w in kept.warnings)
+    most, airborne, yaw = _turn_probe(kept)
+    # 1 N·m of turn: 2 rim contacts per wheel, 24 mm apart, slide sideways; MuJoCo's soft contact
+    # turns that into normal force (1.36 × the weight measured) and the robot leaves the floor (16 ms)
+    assert most > 1.3 and airborne is not None and airborne < 0.02 and yaw < 0.2
+    most, airborne, yaw = _turn_probe(replaced)
+    assert most == pytest.approx(1.0, abs=1e-3) and airborne is None and yaw == pytest.approx(1.0, abs=0.02)
+
+
+def test_boxbot_with_cylinder_colliders_keeps_their_mass_and_balances_like_boxbot(tmp_path: Path) -> None:
+    boxbot = import_robot(ROBOTS / "boxbot.xml", **BOXBOT_WHEELS)
+    cylinders = import_robot(_boxbot_with_cylinders(tmp_path), **BOXBOT_WHEELS)
+    assert cylinders.params == boxbot.params  # m, J, K from the tyre cylinders (inertiafromgeom)
+    assert cylinders.params.J == pytest.approx(0.5 * 0.06 * 0.04**2, rel=1e-12)
+    a, b = boxbot.model(), cylinders.model()
+    np.testing.assert_array_equal(a.body_mass, b.body_mass)
+    np.testing.assert_array_equal(a.body_inertia, b.body_inertia)
+    np.testing.assert_array_equal(a.geom("left_wheel_collision").size, b.geom("left_wheel_collision").size)
+    scenario = parse_scenario({"robot": "boxbot", "duration": 1.0, "initial_state": {"theta": 0.1}, "reference": {"kind": "setpoint", "x": 1.0, "psi": 0.4},
+                               "controller": {"kind": "lqr_dob", "gain": {"lqr": {"Q": [4.0, 3.0, 20.0, 3.5, 0.001, 0.9],
+                                                                                  "R": [1.0, 1.0]}}}})
+    p = boxbot.params
+    twin = simulate(scenario, MujocoPlant(p, a))
+    got = simulate(scenario, MujocoPlant(p, b))
+    analytic = simulate(scenario, AnalyticPlant(p))
+    assert got.status == twin.status == analytic.status == "completed"  # the paper's weights: it fell in 15 ms
+    np.testing.assert_allclose(got.x, twin.x, rtol=0, atol=LOG_ATOL)
+    dx = np.abs(got.x - analytic.x).max(axis=0)
+    assert dx[0] <= CLOSED_LOOP_X_TOL and dx[1] <= CLOSED_LOOP_THETA_TOL and dx[2] <= CLOSED_LOOP_PSI_TOL
+    assert main(["robot", str(tmp_path / "boxbot_cyl.xml"), "--left-wheel", "wheel_left_joint",
+                 "--right-wheel", "wheel_right_joint"]) == 0

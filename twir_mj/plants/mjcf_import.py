@@ -11,6 +11,14 @@ worked out from the compiled model: `plants.mjcf_extract`; how the model is prep
 renamed to `mjcf.NAMES`, torque motors, the project's sensors, an `imu` site in the paper frame,
 the floor, friction, perturbed parameters written in): `plants.mjcf_prepare`; the whole story:
 docs/mjcf_import.md.
+
+Cylinder wheel colliders (most public files): by default they touch the floor through a sphere of
+the same radius at the wheel centre, with a warning; the cylinders keep their mass, inertia and
+drawing. On MuJoCo a cylinder lying on a plane touches it at the two ends of its tread, 2h apart:
+both must slide sideways when the robot turns (the paper's wheel rolls on one point), which (a)
+resists the yaw input (b6 ≈ 100 instead of 862 on boxbot) and (b) MuJoCo's soft contact turns that
+sliding into a normal force that lifts the wheels (docs/mjcf_import.md, "Cylinder wheels").
+`import_robot(..., sphere_contact=False)` keeps the cylinders' own contact.
 """
 
 from __future__ import annotations
@@ -25,7 +33,7 @@ from twir_mj.errors import ScenarioError
 from twir_mj.model.params import DEFAULT_FRICTION, Params
 from twir_mj.plants.mjcf_extract import Extraction, ExtractionError, Parts, extract, label, subtree
 
-__all__ = ["ImportedRobot", "import_robot", "DEFAULT_LEFT", "DEFAULT_RIGHT", "PARAMETER_ORDER"]
+__all__ = ["ImportedRobot", "import_robot", "DEFAULT_LEFT", "DEFAULT_RIGHT", "PARAMETER_ORDER", "cylinder_warning"]
 
 DEFAULT_LEFT = "left_wheel"
 """The left wheel's hinge joint when the caller names none."""
@@ -49,6 +57,8 @@ class ImportedRobot:
     """What the extraction had to approximate (left ≠ right averaged, off-diagonal inertia, CoM offset)."""
     names: tuple[str | None, str, str] = (None, DEFAULT_LEFT, DEFAULT_RIGHT)
     """The caller's part names: chassis (None: the free body above the wheels), left and right wheel joints."""
+    sphere_contact: bool = True
+    """Cylinder wheel colliders touch the floor through a same-radius sphere (see the module docstring)."""
     _spec: mujoco.MjSpec | None = field(default=None, repr=False, compare=False)
 
     def model(self, params: Params | None = None, friction: float = DEFAULT_FRICTION) -> mujoco.MjModel:
@@ -62,7 +72,8 @@ class ImportedRobot:
         parts = _parts(m0, str(self.path), *self.names)
         ex = extract(m0, parts)
         try:
-            return prepare(spec, m0, parts, ex, self.params if params is None else params, friction)
+            return prepare(spec, m0, parts, ex, self.params if params is None else params, friction,
+                           sphere_contact=self.sphere_contact)
         except PrepareError as e:
             raise ScenarioError(str(self.path), e.key, e.expected) from None
 
@@ -148,8 +159,26 @@ def _parts(model: mujoco.MjModel, source: str, chassis: str | None, left: str, r
     return Parts(chassis=b, left=wheels[0], right=wheels[1])
 
 
+def cylinder_warning(model: mujoco.MjModel, colliders: tuple[int, int], sphere_contact: bool) -> str | None:
+    """What the import says about cylinder wheel colliders (None: the wheels collide through spheres)."""
+    cylinders = [g for g in colliders if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER]
+    if not cylinders:
+        return None
+    names = ", ".join(label(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in cylinders)
+    width = 2e3 * max(float(model.geom_size[g, 1]) for g in cylinders)
+    if sphere_contact:
+        return (f"r: the wheel colliders {names} are cylinders ({width:.3g} mm wide): each touches the floor through a "
+                "sphere of its radius at its centre (its mass, inertia and drawing stay), because a cylinder's two rim "
+                "contacts scrub when the robot turns, which the paper's rolling wheel does not, and MuJoCo's soft "
+                "contact lifts a scrubbing wheel off the floor (docs/mjcf_import.md); sphere_contact=False keeps them")
+    return (f"r: the wheel colliders {names} are cylinders ({width:.3g} mm wide) and touch the floor as such "
+            "(sphere_contact=False): their rim contacts scrub when the robot turns and can lift the wheels; "
+            "expect the MuJoCo plant's yaw and contact to differ from the paper's model (docs/mjcf_import.md)")
+
+
 @functools.lru_cache(maxsize=32)
-def _import_cached(path: Path, mtime_ns: tuple[int, int], chassis: str | None, left: str, right: str) -> ImportedRobot:
+def _import_cached(path: Path, mtime_ns: tuple[int, int], chassis: str | None, left: str, right: str,
+                   sphere_contact: bool = True) -> ImportedRobot:
     source = str(path)
     spec = _load(path, source)
     model = _compile(spec, source)
@@ -160,22 +189,30 @@ def _import_cached(path: Path, mtime_ns: tuple[int, int], chassis: str | None, l
         raise ScenarioError(source, e.key, e.expected) from None
     del mtime_ns  # part of the cache key only
     warnings = ex.warnings
+    sources = dict(ex.sources)
+    cylinders = cylinder_warning(model, ex.colliders, sphere_contact)
+    if cylinders is not None:
+        warnings += (cylinders,)
+        if sphere_contact:
+            sources["r"] += " (touching the floor through same-radius spheres)"
     if model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL:
         warnings += ("option cone is pyramidal: with a large plant.friction (the default 20) MuJoCo's pyramid cannot "
                      "carry the robot's weight on the wheels; write cone=\"elliptic\" or set a realistic plant.friction",)
-    return ImportedRobot(path, ex.params, ex.sources, warnings, (chassis, left, right), spec)
+    return ImportedRobot(path, ex.params, sources, warnings, (chassis, left, right), sphere_contact, spec)
 
 
 def import_robot(
     path: str | Path, *, chassis: str | None = None, left_wheel: str | None = None,
-    right_wheel: str | None = None, source: str | None = None,
+    right_wheel: str | None = None, source: str | None = None, sphere_contact: bool = True,
 ) -> ImportedRobot:
     """Read the robot of the MJCF file `path` (see the module docstring).
 
     chassis: the chassis body or its free joint (default: the free-jointed body above both
     wheels); left_wheel, right_wheel: the wheels' hinge joints (default "left_wheel",
     "right_wheel"); the left wheel is the one on the robot's left, which sets forward = left × up.
-    source: the name that error messages give (default the file). Cached per (path, mtime, size, names); an included file's change is not seen.
+    source: the name that error messages give (default the file). sphere_contact: cylinder wheel
+    colliders touch the floor through a sphere of their radius (default; a warning says so), or
+    as cylinders (False; see the module docstring for why that is not the paper's wheel). Cached per (path, mtime, size, names); an included file's change is not seen.
 
     Raises ScenarioError(source, key, expected) for anything it cannot use (a missing file or part,
     a joint that is not a hinge, a wheel without a round collision geom, wheels not on a common
@@ -189,7 +226,7 @@ def import_robot(
     except OSError:
         mtime = (-1, -1)
     try:
-        return _import_cached(p, mtime, chassis, left, right)
+        return _import_cached(p, mtime, chassis, left, right, sphere_contact)
     except ScenarioError as e:
         if source is None or source == e.source:
             raise

@@ -13,6 +13,9 @@
 - the chassis frame's origin is moved to the axle midpoint (nothing moves: `_recentre`);
 - the floor: the file's own upward plane below the axle (the world is shifted so that it lies at
   z = 0, where the project's conditions and drawings expect it), else the project's floor;
+- a cylinder wheel collider (the file's tyre) touches the floor through a sphere of its radius at
+  its centre (`_sphere_contact`, unless `sphere_contact=False`): the sphere takes the cylinder's
+  collision attributes and pairs, the cylinder stays (mass, inertia, drawing) without colliding;
 - the wheel–floor sliding friction: wheel colliders, floor and the explicit pairs between them;
 - the parameters `params` differing from the extracted ones are written in (`_apply_params`).
 """
@@ -29,7 +32,7 @@ from twir_mj.model.params import Params
 from twir_mj.plants.mjcf import NAMES, ROBOT_XML
 from twir_mj.plants.mjcf_extract import Extraction, Parts, extract, inertia_about
 
-__all__ = ["PrepareError", "prepare", "FLOOR_NORMAL_TOL", "CAMERAS"]
+__all__ = ["PrepareError", "prepare", "FLOOR_NORMAL_TOL", "CAMERAS", "CONTACT_ATTRIBUTES"]
 
 Vector = NDArray[np.float64]
 
@@ -42,6 +45,9 @@ CAMERAS = {  # name → (position [m], rotation matrix columns x, y of the image
     "side": ((0.0, -1.2, 0.25), (1.0, 0.0, 0.0), (0.0, 0.2, 1.0)),
 }
 """The cameras of models/twir.xml (mode trackcom), added where the file has none of that name."""
+CONTACT_ATTRIBUTES = ("contype", "conaffinity", "condim", "priority", "friction", "solmix", "solref", "solimp",
+                      "margin", "gap")
+"""What a cylinder wheel collider hands to the sphere that touches the floor for it (`_sphere_contact`)."""
 
 
 @dataclass
@@ -144,6 +150,27 @@ def _add_floor(spec: mujoco.MjSpec, wheel: object, friction: float) -> object:
     if not list(spec.lights):
         spec.worldbody.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     return floor
+
+
+def _sphere_contact(spec: mujoco.MjSpec, m0: mujoco.MjModel, g: int, cylinder: object, name: str) -> object:
+    """A sphere of the cylinder geom `g`'s radius at its centre, in its body, that touches the floor
+    instead of it, named `name`: it takes the cylinder's CONTACT_ATTRIBUTES and its explicit pairs;
+    the cylinder stops colliding and keeps everything else (its mass and inertia are already the
+    body's explicit inertial, `_materialize`; the sphere adds none). Hidden (group 3), as
+    models/twir.xml's wheel colliders are. Why: docs/mjcf_import.md (a cylinder's rim contacts)."""
+    body = cylinder.parent  # type: ignore[attr-defined]
+    sphere = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[float(m0.geom_size[g, 0]), 0.0, 0.0],
+                           pos=m0.geom_pos[g].copy(), group=3, rgba=[0.5, 0.5, 0.5, 0.3])
+    sphere.mass, sphere.density = 0.0, 0.0
+    for attribute in CONTACT_ATTRIBUTES:
+        value = getattr(cylinder, attribute)
+        setattr(sphere, attribute, value.copy() if hasattr(value, "copy") else value)
+    _rename(spec, "geom", sphere, name)  # a clash (the cylinder itself, say) becomes <name>_user, pairs following
+    for p in spec.pairs:
+        p.geomname1 = name if p.geomname1 == cylinder.name else p.geomname1  # type: ignore[attr-defined]
+        p.geomname2 = name if p.geomname2 == cylinder.name else p.geomname2  # type: ignore[attr-defined]
+    cylinder.contype = cylinder.conaffinity = 0  # type: ignore[attr-defined]
+    return sphere
 
 
 def _add_motors_and_sensors(spec: mujoco.MjSpec) -> None:
@@ -266,8 +293,9 @@ def _apply_params(spec: mujoco.MjSpec, m0: mujoco.MjModel, parts: Parts, ex: Ext
 
 
 def prepare(spec: mujoco.MjSpec, m0: mujoco.MjModel, parts: Parts, ex: Extraction, params: Params,
-            friction: float) -> mujoco.MjModel:
+            friction: float, sphere_contact: bool = True) -> mujoco.MjModel:
     """Edit `spec` (compiled as `m0`, read as `ex`) as the module docstring says and compile it.
+    sphere_contact: cylinder wheel colliders touch the floor through a same-radius sphere.
 
     Raises PrepareError for parameters that cannot be written in; MuJoCo's own errors propagate."""
     data = mujoco.MjData(m0)
@@ -282,11 +310,17 @@ def prepare(spec: mujoco.MjSpec, m0: mujoco.MjModel, parts: Parts, ex: Extractio
     root = joints[int(m0.body_jntadr[parts.chassis])]
     wheel_joints = (joints[parts.left], joints[parts.right])
     colliders = (geoms[ex.colliders[0]], geoms[ex.colliders[1]])
+    if sphere_contact:
+        colliders = tuple(  # type: ignore[assignment]
+            _sphere_contact(spec, m0, g, geoms[g], NAMES.wheel_collision(name))
+            if m0.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER else geoms[g]
+            for g, name in zip(ex.colliders, (NAMES.left_wheel, NAMES.right_wheel)))
     _rename(spec, "body", chassis, NAMES.chassis)
     _rename(spec, "joint", root, NAMES.root_joint)
-    for name, j, g, sign in zip((NAMES.left_wheel, NAMES.right_wheel), wheel_joints, colliders, ex.signs):
+    for name, j, jid, g, sign in zip((NAMES.left_wheel, NAMES.right_wheel), wheel_joints, (parts.left, parts.right),
+                                     colliders, ex.signs):  # ids of m0 (a spec element's .id lapses as it is edited)
         _rename(spec, "joint", j, name)
-        _rename(spec, "body", bodies[int(m0.jnt_bodyid[j.id])], name)
+        _rename(spec, "body", bodies[int(m0.jnt_bodyid[jid])], name)
         _rename(spec, "geom", g, NAMES.wheel_collision(name))
         if sign < 0:
             j.axis = -np.asarray(j.axis)
