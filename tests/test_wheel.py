@@ -1,6 +1,6 @@
 """The built wheel is a complete package: installed (not editable) into a fresh virtual
 environment, it runs a shipped scenario by its short name from outside the checkout, finding the
-robot model and the scenarios as package data."""
+robot model, the shipped robots and the scenarios as package data."""
 
 from __future__ import annotations
 
@@ -25,7 +25,9 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_a_shipped_scenario_by_name(tmp_
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path / "dist"), str(ROOT)], tmp_path)
     (wheel,) = (tmp_path / "dist").glob("twir_mj-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    assert {"twir_mj/models/twir.xml", "twir_mj/models/scene.xml", "twir_mj/scenarios/paper_case3.yaml"} <= names
+    assert {"twir_mj/models/twir.xml", "twir_mj/models/scene.xml", "twir_mj/scenarios/paper_case3.yaml",
+            "twir_mj/robots/boxbot.yaml", "twir_mj/robots/boxbot.xml", "twir_mj/robots/boxbot_scene.xml",
+            "twir_mj/scenarios/robots/boxbot_setpoint.yaml"} <= names
 
     env_dir = tmp_path / "venv"
     venv.create(env_dir, with_pip=False)
@@ -44,3 +46,9 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_a_shipped_scenario_by_name(tmp_
     summary = json.loads((outside / "run" / "summary.json").read_text())
     assert summary["scenario"] == "paper_case1" and summary["status"] == "completed"
     assert (outside / "run" / "log.npz").is_file()
+    # a shipped MJCF robot (its robot file, the MJCF it names and the scene file that includes)
+    # found as package data, imported and run by name
+    _run([str(env_dir / "bin" / "twir"), "run", "robots/boxbot_setpoint", "--duration", "0.5", "--out", "box"], outside)
+    summary = json.loads((outside / "box" / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["robot"]["kind"] == "mjcf"
+    assert Path(summary["robot"]["mjcf"]).is_relative_to(purelib)
