@@ -261,7 +261,8 @@ def test_why_cylinder_contacts_are_replaced_their_rim_contacts_scrub_and_lift_th
     assert most == pytest.approx(1.0, abs=1e-3) and airborne is None and yaw == pytest.approx(1.0, abs=0.02)
 
 
-def test_boxbot_with_cylinder_colliders_keeps_their_mass_and_balances_like_boxbot(tmp_path: Path) -> None:
+def test_boxbot_with_cylinder_colliders_keeps_their_mass_and_balances_like_boxbot(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     boxbot = import_robot(ROBOTS / "boxbot.xml", **BOXBOT_WHEELS)
     cylinders = import_robot(_boxbot_with_cylinders(tmp_path), **BOXBOT_WHEELS)
     assert cylinders.params == boxbot.params  # m, J, K from the tyre cylinders (inertiafromgeom)
@@ -281,5 +282,10 @@ def test_boxbot_with_cylinder_colliders_keeps_their_mass_and_balances_like_boxbo
     np.testing.assert_allclose(got.x, twin.x, rtol=0, atol=LOG_ATOL)
     dx = np.abs(got.x - analytic.x).max(axis=0)
     assert dx[0] <= CLOSED_LOOP_X_TOL and dx[1] <= CLOSED_LOOP_THETA_TOL and dx[2] <= CLOSED_LOOP_PSI_TOL
-    assert main(["robot", str(tmp_path / "boxbot_cyl.xml"), "--left-wheel", "wheel_left_joint",
-                 "--right-wheel", "wheel_right_joint"]) == 0
+    names = ["--left-wheel", "wheel_left_joint", "--right-wheel", "wheel_right_joint"]
+    assert main(["robot", str(tmp_path / "boxbot_cyl.xml"), *names]) == 0
+    out = capsys.readouterr().out
+    assert "warning: r: the wheel colliders 'tyre_left', 'tyre_right' are cylinders (24 mm wide): each touches the floor " \
+           "through a sphere of its radius" in out and "(touching the floor through same-radius spheres)" in out
+    assert main(["robot", str(tmp_path / "boxbot_cyl.xml"), *names, "--cylinder-contact"]) == 0
+    assert "touch the floor as such" in capsys.readouterr().out

@@ -2,7 +2,8 @@
 
 What the importer reads from a user's MJCF (`twir_mj.plants.mjcf_import`): every parameter of the
 paper's model (M, m, l, d, r, C, g, J, K, I1, I2, I3) with its unit and where it came from, and
-what it had to approximate. FILE is the MJCF itself (paths relative to the working directory) or
+what it had to approximate (cylinder wheel colliders: touching the floor through same-radius
+spheres unless --cylinder-contact). FILE is the MJCF itself (paths relative to the working directory) or
 a robot file (.yaml) with `mjcf:` (relative to that file's folder) and optional `chassis:`,
 `left_wheel:`, `right_wheel:`; the flags override the robot file's part names. The MJCF is
 checked as `twir run` would use it: the prepared model is compiled too.
@@ -31,6 +32,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--chassis", help="the chassis body or its free joint (default: the free body above the wheels)")
     p.add_argument("--left-wheel", dest="left_wheel", help="the left wheel's hinge joint (default: left_wheel)")
     p.add_argument("--right-wheel", dest="right_wheel", help="the right wheel's hinge joint (default: right_wheel)")
+    p.add_argument("--cylinder-contact", dest="cylinder_contact", action="store_true",
+                   help="cylinder wheel colliders touch the floor as cylinders (default: through a same-radius sphere, "
+                        "with a warning; docs/mjcf_import.md says why)")
     p.add_argument("--json", action="store_true", help="print {file, parameters: {name: {value, unit, source}}, warnings}")
     p.set_defaults(func=_run)
 
@@ -77,7 +81,7 @@ def _run(args: argparse.Namespace) -> int:
         if getattr(args, key) is not None:
             parts[key] = getattr(args, key)
     robot = import_robot(path, chassis=parts.get("chassis"), left_wheel=parts.get("left_wheel"),
-                         right_wheel=parts.get("right_wheel"), source=source)
+                         right_wheel=parts.get("right_wheel"), source=source, sphere_contact=not args.cylinder_contact)
     robot.model()  # what a run would use: the prepared model compiles
     if args.json:
         params = {n: {"value": getattr(robot.params, n), "unit": UNITS[n], "source": robot.sources[n]} for n in PARAMETER_ORDER}

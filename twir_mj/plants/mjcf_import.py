@@ -170,7 +170,7 @@ def cylinder_warning(model: mujoco.MjModel, colliders: tuple[int, int], sphere_c
         return (f"r: the wheel colliders {names} are cylinders ({width:.3g} mm wide): each touches the floor through a "
                 "sphere of its radius at its centre (its mass, inertia and drawing stay), because a cylinder's two rim "
                 "contacts scrub when the robot turns, which the paper's rolling wheel does not, and MuJoCo's soft "
-                "contact lifts a scrubbing wheel off the floor (docs/mjcf_import.md); sphere_contact=False keeps them")
+                "contact lifts a scrubbing wheel off the floor (docs/mjcf_import.md); sphere_contact=False (twir robot --cylinder-contact) keeps them")
     return (f"r: the wheel colliders {names} are cylinders ({width:.3g} mm wide) and touch the floor as such "
             "(sphere_contact=False): their rim contacts scrub when the robot turns and can lift the wheels; "
             "expect the MuJoCo plant's yaw and contact to differ from the paper's model (docs/mjcf_import.md)")
