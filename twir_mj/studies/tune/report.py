@@ -150,6 +150,7 @@ def _markdown(result: "TuneResult", source: Path, imp: Mapping[str, float], figu
     o = spec.objective
     c = spec.constraints
     bounds = ", ".join(f"{k} < {v}" for k, v in c.below.items())
+    grid = "the grid × " if spec.grid else ""
     text = [f"# Tune: {spec.description or source.stem}", "",
             f"Tune file {source.name} (copy: tune.yaml); base scenario {spec.base}. Objective: the {o.aggregate} of "
             f"{o.metric} over the conditions, {o.direction}d. Constraints in every condition: "
@@ -161,8 +162,8 @@ def _markdown(result: "TuneResult", source: Path, imp: Mapping[str, float], figu
             + (f", trials {', '.join(map(str, result.recovered))} left running by a kill were marked failed and "
                "asked again" if result.recovered else "") + f". This run's wall time: {result.wall_s:.1f} s.", "",
             "## Scores", "",
-            f"Training: {len(sc['train']['default'].rows)} conditions (grid × {spec.random.n} draws, seed "
-            f"{spec.random.seed}); held out: {len(sc['test']['default'].rows)} (grid × {spec.test_draws.n} draws, "
+            f"Training: {len(sc['train']['default'].rows)} conditions ({grid}{spec.random.n} draws, seed "
+            f"{spec.random.seed}); held out: {len(sc['test']['default'].rows)} ({grid}{spec.test_draws.n} draws, "
             f"seed {spec.test_draws.seed}), never seen by the search.", "",
             "| options on conditions | score | constraints | runs |", "|---|---|---|---|"]
     for split, label in (("train", "training"), ("test", "held-out")):
