@@ -5,10 +5,10 @@
   materials and the floor come from an included scene file (the floor 2 cm up), the wheel-floor
   friction is set by explicit contact pairs, and every inertia comes from the geometry
   (inertiafromgeom, masses on the geoms). The tyres are cylinders (their mass and inertia); each
-  touches the floor through a sphere of the tyre's radius, as models/twir.xml does (a cylinder's
-  rim contacts add a scrub torque the paper's model lacks, and on this light robot made the LQR
-  loop run away within 20 ms on MuJoCo, docs/mjcf_import.md). A battery and a sensor head are bodies fixed under the
-  chassis. `twir robot robots/boxbot.yaml` shows what the importer reads from it.
+  touches the floor through a sphere of the tyre's radius, as models/twir.xml does. (The importer
+  would do that itself for cylinder colliders: their two rim contacts scrub when the robot turns and
+  MuJoCo's soft contact lifts a scrubbing wheel, docs/mjcf_import.md "Cylinder wheels".) A battery
+  and a sensor head are bodies fixed under the chassis. `twir robot robots/boxbot.yaml` shows what the importer reads from it.
 
   Parts: box shell 0.10 (across) x 0.06 (deep) x 0.18 (tall) m, 0.8 kg, centre 0.12 m above the
   axle; battery 0.08 x 0.05 x 0.03 m, 0.25 kg, 0.03 m above the axle; head a 0.03 m sphere, 0.05 kg,
