@@ -12,7 +12,7 @@
 base: ../realistic/case3.yaml
 description: "Realistic class: robust tracking kind, defaults; circles 0-0.8 m/s, both directions, 2 robots, mu 0.6/1.0, ideal/imu, tilt 0/0.35; every cell must complete"
 set:
-  duration: 3.0
+  duration: 6.0
   controller: {kind: tracking_dob_robust, gain: paper_eq45}
   reference: {kind: circle, speed: 0.0, yaw_rate: 0.0, psi0: 0.0}
 grid:
