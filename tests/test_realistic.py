@@ -318,7 +318,7 @@ CLASS_CELLS = [  # (robot, speed [m/s], yaw rate [rad/s]): from rest, tilted 0.3
     ("none", 0.8, -0.8),
     # the case-3 robot's launch at μ 0.6 with the IMU spins a wheel past its motor's no-load speed
     # and the tilt estimate goes 0.1-0.2 rad off: the outcome depends on the noise's seed with and
-    # without the speed governor (seeds 0-3: 2 of 4 complete without it, 3 of 4 with it; this
+    # without the speed governor (seeds 0-3: 2 of 4 complete without it, 2 of 4 with it; this
     # seed-0 cell fell at 1.9 s with it): an open corner of the class (docs/realistic.md)
     pytest.param("case3", 0.8, -0.8, marks=pytest.mark.xfail(reason="case-3 launch spin at μ 0.6 with the IMU: seed-dependent", strict=False)),
     ("case3", 0.0, 0.8),

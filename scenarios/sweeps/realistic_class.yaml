@@ -4,7 +4,8 @@
 # exact state and the IMU, starts upright and tilted 0.35 rad, from rest onto references of 0,
 # 0.4 and 0.8 m/s turning at 0, ±0.4 and ±0.8 rad/s (both directions; radii 0.5, 1 and 2 m; speed 0
 # with a yaw rate turns on the spot, speed 0 and yaw rate 0 holds the start): 15 × 16 = 240 runs
-# of 3 s (the falls of issue 20 came within 0.4-0.9 s, every fall seen here within 1.3 s). Every cell must complete: the largest
+# of 6 s (at 3 s the nominal robot's +ψ̇ circles at 0.8 m/s fell at 2.4-2.9 s, where eq. 46's right
+# trough meets the outer wheel's motor line; the next trough is at 5.1 s). Every cell must complete: the largest
 # lateral acceleration, v ω = 0.64 m/s², is 11 % of what the lowest floor carries (μ g = 5.9 m/s²),
 # so no cell is excluded on principle. Accelerating references (speed profile, figure-eight,
 # rounded square) and the shipped realistic cases are in `python benchmarks/realistic.py class`.

@@ -129,6 +129,12 @@ class WithRobustObserver(WithObserver):
     - reference governor: the law sees the setpoint moved to within ±`position_error_limit` [m]
       and ±`heading_error_limit` [rad] of the state, so that a far setpoint asks for a torque the
       floor can carry instead of saturating the traction limit.
+    - speed governor (`speed_governor_time` τ [s], needs a `tyre`): s ∈ [0, 1] scales the
+      reference's speeds and accelerations and the two error limits the law sees;
+      ds/dt = ((1 − s) − δ/T)/τ, δ the motors' largest driving shortfall from `note_applied`, T the
+      tyre's capacity at rest. On a fast circle the outer wheel's motor line can hold less than
+      C ω plus the disturbance's compensation (docs/realistic.md, "The class"): the robot slows
+      instead of driving on one wheel and falling.
     - anti-windup: the observer integrates the torque actually applied (`note_applied`: after
       these limits, the actuator's latency and the motors' torque–speed line), so a saturated
       period is not read as a disturbance and the estimate recovers when the limit releases.
