@@ -432,3 +432,26 @@ def test_residual_example_untrained_policy_is_the_base_law() -> None:
     ex.zero_last_layer(model)
     obs, _ = env.reset(seed=0)
     assert np.array_equal(model.predict(obs, deterministic=True)[0], np.zeros(2))
+
+
+@pytest.mark.parametrize("vector", [False, True])
+def test_a_non_finite_first_torque_starts_the_episode_diverged_as_simulate_ends_it(vector: bool) -> None:
+    """A gain of 1e308 overflows the torque at t_0: `simulate` ends the run there, diverged in the
+    controller's words; the gym engines (one period, sim.period.Loop) say the same at reset."""
+    from twir_mj.sim.loop import simulate
+
+    data = _case("paper_case3", 0.05, controller={"kind": "lqr", "gain": {"K": [[1e308] * 6] * 2}})
+    sc = parse_scenario(data)
+    with np.errstate(over="ignore", invalid="ignore"):
+        run = simulate(sc, "analytic")
+        if vector:
+            env = BalanceVectorEnv(2, sc, "analytic", residual=True)
+            _, info = env.reset(seed=0)
+            diverged = bool(info["diverged"].all())
+        else:
+            env = BalanceEnv(sc, "analytic", residual=True)
+            _, info = env.reset(seed=0)
+            diverged = info["diverged"]
+    assert (run.status, run.t_end, run.reason) == ("diverged", 0.0, "lqr returned a non-finite torque at t = 0 s")
+    assert diverged
+    env.close()

@@ -37,6 +37,8 @@ def obs_at(k: int) -> Observation:
 class StubEnv:
     """An Environment with n_periods periods; ends the run at row `end_at` with `ending`."""
 
+    control_period = TS
+
     def __init__(self, n_periods: int, end_at: int | None = None, ending: str = "fell") -> None:
         self.n_periods = n_periods
         self.end_at, self.ending = end_at, ending

@@ -1,36 +1,36 @@
-"""The engines of the Gymnasium environments: `Robot` (one robot, `BalanceEnv`) and `RobotBatch`
-(n robots stepped together, `BalanceVectorEnv` and `twir view`).
+"""The engines of the Gymnasium environments: `RobotBatch` (n robots stepped together,
+`BalanceVectorEnv` and `twir view`) and `Robot` (a RobotBatch of one, `BalanceEnv`).
 
-Both drive `twir_mj.sim.environment.Environment`s (the step-level seam: each robot's plant, reference,
-disturbances, sensor, actuator and timed events). `Robot` uses the scenario's own controller
-object, as `simulate` does; `RobotBatch` does the rest on (n, …) arrays: the controller
-(`batch_control`), the torques from the actions, the reward, the terminations, slip and traction.
-Their numbers go through the same functions (`spaces`, `contact`), on (1, …) and (n, …) arrays, so
-robot i of a batch is a `Robot` bit for bit — checked in tests/test_envs.py against Gymnasium's
-SyncVectorEnv of single environments, so the two implementations check each other.
+The robots are `twir_mj.sim.environment.Environment`s (each robot's plant, reference, disturbances,
+sensor, actuator and timed events) in a `sim.fleets.EnvironmentFleet`, and the control period is
+`sim.period.Loop`'s, the one `simulate` and `simulate_batch` run: `decide` (the termination
+rule's state checks, the controller on the robots whose state is finite, the ended robots and
+why) and `act` (actuator, `note_applied`). The period is cut where the action enters: `reset`
+and every `step` end with `decide` at the instant observed (so d̂_k and the base torque u_k come
+with the observation); the next `step` makes the command from the action, then `act`, the
+plants' advance and `decide` again. With the residual at zero an episode is therefore
+`simulate`'s run bit for bit (tests/test_envs.py, tests/test_log_digests.py). What is the gym's
+own stays here: the torques from the actions, the reward, slip and traction, truncation.
 
-Each robot follows `twir_mj.sim.loop.run_loop`'s order exactly, so that with the residual at zero an
-episode is `simulate`'s run, bit for bit: at every control instant t_k the environment observes;
-a diverged robot stops there; otherwise the controller steps on the sensed state (at the instant
-it is observed, so that d̂_k and the base torque are known with the observation), and a fallen
-robot stops there too; at the next `step` the action makes the command, the actuator turns it
-into the applied torque, the controller is told (`note_applied`) and the plant holds it over
-[t_k, t_{k+1}).
+`RobotBatch` runs the scenario's controller on (n, …) arrays (`controllers.batched`); `Robot`
+gives it the scenario's own controller object, as `simulate` steps it.
 """
 
 from __future__ import annotations
 
 import math
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Sequence, Union
+from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.sim.environment import Environment, Observation
-from twir_mj.sim.termination import DIVERGED, FELL, non_finite_torque, state_checks
+from twir_mj.sim.fleets import EnvironmentFleet
+from twir_mj.sim.period import BatchController, Index, Log, Loop, index_of
+from twir_mj.sim.termination import DIVERGED, FELL
 from twir_mj.sim.robot import nominal_params, scenario_controller
-from twir_mj.controllers.batched import batch_controller
+from twir_mj.controllers.batched import PerRobotControllers, batch_controller
 from twir_mj.envs.contact import SlipTracker, traction_ratio
 from twir_mj.envs.initial import InitNoise, episode_scenario
 from twir_mj.envs.spaces import REWARD_FALL, REWARD_TERMS, RewardWeights, observations, period_cost_and_terms, torques
@@ -42,8 +42,6 @@ __all__ = ["Robot", "RobotBatch", "INFO_KEYS"]
 
 Array = NDArray[np.float64]
 Rows = NDArray[np.intp]
-Index = Union[slice, NDArray[np.intp]]
-"""Rows of the batch's arrays: a slice where they are one run, else an index array."""
 NORMAL = 0
 """Column of the normal force in a plant's contact_forces() (2 wheels × (normal, |tangential|))."""
 
@@ -82,6 +80,8 @@ class RobotBatch:
         threads: advance the robots' plants on this many threads (0: in the calling thread).
         init_noise: the start's distribution around the scenario's x0 (`envs.initial`); None:
             the scenario's x0 exactly (as `simulate`).
+        controller: the robots' controller on arrays (default: `batch_controller` of the
+            scenario's; `Robot` gives the scenario's own object, as `simulate` steps it).
     """
 
     def __init__(
@@ -96,6 +96,7 @@ class RobotBatch:
         action_repeat: int = 1,
         threads: int = 0,
         init_noise: InitNoise | None = None,
+        controller: BatchController | None = None,
     ) -> None:
         _check_arguments(plant, scale, action_repeat)
         if not (isinstance(n, int) and n >= 1):
@@ -106,18 +107,20 @@ class RobotBatch:
         self._contact_forces = [env.plant.contact_forces if env.plant.measures_contact else None for env in self.envs]
         self.Ts = scenario.control_period
         self.n_periods = scenario.steps
-        self.controller = batch_controller(scenario.controller, self.Ts, n, nominal_params(scenario))
+        self.controller = controller if controller is not None else batch_controller(scenario.controller, self.Ts, n, nominal_params(scenario))
         self.slip_tracker = SlipTracker(n)
         self.init_noise = init_noise
         self.threads = threads
         self._pool = ThreadPoolExecutor(threads) if threads > 0 else None
-        z2, z6 = (lambda: np.zeros((n, NU))), (lambda: np.zeros((n, NX)))
+        # the one control period (sim.period) on the robots' environments; its log holds the
+        # current instant of every robot (row 0), which the arrays below view
+        self.fleet = EnvironmentFleet(self.envs, self._pool)
+        self.log = Log(1, n)
+        self.loop = Loop(self.fleet, [(self.controller, np.arange(n, dtype=np.intp))], self.log, ring=True)
+        self._bind()
         self.k = np.zeros(n, dtype=np.intp)
         self.t = np.zeros(n)
-        self.x, self.x_true, self.x_ref, self.dx_ref = z6(), z6(), z6(), z6()
-        self.obs_x, self.obs_ref = z6(), z6()  # the last finite sensed state and its reference
-        self.d_true, self.d_hat, self.u_base, self.u_applied = z2(), z2(), z2(), z2()
-        self.f_push, self.pos_xy = z2(), z2()
+        self.obs_x, self.obs_ref = np.zeros((n, NX)), np.zeros((n, NX))  # the last finite sensed state and its reference
         self.traction = np.zeros((n, NU))
         self.wheel_load = np.zeros((n, NU))  # normal force per wheel [N]
         self.has_traction = self._contact_forces[0] is not None
@@ -128,48 +131,64 @@ class RobotBatch:
         self.reason = [""] * n
         self.reward_terms = np.zeros((n, len(REWARD_TERMS)))
         """Each robot's reward of its last step, term by term (spaces.REWARD_TERMS)."""
-        self._obs: dict[int, Observation] = {}
+
+    def _bind(self) -> None:
+        """The (n, …) arrays of the current instant: views of the loop's one-row log."""
+        now = self.log
+        self.x, self.x_true, self.x_ref, self.dx_ref = now.x[0], now.x_true[0], now.x_ref[0], now.dx_ref[0]
+        self.d_true, self.d_hat, self.u_base, self.u_applied = now.d_true[0], now.d_hat[0], now.u[0], now.u_applied[0]
+        self.f_push, self.pos_xy = now.f_push[0], now.pos_xy[0]
+
+    _VIEWS = ("x", "x_true", "x_ref", "dx_ref", "d_true", "d_hat", "u_base", "u_applied", "f_push", "pos_xy")
 
     def __getstate__(self) -> dict[str, Any]:
-        """For pickle and deepcopy: all but the thread pool (made anew for the copy)."""
-        state = self.__dict__.copy()
+        """For pickle and deepcopy: all but the thread pool (made anew for the copy) and the
+        views of the log (bound anew: a copied view would no longer see the log)."""
+        state = {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
         state["_pool"] = None
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        self._bind()
         if self.threads > 0:
             self._pool = ThreadPoolExecutor(self.threads)
+        self.fleet.pool = self._pool
 
     # ----------------------------------------------------------------------------------------
     def reset(self, rows: Rows, seeds: Sequence[int | None], init_noise: InitNoise | None = None) -> None:
         """Start robots `rows` (sorted, distinct) anew, their sensor noise drawn from
         default_rng(seed) (None: the scenario's seed, as `twir run`) and their start from
-        init_rng(seed) (`envs.initial`, with `init_noise`, else the batch's own)."""
+        init_rng(seed) (`envs.initial`, with `init_noise`, else the batch's own). A robot whose
+        state or first torque is not finite starts `diverged`, as `simulate` ends such a run."""
         rows = np.asarray(rows, dtype=np.intp)
-        ix = _index(rows)
+        ix = index_of(rows, self.n)
         noise = self.init_noise if init_noise is None else init_noise
-        observed = []
-        for i, seed in zip(rows, seeds):
-            env = self.envs[i]
-            env.scenario = episode_scenario(self.scenario, noise, seed)
-            observed.append(env.reset(seed))
-        self._store(rows, ix, observed)
+        for i, seed in zip(rows.tolist(), seeds):
+            self.envs[i].scenario = episode_scenario(self.scenario, noise, seed)
+        self.fleet.reset(rows.tolist(), seeds)
+        self._observe(rows, ix)
         self.u_applied[ix] = 0.0
         self.reward_terms[ix] = 0.0
         self.slip[ix] = 0.0
         self.fell[ix] = False
-        self.diverged[ix] = ~np.isfinite(self.x_true[ix]).all(axis=1)
-        for i in rows:
+        self.diverged[ix] = False
+        for i in rows.tolist():
             self.reason[i] = ""
+        self.loop.restart(rows)
         self.slip_tracker.reset(ix, self.x_true[ix], self.pos_xy[ix])
         self.controller.reset(rows, self.x[ix])
-        self._command(rows, ix)
+        _, stop, _ = self.loop.decide(0, rows, ix, self.t[ix])
+        for i in rows[stop].tolist():  # a fall at t_0 is the first step's to find
+            if self.loop.status[i] == DIVERGED:
+                self.diverged[i], self.reason[i] = True, self.loop.reason[i]
         self._measure_traction(rows, ix)
 
     def step(self, rows: Rows, actions: Array) -> tuple[Array, NDArray[np.bool_], NDArray[np.bool_]]:
         """Hold actions (len(rows), 2) for `action_repeat` periods on robots `rows` (sorted,
-        distinct, none of them ended). Returns their rewards, terminations and truncations."""
+        distinct, none of them ended): per period the action makes the command, then the loop's
+        act, the plants' advance, and the loop's decide at the next instant (`sim.period`).
+        Returns their rewards, terminations and truncations."""
         rows = np.asarray(rows, dtype=np.intp)
         m = len(rows)
         actions = np.asarray(actions, dtype=np.float64).reshape(m, NU)
@@ -180,37 +199,23 @@ class RobotBatch:
         terminated = np.zeros(m, dtype=bool)
         truncated = np.zeros(m, dtype=bool)
         live = np.arange(m)  # positions in `rows` still running
-        robots, ix, at = rows, _index(rows), slice(0, m)
+        loop, status = self.loop, self.loop.status
+        robots, ix, at = rows, index_of(rows, self.n), slice(0, m)
         for _ in range(self.action_repeat):
             u = torques(actions[at], self.residual, self.scale, self.u_base[ix])
-            u_applied = np.array([self.envs[i].actuate(u[j]) for j, i in enumerate(robots)], dtype=np.float64)
-            self.u_applied[ix] = u_applied
-            self.controller.note_applied(ix, u_applied)
-            self._advance(robots, ix, u_applied)
+            u_applied = loop.act(0, robots, ix, u)
+            self.fleet.advance(0, robots, ix, u_applied)
+            self._observe(robots, ix)
             x_true = self.x_true[ix]
             self.slip[ix] = self.slip_tracker.update(ix, x_true, self.pos_xy[ix])
-            # the termination rule on the batch; each robot's environment says why
-            finite, fell = state_checks(x_true)
-            ended = ~finite | fell
-            for j in np.flatnonzero(ended):
-                i = robots[j]
-                why = self.envs[i].termination(self._obs[i])
-                if why is None:  # pragma: no cover - the predicate above is termination's
-                    ended[j] = False
-                    continue
-                self.reason[i] = why.reason
-                self.diverged[i] = why.status == DIVERGED
-                self.fell[i] = why.status == FELL
-            ok = ~self.diverged[ix]
+            _, ended, ok = loop.decide(0, robots, ix, self.t[ix])
+            for j in np.flatnonzero(ended).tolist():
+                i = int(robots[j])
+                self.reason[i] = loop.reason[i]
+                self.diverged[i] = status[i] == DIVERGED
+                self.fell[i] = status[i] == FELL
             e = x_true - self.x_ref[ix]
             cost, parts = period_cost_and_terms(e, u_applied, self.weights, self.Ts)
-            every = ok.all()
-            bad = self._command(robots if every else robots[ok], ix if every else _index(robots[ok]))
-            if len(bad):  # the controller returned a non-finite torque: diverged, as in `simulate`
-                ended |= np.isin(robots, bad)
-                self.diverged[bad] = True
-                for i in bad:
-                    self.reason[i] = non_finite_torque(self.controller.name, float(self.t[i])).reason
             reward[at] = reward[at] - np.where(ok, cost, 0.0) - np.where(ended, self.weights.fall_penalty, 0.0)
             terms[at, :REWARD_FALL] = terms[at, :REWARD_FALL] - np.where(ok[:, None], parts, 0.0)
             terms[at, REWARD_FALL] = terms[at, REWARD_FALL] - np.where(ended, self.weights.fall_penalty, 0.0)
@@ -219,15 +224,15 @@ class RobotBatch:
             still = ~(ended | truncated[at])
             if still.all():
                 continue
-            self._measure_traction(robots[~still], _index(robots[~still]))  # their last instant
+            self._measure_traction(robots[~still], index_of(robots[~still], self.n))  # their last instant
             live = live[still]
             if not len(live):
                 break
-            robots, at = rows[live], _index(live)
-            ix = _index(robots)
+            robots, at = rows[live], index_of(live, m)
+            ix = index_of(robots, self.n)
         else:
             self._measure_traction(robots, ix)
-        self.reward_terms[_index(rows)] = terms
+        self.reward_terms[index_of(rows, self.n)] = terms
         return reward, terminated, truncated
 
     # ----------------------------------------------------------------------------------------
@@ -278,20 +283,17 @@ class RobotBatch:
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown()
-            self._pool = None
+            self._pool = self.fleet.pool = None
 
     # ----------------------------------------------------------------------------------------
-    def _store(self, robots: Rows, ix: Index, observed: list[Observation]) -> None:
-        """Robots `robots` (indexed by `ix`) observed `observed` (one each): into the (n, …) arrays."""
-        for i, obs in zip(robots, observed):
-            self._obs[i] = obs
-        self.k[ix] = [o.k for o in observed]
-        self.t[ix] = [o.t for o in observed]
-        six = np.array([(o.x, o.x_true, o.ref.x, o.ref.dx) for o in observed])  # (m, 4, 6)
-        two = np.array([(o.d_true, o.f_push, o.pos_xy) for o in observed])  # (m, 3, 2)
-        x, x_ref = six[:, 0], six[:, 2]
-        self.x[ix], self.x_true[ix], self.x_ref[ix], self.dx_ref[ix] = x, six[:, 1], x_ref, six[:, 3]
-        self.d_true[ix], self.f_push[ix], self.pos_xy[ix] = two[:, 0], two[:, 1], two[:, 2]
+    def _observe(self, robots: Rows, ix: Index) -> None:
+        """The robots' current observations into the log's row (the arrays above), their instant,
+        and the last finite sensed state and reference (what a diverged robot keeps showing)."""
+        self.fleet.observe(0, robots, ix, self.log)
+        obs = self.fleet.obs
+        self.k[ix] = [obs[i].k for i in robots.tolist()]  # type: ignore[union-attr]
+        self.t[ix] = [obs[i].t for i in robots.tolist()]  # type: ignore[union-attr]
+        x, x_ref = self.x[ix], self.x_ref[ix]
         finite = np.isfinite(x).all(axis=1)
         if finite.all():
             self.obs_x[ix], self.obs_ref[ix] = x, x_ref
@@ -305,27 +307,6 @@ class RobotBatch:
             self.traction[ix] = traction_ratio(forces)
             self.wheel_load[ix] = forces[..., NORMAL]
 
-    def _advance(self, robots: Rows, ix: Index, u_applied: Array) -> None:
-        envs = self.envs
-        if self._pool is None or len(robots) < 2:
-            observed = [envs[i].advance(u_applied[j]) for j, i in enumerate(robots)]
-        else:
-            observed = list(self._pool.map(lambda j: envs[robots[j]].advance(u_applied[j]), range(len(robots))))
-        self._store(robots, ix, observed)
-
-    def _command(self, robots: Rows, ix: Index) -> Rows:
-        """The controller at the current instant of robots `robots` (indexed by `ix`, none
-        diverged): u_base, d̂. Returns the robots whose torque is not finite (as `simulate`, a
-        diverged run)."""
-        if not len(robots):
-            return robots
-        u = self.controller.step(ix, self.t[ix], self.x[ix], self.x_ref[ix], self.dx_ref[ix])
-        self.u_base[ix] = u
-        self.d_hat[ix] = self.controller.d_hat[ix]
-        finite = np.isfinite(u).all(axis=1)
-        return robots[:0] if finite.all() else robots[~finite]
-
-
 
 def _check_arguments(plant: str, scale: float, action_repeat: int) -> None:
     if plant not in ("mujoco", "analytic"):
@@ -336,14 +317,12 @@ def _check_arguments(plant: str, scale: float, action_repeat: int) -> None:
         raise UsageError(f"action scale: expected a positive number of N·m (got {scale!r})")
 
 
-_ONE = slice(0, 1)
+_ROW0 = np.zeros(1, dtype=np.intp)
 
 
 class Robot:
-    """One robot: RobotBatch's steps for a single robot, on the scenario's own controller object
-    (the one `simulate` builds) and the environment's observations as they come, with the
-    bookkeeping on (1, …) arrays through the same functions, so that robot i of a RobotBatch
-    equals a Robot bit for bit (tests/test_envs.py) at about half the cost of a batch of one.
+    """One robot (`BalanceEnv`'s engine): a RobotBatch of one on the scenario's own controller
+    object (the one `simulate` builds, `PerRobotControllers.of`), with a single robot's API.
     Arguments as RobotBatch's (without n and threads)."""
 
     def __init__(
@@ -358,125 +337,51 @@ class Robot:
         init_noise: InitNoise | None = None,
     ) -> None:
         _check_arguments(plant, scale, action_repeat)
-        self.scenario, self.plant_name = scenario, plant
-        self.residual, self.scale, self.weights, self.action_repeat = residual, float(scale), weights, action_repeat
-        self.env = Environment(scenario, plant)
-        self.init_noise = init_noise
-        self.Ts = scenario.control_period
-        self.n_periods = scenario.steps
         self.controller = scenario_controller(scenario)
-        self._contact_forces = self.env.plant.contact_forces if self.env.plant.measures_contact else None
-        self.has_traction = self._contact_forces is not None
-        self.slip_tracker = SlipTracker(1)
-        self.traction = np.zeros(NU)
-        self.wheel_load = np.zeros(NU)  # normal force per wheel [N]
-        self.u_base, self.u_applied, self.d_hat = np.zeros(NU), np.zeros(NU), np.zeros(NU)
-        self.slip, self.fell, self.diverged, self.reason = 0.0, False, False, ""
-        self.reward_terms = np.zeros(len(REWARD_TERMS))
-        """The reward of the last step, term by term (spaces.REWARD_TERMS)."""
-        self.obs: Observation | None = None
-        self._shown: tuple[Array, Array] = (np.zeros(NX), np.zeros(NX))  # last finite x and x_d
+        self.batch = RobotBatch(scenario, plant, 1, residual=residual, scale=scale, weights=weights,
+                                action_repeat=action_repeat, init_noise=init_noise,
+                                controller=PerRobotControllers.of([self.controller]))
+        self.scenario, self.plant_name, self.env = scenario, plant, self.batch.envs[0]
+        self.residual, self.scale, self.weights, self.action_repeat = residual, float(scale), weights, action_repeat
+        self.init_noise, self.Ts, self.n_periods = init_noise, scenario.control_period, scenario.steps
+        self.has_traction = self.batch.has_traction
+
+    @property
+    def obs(self) -> Observation | None:
+        """The environment's last observation."""
+        return self.batch.fleet.obs[0]
+
+    @property
+    def d_hat(self) -> Array:
+        return self.batch.d_hat[0]
+
+    @property
+    def fell(self) -> bool:
+        return bool(self.batch.fell[0])
+
+    @property
+    def diverged(self) -> bool:
+        return bool(self.batch.diverged[0])
+
+    @property
+    def reason(self) -> str:
+        return self.batch.reason[0]
 
     def reset(self, seed: int | None, init_noise: InitNoise | None = None) -> None:
         """Start anew: sensor noise from default_rng(seed) (None: the scenario's seed), the start
         from init_rng(seed) (`envs.initial`, with `init_noise`, else the robot's own)."""
-        noise = self.init_noise if init_noise is None else init_noise
-        self.env.scenario = episode_scenario(self.scenario, noise, seed)
-        obs = self.obs = self.env.reset(seed)
-        self._shown = (obs.x, obs.ref.x)
-        self.u_applied = np.zeros(NU)
-        self.reward_terms = np.zeros(len(REWARD_TERMS))
-        self.slip, self.fell, self.reason = 0.0, False, ""
-        self.diverged = not np.isfinite(obs.x_true).all()
-        self.slip_tracker.reset(_ONE, obs.x_true[None], obs.pos_xy[None])
-        self.controller.reset(obs.x)
-        self._command()
-        self._measure_traction()
+        self.batch.reset(_ROW0, [seed], init_noise)
 
     def step(self, action: Array) -> tuple[float, bool, bool]:
         """Hold `action` (2,) for `action_repeat` periods: reward, terminated, truncated."""
-        a = np.asarray(action, dtype=np.float64).reshape(1, NU)
-        if not np.isfinite(a).all():
-            raise ValueError(f"actions must be finite (got {a.tolist()})")
-        env, controller = self.env, self.controller
-        reward, terminated, truncated = 0.0, False, False
-        terms = np.zeros(len(REWARD_TERMS))
-        for _ in range(self.action_repeat):
-            u = torques(a, self.residual, self.scale, self.u_base[None])[0]
-            u_applied = self.u_applied = env.actuate(u)
-            controller.note_applied(u_applied)
-            obs = self.obs = env.advance(u_applied)
-            if np.isfinite(obs.x).all():
-                self._shown = (obs.x, obs.ref.x)
-            self.slip = float(self.slip_tracker.update(_ONE, obs.x_true[None], obs.pos_xy[None])[0])
-            why = env.termination(obs)
-            ended = why is not None
-            if why is not None:
-                self.reason, self.diverged, self.fell = why.reason, why.status == DIVERGED, why.status == FELL
-            ok = not self.diverged
-            e, u_held = (obs.x_true - obs.ref.x)[None], np.asarray(u_applied, dtype=np.float64)[None]
-            costs, parts = period_cost_and_terms(e, u_held, self.weights, self.Ts)
-            cost = costs[0]
-            if ok and not self._command():  # a non-finite torque: diverged, as in `simulate`
-                ended = self.diverged = True
-                self.reason = non_finite_torque(controller.name, obs.t).reason
-            reward = reward - (cost if ok else 0.0) - (self.weights.fall_penalty if ended else 0.0)
-            if ok:
-                terms[:REWARD_FALL] = terms[:REWARD_FALL] - parts[0]
-            if ended:
-                terms[REWARD_FALL] = terms[REWARD_FALL] - self.weights.fall_penalty
-            terminated = ended
-            truncated = not ended and obs.k >= self.n_periods
-            if terminated or truncated:
-                break
-        self._measure_traction()
-        self.reward_terms = terms
-        return float(reward), terminated, truncated
+        reward, terminated, truncated = self.batch.step(_ROW0, np.asarray(action, dtype=np.float64).reshape(1, NU))
+        return float(reward[0]), bool(terminated[0]), bool(truncated[0])
 
     def observation(self) -> Array:
-        x, x_ref = self._shown
-        return observations(x[None], x_ref[None], self.d_hat[None])[0]
+        return self.batch.observation(_ROW0)[0]
 
     def info(self) -> dict[str, Any]:
-        obs = self.obs
-        assert obs is not None
-        return {
-            "t": float(obs.t),
-            "x_true": obs.x_true.copy(),
-            "x_ref": obs.ref.x.copy(),
-            "d_true": obs.d_true.copy(),
-            "d_hat": np.array(self.d_hat, dtype=np.float64),
-            "u_base": np.array(self.u_base, dtype=np.float64),
-            "u_applied": np.array(self.u_applied, dtype=np.float64),
-            "f_push": obs.f_push.copy(),
-            "pos_xy": obs.pos_xy.copy(),
-            "traction": self.traction.copy() if self.has_traction else None,
-            "wheel_load": self.wheel_load.copy() if self.has_traction else None,
-            "slip": self.slip,
-            "fell": self.fell,
-            "diverged": self.diverged,
-            **{name: float(v) for name, v in zip(REWARD_TERMS, self.reward_terms.tolist())},
-        }
+        return self.batch.info(0)
 
     def close(self) -> None:
-        """Nothing to release."""
-
-    def _command(self) -> bool:
-        obs = self.obs
-        assert obs is not None
-        self.u_base = self.controller.step(obs.t, obs.x, obs.ref)
-        self.d_hat = self.controller.d_hat
-        return bool(np.isfinite(self.u_base).all())
-
-    def _measure_traction(self) -> None:
-        if self._contact_forces is not None:
-            forces = self._contact_forces()
-            self.traction = traction_ratio(forces)
-            self.wheel_load = forces[..., NORMAL].copy()
-
-def _index(rows: Rows) -> Index:
-    """Sorted distinct rows as an index: a slice when they are one run (basic indexing, no copies)."""
-    n = len(rows)
-    if n and int(rows[-1]) - int(rows[0]) == n - 1:
-        return slice(int(rows[0]), int(rows[-1]) + 1)
-    return rows
+        self.batch.close()

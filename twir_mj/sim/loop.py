@@ -35,11 +35,13 @@ from numpy.typing import NDArray
 from twir_mj.sim.conditions import TractionLog
 from twir_mj.controllers.paper import Controller
 from twir_mj.sim.environment import Environment, Observation
-from twir_mj.sim.termination import COMPLETED, DIVERGED, FALL_PITCH, Status, non_finite_torque, torque_finite
+from twir_mj.sim.termination import FALL_PITCH, Status
+from twir_mj.sim.period import Log, Loop
+from twir_mj.sim.fleets import EnvironmentFleet
+from twir_mj.controllers.batched import PerRobotControllers
 from twir_mj.plants.api import Plant
 from twir_mj.scenario.schema import Scenario
 from twir_mj.sim.robot import scenario_controller
-from twir_mj.model.state import NU, NX
 
 __all__ = ["SimResult", "simulate", "run_loop", "LoopStepper", "RunLog", "run_result", "log_arrays", "LOG_ARRAYS", "FALL_PITCH", "Status"]
 
@@ -86,21 +88,26 @@ class SimResult:
 
 
 class RunLog:
-    """Preallocated arrays for the rows t_0 … t_N of one run, filled one control instant at a time."""
+    """Preallocated arrays for the rows t_0 … t_N of one run, filled one control instant at a
+    time: 2-D (rows, …) views of robot 0 of a `sim.period.Log` (`rows`)."""
 
     def __init__(self, n_rows: int) -> None:
         self.n_rows = n_rows
-        self.x = np.full((n_rows, NX), np.nan)
-        self.x_true = np.full((n_rows, NX), np.nan)
-        self.x_ref = np.zeros((n_rows, NX))
-        self.dx_ref = np.zeros((n_rows, NX))
-        self.u = np.zeros((n_rows, NU))
-        self.u_applied = np.zeros((n_rows, NU))
-        self.d_true = np.zeros((n_rows, NU))
-        self.d_hat = np.zeros((n_rows, NU))
-        self.f_push = np.zeros((n_rows, 2))
-        self.pos_xy = np.zeros((n_rows, 2))
-        self.compute = np.zeros(n_rows)  # controller time per step [s]
+        self.rows = Log(n_rows, 1)
+        for name in Log.ARRAYS:
+            setattr(self, name, getattr(self.rows, name)[:, 0])
+        self.compute = self.rows.compute[:, 0]  # controller time per step [s]
+
+    x: Array
+    x_true: Array
+    x_ref: Array
+    dx_ref: Array
+    u: Array
+    u_applied: Array
+    d_true: Array
+    d_hat: Array
+    f_push: Array
+    pos_xy: Array
 
     def observe(self, obs: Observation) -> None:
         """The environment's side of row k."""
@@ -114,9 +121,8 @@ class RunLog:
 
 
 class LoopStepper:
-    """`run_loop`'s body, one control period per `period()` call, for loops that interleave runs
-    (the batched engine's per-robot path): from `env.reset(seed)` on construction, row k is
-    observed, checked, commanded, actuated and advanced exactly as run_loop does it."""
+    """Deprecated (use `sim.period.Loop`): `run_loop`'s body, one control period per `period()`
+    call, on `Loop.step_one`. From `env.reset(seed)` on construction."""
 
     def __init__(
         self,
@@ -126,48 +132,33 @@ class LoopStepper:
         seed: int | None = None,
         progress: Callable[[int, int], None] | None = None,
     ) -> None:
-        self.env, self.controller, self.progress = env, controller, progress
+        self.env, self.controller = env, controller
         self.n = env.n_periods + 1  # rows at t_0 … t_N
         self.log = RunLog(self.n)
-        self.status: Status = "completed"
-        self.reason = ""
-        self.k = 0  # the last row logged
+        self.fleet = EnvironmentFleet([env])
+        self.loop = Loop(self.fleet, [(PerRobotControllers.of([controller]), np.zeros(1, dtype=np.intp))], self.log.rows, progress)
         self.done = False
-        self.obs = env.reset(seed)
-        controller.reset(self.obs.x)
+        self.fleet.reset([0], [seed])
+        controller.reset(self.fleet.obs[0].x)  # type: ignore[union-attr]
 
-    def _end(self, status: Status, reason: str) -> bool:
-        self.status, self.reason, self.done = status, reason, True
-        return True
+    @property
+    def status(self) -> Status:
+        return self.loop.status[0]
+
+    @property
+    def reason(self) -> str:
+        return self.loop.reason[0]
+
+    @property
+    def k(self) -> int:
+        """The last row logged."""
+        return self.loop.k
 
     def period(self) -> bool:
-        """Row k = obs.k: log it, stop if the true state diverged, command, stop if it fell or the
-        torque is not finite, actuate, and advance unless t_k was the last instant. True once the
-        run has ended (`status`, `reason`, `k` then say how and where)."""
-        env, controller, log, obs = self.env, self.controller, self.log, self.obs
-        k = self.k = obs.k
-        log.observe(obs)
-        ended = env.termination(obs)
-        if ended is not None and ended.status == DIVERGED:
-            return self._end(ended.status, ended.reason)
-        c0 = time.perf_counter()
-        u = controller.step(obs.t, obs.x, obs.ref)
-        log.command(k, u, controller.d_hat, time.perf_counter() - c0)
-        if ended is not None:
-            return self._end(ended.status, ended.reason)
-        if not torque_finite(u):
-            why = non_finite_torque(controller.name, obs.t)
-            return self._end(why.status, why.reason)
-        u_applied = env.actuate(u)
-        log.u_applied[k] = u_applied
-        controller.note_applied(u_applied)
-        n = self.n
-        if self.progress is not None and (k % 500 == 0 or k == n - 1):
-            self.progress(k + 1, n)
-        if k + 1 >= n:
-            return self._end(COMPLETED, "")
-        self.obs = env.advance(u_applied)
-        return False
+        """One control period (`Loop.step_one`); True once the run has ended (`status`,
+        `reason`, `k` then say how and where)."""
+        self.done = not self.loop.step_one(self.env, self.controller, self.log)
+        return self.done
 
 
 def run_loop(
@@ -177,7 +168,8 @@ def run_loop(
     seed: int | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[RunLog, int, Status, str]:
-    """Drive `env` with `controller` from reset to the end of the run or a termination.
+    """Drive `env` with `controller` from reset to the end of the run or a termination
+    (`sim.period.Loop`'s period, one robot on its own controller object).
 
     Returns the log, the index of its last row, the status and the reason (see module docstring).
     """
@@ -186,8 +178,8 @@ def run_loop(
     # which summary.json says; numpy's RuntimeWarnings would only say it again, on stderr.
     with np.errstate(over="ignore", invalid="ignore"):
         stepper = LoopStepper(env, controller, seed=seed, progress=progress)
-        period = stepper.period
-        while not period():
+        step, log = stepper.loop.step_one, stepper.log
+        while step(env, controller, log):
             pass
     return stepper.log, stepper.k, stepper.status, stepper.reason
 
