@@ -167,3 +167,46 @@ def test_given_controller_objects_run_instead_of_the_scenarios() -> None:
     assert [b.scenario for b in batch] == [base, base, sloped]
     with pytest.raises(UsageError, match=r"controllers: expected one per scenario \(2\), or None \(got 1\)"):
         simulate_batch([base, base], "analytic", controllers=[None])
+
+
+def _hand_listed_reason(scenario: Scenario) -> str:
+    """fast_path_reason as it was written by hand before sim.build's table (the reference)."""
+    env = scenario.environment
+    for present, why in (
+        (env.slope is not None, "environment.slope"),
+        (env.payload is not None, "environment.payload"),
+        (env.friction_change is not None, "environment.friction_change"),
+        (scenario.sensor.model != "ideal", f"sensor.model {scenario.sensor.model}"),
+        (scenario.actuator.motor is not None, "actuator.motor"),
+    ):
+        if present:
+            return why
+    return ""
+
+
+SHIPPED = sorted(str(p.relative_to(resolve_scenario("paper_case3").parent)) for p in resolve_scenario("paper_case3").parent.rglob("*.yaml")
+                 if "sweeps" not in p.parts)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_fast_path_eligibility_is_derived_from_the_builders_table(name: str) -> None:
+    """sim.build.PARTS answers as the hand list did, for every shipped scenario, and for each
+    condition the arrays do not model added to a plain one."""
+    sc = load_scenario(resolve_scenario("paper_case3").parent / name)
+    assert fast_path_reason(sc) == _hand_listed_reason(sc)
+    for changes in ({"environment": {"slope": {"angle": 0.01}}}, {"environment": {"payload": {"t": 0.1, "mass": 0.1, "height": 0.1}}},
+                    {"actuator": {"motor": {"stall_torque": 1.0, "no_load_speed": 50.0}}}, {"sensor": {"model": "imu"}}):
+        changed = with_changes(sc, **changes)
+        assert fast_path_reason(changed) == _hand_listed_reason(changed) != ""
+
+
+def test_every_condition_of_the_schema_is_a_part_of_the_builder() -> None:
+    """A condition added to the scenario's environment/sensor/actuator sections without a part
+    in sim.build.PARTS would be ignored by the fast path: every such key is listed."""
+    from twir_mj.scenario.schema import Scenario as Sc
+    from twir_mj.sim.build import PARTS
+
+    keys = {p.key for p in PARTS}
+    env_fields = set(Sc.model_fields["environment"].annotation.model_fields)  # type: ignore[union-attr]
+    assert {f"environment.{f}" for f in env_fields} <= keys, env_fields
+    assert {"sensor.model", "actuator.motor", "sensor", "actuator", "reference", "controller"} <= keys

@@ -31,18 +31,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.signals.disturbances import no_disturbance, pair_sampler
-from twir_mj.sim.conditions import (
-    Actuator,
-    FrictionChange,
-    ImuConfig,
-    ImuSensor,
-    Motor,
-    Payload,
-    Sensor,
-    TimedEvents,
-    TractionLog,
-    wheel_speeds,
-)
+from twir_mj.sim.build import build_parts
+from twir_mj.sim.conditions import TractionLog, wheel_speeds
 from twir_mj.controllers.paper import RefSample
 from twir_mj.plants.api import Plant, check_plant_conditions
 from twir_mj.scenario.schema import Scenario
@@ -101,30 +91,13 @@ class Environment:
         self.n_periods = scenario.steps
         self.times = np.arange(self.n_periods + 1) * self.control_period  # t_0 … t_N [s]
         self._times = self.times.tolist()  # the same instants as Python floats (no numpy scalar per period)
-        self.reference = scenario.reference.build()
-        self.disturbance = scenario.disturbance()
-        self.pushes = scenario.pushes()
-        self.sensor = Sensor(scenario.sensor.noise_std.vector(), scenario.sensor.bias.vector())
-        self.imu: ImuSensor | None = None
-        if scenario.sensor.model == "imu":
-            self.plant.enable_imu()
-            i = scenario.sensor.imu
-            cfg = ImuConfig(**(i.model_dump() | {"gyro_bias": tuple(i.gyro_bias)}))
-            p = self.plant.params
-            self.imu = ImuSensor(cfg, p.r, p.d, self.control_period, p.g)
-        motor = scenario.actuator.motor
-        self.actuator = Actuator(
-            scenario.actuator.torque_limit,
-            scenario.actuator.latency_periods,
-            Motor(motor.stall_torque, motor.no_load_speed) if motor is not None else None,
-        )
+        parts = build_parts(scenario, self.plant)  # sim.build: the one builder of running parts
+        self.reference, self.disturbance, self.pushes = parts.reference, parts.disturbance, parts.pushes
+        self.sensor, self.imu, self.actuator = parts.sensor, parts.imu, parts.actuator
         # Contact forces, where the plant measures them (MuJoCo): one row per control instant.
         self.traction: TractionLog | None = None
         self._x_true = np.zeros(6)
-        self.events = TimedEvents(
-            Payload(env.payload.t, env.payload.mass, env.payload.height) if env.payload else None,
-            FrictionChange(env.friction_change.t, env.friction_change.friction) if env.friction_change else None,
-        )
+        self.events = parts.events
         self._k = 0
         self._d_src: object = None  # the disturbance that _d_pair samples (rebuilt if it is replaced)
         self._d_pair = pair_sampler(self.disturbance)
