@@ -81,6 +81,7 @@ def run(args: tuple[str, dict, float]) -> dict:
         "ratio50": s["max_traction_ratio_after_50ms"],
         "lift": s["wheel_lift_time"],
         "slip": s["slip_distance"],
+        "slip_time": s["slip_time"],
         "max_u": s["max_abs_torque"],
     }
 
@@ -145,8 +146,8 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessPoolExecutor(a.jobs) as ex:
         rows = list(ex.map(run, jobs))
     print("| scenario | changes | controller | status | t_end [s] | final x [m] | final θ [rad] | final ψ [rad] "
-          "| max T/N | max T/N after 50 ms | lift [s] | slip [m] | max abs u [N·m] |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| max T/N | max T/N after 50 ms | lift [s] | slip [m] | slip time [s] | max abs u [N·m] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         items = [(k, v) for k, v in r["changes"].items() if k not in ("controller", "reference")]
         if "reference" in r["changes"]:
@@ -156,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         ch = ", ".join(f"{k} {'off' if v is None else v}" for k, v in items) or "—"
         print(f"| {r['case']} | {ch} | {r['controller']} | {r['status']} | {r['t_end']:.3f} | {_fmt(r['final_x'])} "
               f"| {_fmt(r['final_theta'])} | {_fmt(r['final_psi'])} | {_fmt(r['ratio'], '.3f')} | {_fmt(r['ratio50'], '.3f')} "
-              f"| {_fmt(r['lift'], '.3f')} | {_fmt(r['slip'], '.4f')} | {_fmt(r['max_u'], '.3f')} |")
+              f"| {_fmt(r['lift'], '.3f')} | {_fmt(r['slip'], '.4f')} | {_fmt(r['slip_time'], '.3f')} | {_fmt(r['max_u'], '.3f')} |")
     return 0
 
 
