@@ -24,12 +24,12 @@ import pytest
 from twir_mj.model.params import PAPER
 from twir_mj.model.state import NX, S
 from twir_mj.output.metrics import summarize
-from twir_mj.plants.api import CONTACT_NORMAL, CONTACT_SLIDING, zero_disturbance
+from twir_mj.plants.api import CONTACT_SLIDING, zero_disturbance
 from twir_mj.plants.mjcf import NAMES, build_model
 from twir_mj.plants.mujoco_plant import MujocoPlant, rest_height
 from twir_mj.plants.sensing import SensorLayout, embed_state, sliding_speed_squared
 from twir_mj.scenario.schema import load_scenario
-from twir_mj.sim.conditions import CREEP_SPEED, LIFT_FORCE, TractionLog
+from twir_mj.sim.conditions import CREEP_SPEED, TractionLog
 from twir_mj.sim.loop import simulate
 from twir_mj.resources import scenarios_dir
 
@@ -104,14 +104,16 @@ def test_a_wheel_spinning_in_the_air_does_not_slide() -> None:
 
 # sampling once per period against every physics step -----------------------------------------
 class _EveryStep(MujocoPlant):
-    """A MujocoPlant that also sums the sliding distance over every physics step (its hook)."""
+    """A MujocoPlant that also sums the sliding distance over every physics step (its hook):
+    Σ_j s_j h over the states q_0 … q_{N−1} each step starts from."""
 
     def reset(self, x0: np.ndarray) -> None:
         self.per_step = np.zeros(2)
         super().reset(x0)
+        self.first = self.contact_forces()
 
     def _after_step(self) -> None:
-        # after mj_step2: the contact and the state the step started from, as _measure_contacts reads
+        # after mj_step2: the position and velocity sensors still hold the state the step started from
         sd = self.data.sensordata.tolist()
         for w in WHEELS:
             self.per_step[w] += math.sqrt(sliding_speed_squared(sd, self.sensor.layout, w)) * self.timestep
@@ -125,15 +127,17 @@ def _launch(period: float, periods: int) -> tuple[_EveryStep, np.ndarray]:
     per_period = np.zeros(2)
     for k in range(periods):
         p.advance(np.array([0.15, 0.15]), zero_disturbance, k * period, period)
-        c = p.contact_forces()
-        per_period += np.where(c[:, CONTACT_NORMAL] > LIFT_FORCE, c[:, CONTACT_SLIDING], 0.0) * period
+        per_period += p.contact_forces()[:, CONTACT_SLIDING] * period  # 0 in the air (no contact)
     return p, per_period
 
 
 def test_one_step_periods_sample_every_step() -> None:
-    p, per_period = _launch(0.0005, 120)  # the model's own timestep: one physics step a period
+    """One physics step a period (the model's own timestep): the period's sample, the state at its
+    end t_k, is every step's but the first start's and with the last end's: Σ_{j=1…N} s_j h."""
+    p, per_period = _launch(0.0005, 120)
     assert p.steps_per_period == 1
-    assert per_period == pytest.approx(p.per_step, rel=1e-12)
+    h, s0, s_end = p.timestep, p.first[:, CONTACT_SLIDING], p.contact_forces()[:, CONTACT_SLIDING]
+    assert per_period == pytest.approx(p.per_step + (s_end - s0) * h, rel=1e-12)
     assert per_period.min() > 0.005  # it slid
 
 

@@ -213,5 +213,5 @@ class ArrayFleet:
         traction = None
         if log.contact is not None:
             traction = TractionLog(r.n_rows)
-            traction.forces[: last + 1] = log.contact[: last + 1, i]
+            traction.fill(log.contact[: last + 1, i])
         return run_result(r.scenario, self.plant, times, log.arrays(i, rows), log.compute[rows, i], last, status, reason, wall, traction)

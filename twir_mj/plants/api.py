@@ -186,7 +186,7 @@ class BatchPlant(Protocol):
       batches take the plants' own, reset before they are built;
     - the state after a period: the analytic batch holds it in `y` (rows: paper state, floor
       position), the MuJoCo batches return it from `sense(rows, psi_prev)`;
-    - contact forces: only the MuJoCo batches have them (`contact`, (n, 2, 2) [N], as
+    - contact forces: only the MuJoCo batches have them (`contact`, (n, 2, 3): [N], [N], [m/s], as
       `Plant.contact_forces`), and a `close()`;
     - `substeps`: RK4 steps per period, one number for every robot (analytic), or each robot's
       physics steps per period, an (n,) array (MuJoCo).

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from twir_mj.signals.sampling import cos, sin
 from twir_mj.plants.api import MUJOCO_ENGINES as ENGINES
 from twir_mj.plants.mujoco_plant import SIMULATION_CHANGING_WARNINGS, MujocoPlant
-from twir_mj.plants.sensing import SensorLayout
+from twir_mj.plants.sensing import SensorLayout, sliding_speed_squared
 from twir_mj.model.state import NU, NX, S
 
 __all__ = ["ENGINES", "MujocoBatch", "MujocoPoolBatch"]
@@ -55,7 +55,7 @@ _WARNING_COUNT = 1  # mjWarningStat as Batch.warning's last axis: (lastinfo, num
 _STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _STAGE_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
-_NORMAL, _TANGENTIAL = 0, 1  # the columns of a wheel's contact forces (MujocoPlant.contact_forces)
+_NORMAL, _TANGENTIAL, _SLIDING = 0, 1, 2  # the columns of a wheel's contact (MujocoPlant.contact_forces)
 # the quaternion (w, x, y, z)'s products of `_Sensing.sense`: xy wz xx zz yz wx xz wy yy
 _W, _X, _Y, _Z = range(4)
 _PRODUCT_LEFT = [_X, _W, _X, _Z, _Y, _W, _X, _W, _Y]
@@ -84,7 +84,7 @@ class _Sensing:
             raise ValueError("the robots' models have different sensor layouts")
         self.layout = layouts.pop()
         self.radius = np.array([p.params.r for p in plants])
-        self.contact = np.zeros((len(plants), 2, 2))  # per wheel (L, R): normal, |tangential| [N]
+        self.contact = np.zeros((len(plants), 2, 3))  # per wheel (L, R): normal, |tangential| [N], sliding [m/s]
 
     def _read_contacts(self, rows: Rows | slice) -> None:
         """contact[rows] from the contact sensors of sensordata: `wheel_contact_forces`
@@ -96,6 +96,8 @@ class _Sensing:
             self.contact[rows, w, _NORMAL] = 0.0 + sd[:, adr]
             tangents = sd[:, adr + _TANGENT_1].tolist(), sd[:, adr + _TANGENT_2].tolist()
             self.contact[rows, w, _TANGENTIAL] = list(map(hypot, *tangents))
+            # the state after the period, as MujocoPlant._measure_sliding (np.sqrt rounds as math.sqrt)
+            self.contact[rows, w, _SLIDING] = np.sqrt(sliding_speed_squared(sd, self.layout, w))
 
     def sense(self, rows: Rows | slice, psi_prev: Array) -> tuple[Array, Array]:
         """Paper states (m, 6) and axle positions (m, 2) [m] of robots `rows` from their

@@ -15,10 +15,10 @@ Traction (`contact_forces`): the wheel–floor contact of the last physics step 
 period, per wheel: normal and |tangential| force [N], read from each wheel's contact sensor
 (models/twir.xml: the contact-frame force, the values mj_contactForce gives), and the sliding
 speed [m/s] of the wheel's material point at the contact (`sensing.sliding_speed_squared`, from
-the contact-point and wheel frame sensors), right after that step, so the batched engine
-(`twir_mj.plants.mujoco_batch`) reads the same numbers from sensordata. They change nothing of the
-simulation. The forces are the step's; the positions and velocities the sensors read are those
-the step started from (mj_step1's), the velocity the previous step's solver left.
+the contact-point and wheel frame sensors, position- and velocity-stage: those of the state at the
+period's end, t_k, that mj_step1 computes; the velocity is the one the last step's solver left), so
+the batched engine (`twir_mj.plants.mujoco_batch`) reads the same numbers from sensordata after the
+period. They change nothing of the simulation.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from twir_mj.plants.mjcf import DEFAULT_FRICTION, NAMES, build_model
 from twir_mj.model.params import Params
 from twir_mj.signals.disturbances import no_disturbance, pair_sampler
-from twir_mj.plants.api import DisturbanceFn, PushFn, payload_params
+from twir_mj.plants.api import CONTACT_SLIDING, DisturbanceFn, PushFn, payload_params
 from twir_mj.plants.sensing import CONTACT_DIM, SensorLayout, StateSensor, embed_state, imu_frame, sliding_speed_squared
 from twir_mj.model.state import NX, S
 
@@ -235,6 +235,7 @@ class MujocoPlant:
         self.data.qpos[:], self.data.qvel[:] = embed_state(self.model, self.params, x0, self.rest_height)
         mujoco.mj_forward(self.model, self.data)
         self._measure_contacts()
+        self._measure_sliding()
         if self.imu_enabled:
             self._measure_accel()
         self.sensor.reset(float(x0[S.PSI]))
@@ -289,6 +290,7 @@ class MujocoPlant:
                     self._measure_accel()
             self._after_step()
             mujoco.mj_step1(model, data)
+        self._measure_sliding()
         if push is not None:
             xfrc[:] = 0.0
         # MuJoCo resets the state (bad qpos, qvel, qacc) or zeroes the controls (bad ctrl) and
@@ -328,14 +330,20 @@ class MujocoPlant:
         self._accel[:] = self._acc6[3:]
 
     def _measure_contacts(self) -> None:
-        """The wheel–floor contact of the current data (after mj_step2 or mj_forward), from the
-        wheels' contact sensors (`wheel_contact_forces`) and their sliding speeds
-        (`sensing.sliding_speed_squared`)."""
-        sd = self.data.sensordata.tolist()
+        """The wheel–floor contact forces of the current data (after mj_step2 or mj_forward), from
+        the wheels' contact sensors (`wheel_contact_forces`)."""
+        sd = self.data.sensordata
         c = self._contact
-        layout = self.sensor.layout
         for w, adr in enumerate(self._contact_adr):
-            c[w] = (*wheel_contact_forces(sd[adr : adr + CONTACT_DIM]), math.sqrt(sliding_speed_squared(sd, layout, w)))
+            c[w, :CONTACT_SLIDING] = wheel_contact_forces(sd[adr : adr + CONTACT_DIM].tolist())
+
+    def _measure_sliding(self) -> None:
+        """The wheels' sliding speeds of the current data's positions and velocities (after
+        mj_step1 or mj_forward: the contact-point and frame sensors), `sensing.sliding_speed_squared`."""
+        sd = self.data.sensordata.tolist()
+        layout = self.sensor.layout
+        for w in range(2):
+            self._contact[w, CONTACT_SLIDING] = math.sqrt(sliding_speed_squared(sd, layout, w))
 
     def _after_step(self) -> None:
         """Hook called after every physics step (after mj_step2: the new state, with the contacts

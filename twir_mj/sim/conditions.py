@@ -211,6 +211,13 @@ class TractionLog:
             if contact.shape[1] > CONTACT_SLIDING:
                 self.sliding[k] = contact[:, CONTACT_SLIDING]
 
+    def fill(self, contact: Array) -> None:
+        """Rows 0 … m − 1 from m readings (m, 2, 3) or (m, 2, 2), as `record` row by row."""
+        m = len(contact)
+        self.forces[:m] = contact[:, :, (CONTACT_NORMAL, CONTACT_TANGENTIAL)]
+        if contact.shape[2] > CONTACT_SLIDING:
+            self.sliding[:m] = contact[:, :, CONTACT_SLIDING]
+
     def figures(self, t: Array, last: int, period: float) -> dict[str, float]:
         """max_traction_ratio (whole run, and after TRANSIENT), wheel_lift_time [s], slip_distance
         (per wheel and the larger) [m] and slip_time [s], over rows 0…last (see the class docstring)."""

@@ -88,7 +88,7 @@ class Log:
         self.f_push = np.zeros((R, n, 2))
         self.pos_xy = np.zeros((R, n, 2))
         self.compute = np.zeros((R, n))  # controller time per robot and row [s]
-        self.contact = np.full((R, n, 2, 2), np.nan) if contact else None  # each wheel's (normal, |tangential|) [N]
+        self.contact = np.full((R, n, 2, 3), np.nan) if contact else None  # each wheel's normal, |tangential| [N], sliding [m/s]
 
     def arrays(self, i: int, rows: slice) -> dict[str, Array]:
         """Robot i's rows as views (no copy), by name (ARRAYS)."""
