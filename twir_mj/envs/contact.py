@@ -13,8 +13,9 @@
 - slip [m]: odometry against the floor path, (x(t_k) − x(t_0)) − s(t_k), where x is the
   odometry distance of the true state (r(½(φ_L + φ_R) + θ), `twir_mj.plants.sensing`) and
   s = Σ Δp · (cos ψ, sin ψ) the path of the axle midpoint p (`pos_xy`) along the heading ψ at
-  the start of each period: the signed form of summary.json's slip_distance
-  (`conditions.slip_distance`), accumulated period by period. Zero for rolling without slip; on
+  the start of each period: the signed form of summary.json's odometry_drift
+  (`conditions.odometry_drift`), accumulated period by period; not the wheels' sliding on the
+  floor, which is summary.json's slip_distance and slip_time. Zero for rolling without slip; on
   the analytic plant (which rolls without slip by construction) it only shows the path sum's
   discretisation, O(1e-8) m.
 """

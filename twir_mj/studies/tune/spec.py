@@ -47,10 +47,12 @@ METRICS = (
       for c in ("x", "theta", "psi")),
     "max_abs_torque", "rms_torque_rate", "d_hat_rms_error_after_2s", "t_end",
     "max_traction_ratio", "max_traction_ratio_after_50ms", "wheel_lift_time", "slip_distance",
+    "slip_time",
 )
 """The figures of summary.json (`twir_mj.output.metrics.summarize`) a tune may score or bound (dotted:
 rms_error.theta is summary["rms_error"]["theta"]); tests/test_tune.py checks each is there."""
-CONTACT_METRICS = ("max_traction_ratio", "max_traction_ratio_after_50ms", "wheel_lift_time", "slip_distance")
+CONTACT_METRICS = ("max_traction_ratio", "max_traction_ratio_after_50ms", "wheel_lift_time", "slip_distance",
+                   "slip_time")
 """Figures only a plant with contact forces measures (MuJoCo; None on the analytic plant)."""
 MAX_TRIALS = 100_000
 """Most trials one tune may ask for."""
