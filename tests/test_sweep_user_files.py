@@ -60,3 +60,22 @@ def test_a_sweep_reading_no_user_file_keeps_its_ids() -> None:
     spec, base, _ = load_sweep(sweep)
     text = json.dumps({"base": base, "set": spec.set, "plant": "mujoco"}, sort_keys=True, default=str)
     assert context_digest(base, spec, "mujoco") == hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def test_paths_in_a_sweep_file_are_relative_to_its_folder(tmp_path: Path, monkeypatch) -> None:
+    """A robot file named in the grid and a factory in `set:` are found from the sweep file's
+    folder, whatever the working directory."""
+    sweep_dir = tmp_path / "study"
+    sweep_dir.mkdir()
+    bot = "name: bot\nM: 1.0\nm: 0.05\nl: 0.1\nd: 0.2\nr: 0.04\nC: 0.01\n"
+    (sweep_dir / "bot.yaml").write_text(bot)
+    (sweep_dir / "tall.yaml").write_text(bot.replace("l: 0.1", "l: 0.15"))
+    shutil.copy(ROOT / "examples" / "controllers" / "pole_placement.py", sweep_dir / "mine.py")
+    (sweep_dir / "base.yaml").write_text("duration: 0.1\nreference: {kind: setpoint}\ncontroller: {kind: lqr}\n")
+    sweep = sweep_dir / "sweep.yaml"
+    sweep.write_text("base: base.yaml\nset:\n  controller: {kind: python, factory: mine.py:make}\n"
+                     "grid:\n  robot: [bot.yaml, tall.yaml]\n")
+    monkeypatch.chdir(tmp_path)  # not the sweep's folder
+    spec, base, _ = load_sweep(sweep)
+    assert list(spec.grid["robot"]) == [str(sweep_dir / "bot.yaml"), str(sweep_dir / "tall.yaml")]
+    assert spec.set["controller"]["factory"] == f"{sweep_dir / 'mine.py'}:make"

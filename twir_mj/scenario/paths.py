@@ -13,7 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ROBOT_SUFFIXES", "absolute_paths", "is_robot_path", "resolve", "split_factory"]
+__all__ = ["ROBOT_SUFFIXES", "absolute_paths", "absolute_value", "is_robot_path", "resolve", "split_factory"]
 
 ROBOT_SUFFIXES = (".yaml", ".yml", ".xml")
 """Endings of a robot file: a robot YAML (parameters or an `mjcf:`), or an MJCF itself."""
@@ -60,3 +60,17 @@ def absolute_paths(data: Any, base_dir: Path | None) -> Any:
         if is_file:
             out["controller"] = dict(controller) | {"factory": f"{resolve(where, base_dir)}:{name}" if name else resolve(where, base_dir)}
     return out
+
+
+def absolute_value(key: str, value: Any, base_dir: Path | None) -> Any:
+    """`value` set at dotted scenario `key` (a sweep's grid value or `set:` entry, written in the
+    sweep file) with its relative file paths made absolute against `base_dir`, as
+    `absolute_paths` does for a whole scenario; other keys and values are returned as they are."""
+    if key == "robot.mjcf" and isinstance(value, str):
+        return resolve(value, base_dir)
+    if key == "controller.factory" and isinstance(value, str):
+        where, name, is_file = split_factory(value)
+        return (f"{resolve(where, base_dir)}:{name}" if name else resolve(where, base_dir)) if is_file else value
+    if key in ("robot", "controller"):
+        return absolute_paths({key: value}, base_dir)[key]
+    return value

@@ -37,7 +37,7 @@ from twir_mj.controllers.registry import CONTROLLER_KINDS
 from twir_mj.errors import ScenarioError
 from twir_mj.scenario.overrides import MAX_OVERRIDES, Override, parse_override, set_key
 from twir_mj.resources import resolve_scenario
-from twir_mj.scenario.paths import absolute_paths
+from twir_mj.scenario.paths import absolute_paths, absolute_value
 from twir_mj.scenario.yaml_input import one_line, read_yaml
 
 __all__ = ["SweepSpec", "RandomSpec", "load_sweep", "parse_overrides", "count_runs", "MAX_RUNS", "MAX_AXIS_CHARS",
@@ -235,6 +235,7 @@ def load_sweep(path: str | Path, overrides: Sequence[Override] = ()) -> tuple[Sw
     data = read_yaml(path)
     if not isinstance(data, dict):
         raise ScenarioError(str(path), "(top level)", "expected a mapping of keys to values")
+    data = _absolute_sweep_paths(data, path.parent)
     try:
         spec = SweepSpec.model_validate(data)
     except ValidationError as exc:
@@ -268,6 +269,20 @@ def load_sweep(path: str | Path, overrides: Sequence[Override] = ()) -> tuple[Sw
         set_key(base_data, key, _plain_copy(value), label)
     _check_sizes(spec, base_data, str(path))
     return spec, base_data, str(base_path)
+
+
+def _absolute_sweep_paths(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
+    """The sweep file's data with the file paths its grid values and `set:` entries name (a robot
+    file, an MJCF, a controller factory's .py) made absolute against the sweep file's folder:
+    paths written in a file are relative to that file (`scenario.paths`)."""
+    out = dict(data)
+    grid, sets = out.get("grid"), out.get("set")
+    if isinstance(grid, dict):
+        out["grid"] = {k: [absolute_value(k, v, base_dir) for v in vs] if isinstance(k, str) and isinstance(vs, list) else vs
+                       for k, vs in grid.items()}
+    if isinstance(sets, dict):
+        out["set"] = {k: absolute_value(k, v, base_dir) if isinstance(k, str) else v for k, v in sets.items()}
+    return out
 
 
 def count_runs(spec: SweepSpec) -> int:
