@@ -1,5 +1,5 @@
 """`twir sweep SWEEP.yaml -o DIR [--set KEY=VALUE] [--workers N] [--plant P] [--force]
-[--executor local|ray [--address ADDR]]`: many runs, resumable, with maps; DIR describes itself
+[--executor local|ray [--address ADDR]] [--engine batch|single]`: many runs, resumable, with maps; DIR describes itself
 (sweep.json, sweep.yaml, scenario.yaml, provenance.json, index.html)."""
 
 from __future__ import annotations
@@ -31,6 +31,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--address", default=None,
                    help="with --executor ray: the cluster's address (e.g. 10.0.0.5:6379 or auto; default: a "
                         "local Ray started for the sweep)")
+    p.add_argument("--engine", choices=("batch", "single"), default=None,
+                   help="with --executor local: batch steps each worker's runs in lockstep chunks (default), "
+                        "single one at a time; the same results")
     add_plant(p)
     p.set_defaults(func=_run)
 
@@ -53,6 +56,8 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError(f"--workers: expected a positive number of processes (got {args.workers})")
     if args.address is not None and args.executor != "ray":
         raise UsageError("--address: only with --executor ray")
+    if args.engine == "batch" and args.executor == "ray":
+        raise UsageError("--engine batch: only with --executor local (Ray runs each run as its own task)")
     workers = args.workers
     if args.executor == "local":
         cpus = usable_cpus()
@@ -82,7 +87,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         rows = run_sweep(args.sweep, out, plant=args.plant, workers=workers, executor=args.executor,
                          address=args.address, progress=progress, overrides=args.overrides, force=args.force,
-                         provenance=started, announce=announce)
+                         provenance=started, announce=announce, engine=args.engine)
     finally:
         bar.close()
     runs = expand(spec, context_digest(base, spec, args.plant), args.sweep)

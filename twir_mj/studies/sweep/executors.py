@@ -37,8 +37,8 @@ from typing import Any, Callable, Iterator, Sequence
 
 from twir_mj.errors import ScenarioError, UsageError
 
-__all__ = ["EXECUTORS", "STATUSES", "RayExecutor", "Task", "execute", "longest_first", "run_local", "runtime_env",
-           "task_duration", "usable_cpus"]
+__all__ = ["ENGINES", "EXECUTORS", "STATUSES", "RayExecutor", "Task", "chunks", "execute", "execute_batch", "longest_first",
+           "run_local", "run_local_batch", "runtime_env", "task_duration", "usable_cpus"]
 
 Task = tuple[dict[str, Any], str, str, str]
 """(scenario data, source named in errors, plant, run id)."""
@@ -54,6 +54,13 @@ SUMMARY_KEYS = ("status", "reason", "t_end", "rms_error", "final_error", "max_ab
 """The summary figures a result line keeps."""
 MODEL_CACHE_SIZE = 8
 """Compiled MuJoCo models a worker keeps (one per parameter set and friction)."""
+MAX_CHUNK = 32
+"""Most runs of a sweep stepped in lockstep by one worker at a time (the batched engine gains
+little past ~32 robots; a killed sweep loses at most the chunks in flight)."""
+MIN_ROUNDS = 4
+"""Chunks per pool worker at least (so the pool's tail is short, and a kill loses a small share)."""
+ENGINES = ("batch", "single")
+"""How a local sweep steps its runs: in lockstep chunks (`run_local_batch`) or one at a time (`run_local`)."""
 RAY_OBJECT_STORE_BYTES = 100 * 1024**2
 """Object store of a local Ray started for a sweep (results are a few hundred bytes each)."""
 
@@ -87,11 +94,49 @@ def execute(task: Task) -> dict[str, Any]:
     try:
         scenario = parse_scenario(data, source, default_name=str(data.get("name", "run")))
         s = summarize(simulate(scenario, _plant(scenario, plant)))
-    except ScenarioError as exc:
-        return {"id": run_id, "status": "failed", "reason": f"invalid: {exc}"[:MAX_REASON_CHARS]}
-    except Exception as exc:  # noqa: BLE001 - a run that raises is a result of the sweep
-        return {"id": run_id, "status": "failed", "reason": f"{type(exc).__name__}: {exc}"[:MAX_REASON_CHARS]}
+    except Exception as exc:  # noqa: BLE001 - a run that raises (or is invalid) is a result of the sweep
+        return _failed(run_id, exc)
     return {"id": run_id} | {k: s[k] for k in SUMMARY_KEYS if k in s}
+
+
+def _failed(run_id: str, exc: BaseException) -> dict[str, Any]:
+    """A failed run's row, as `execute` writes it."""
+    if isinstance(exc, ScenarioError):
+        return {"id": run_id, "status": "failed", "reason": f"invalid: {exc}"[:MAX_REASON_CHARS]}
+    return {"id": run_id, "status": "failed", "reason": f"{type(exc).__name__}: {exc}"[:MAX_REASON_CHARS]}
+
+
+def execute_batch(tasks: Sequence[Task], threads: int = 1) -> list[dict[str, Any]]:
+    """Run a chunk of sweep tasks of one plant in lockstep (`twir_mj.batch.simulate_batch` on
+    `threads` threads); their result lines in order, each `execute(task)`'s (apart from
+    wall_time_s, the batch's wall time per run). A task whose scenario is invalid is its failed
+    line, as `execute` writes it; when the batch raises (a run that raises), every run of the
+    chunk is run again alone by `execute`, so the lines are still the single runs'."""
+    from twir_mj.batch.engine import simulate_batch
+    from twir_mj.output.metrics import summarize
+    from twir_mj.scenario.schema import parse_scenario
+
+    rows: list[dict[str, Any] | None] = [None] * len(tasks)
+    valid: list[tuple[int, Any]] = []
+    for i, (data, source, _plant_name, run_id) in enumerate(tasks):
+        try:
+            valid.append((i, parse_scenario(data, source, default_name=str(data.get("name", "run")))))
+        except Exception as exc:  # noqa: BLE001 - an invalid run is a result of the sweep
+            rows[i] = _failed(run_id, exc)
+    if valid:
+        plant = tasks[valid[0][0]][2]
+        try:
+            results = simulate_batch([sc for _, sc in valid], plant, threads=threads)
+        except Exception:  # noqa: BLE001 - some run raises: each one alone, as the single path
+            return [execute(task) for task in tasks]
+        for (i, _), result in zip(valid, results):
+            try:
+                s = summarize(result)
+            except Exception as exc:  # noqa: BLE001
+                rows[i] = _failed(tasks[i][3], exc)
+            else:
+                rows[i] = {"id": tasks[i][3]} | {k: s[k] for k in SUMMARY_KEYS if k in s}
+    return [row for row in rows if row is not None]
 
 
 def task_duration(data: dict[str, Any]) -> float:
@@ -121,6 +166,8 @@ def _preload(plants: set[str]) -> None:
 
     if "mujoco" in plants:
         import twir_mj.plants.mujoco_plant  # noqa: F401 - loaded for the forked workers, not used here
+    if "batch" in plants:
+        import twir_mj.batch.engine  # noqa: F401 - likewise
 
 
 def _init_worker() -> None:
@@ -147,7 +194,8 @@ def _context(plants: set[str]) -> Any:
     if "forkserver" in methods:
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(["twir_mj.studies.sweep.executors", "twir_mj.sim.loop", "twir_mj.output.metrics", "twir_mj.scenario.schema"]
-                                   + (["twir_mj.plants.mujoco_plant"] if "mujoco" in plants else []))
+                                   + (["twir_mj.plants.mujoco_plant"] if "mujoco" in plants else [])
+                                   + (["twir_mj.batch.engine"] if "batch" in plants else []))
         return ctx
     return mp.get_context("spawn")
 
@@ -182,6 +230,69 @@ def run_local(tasks: Sequence[Task], record: Record, workers: int = 1, *, ordere
                     pending.add(pool.submit(execute, nxt))
     except BaseException:  # Ctrl-C, SIGTERM: drop the queued runs (those in flight end by
         pool.shutdown(wait=False, cancel_futures=True)  # themselves, unrecorded), re-raise
+        raise
+    pool.shutdown(wait=True)
+
+
+def _period(task: Task) -> Any:
+    """A task's control period as its scenario data gives it (None: the default)."""
+    period = task[0].get("control_period")
+    return period if isinstance(period, (int, float)) and not isinstance(period, bool) else repr(period)
+
+
+def chunks(tasks: Sequence[Task], workers: int, most: int = MAX_CHUNK) -> Iterator[list[Task]]:
+    """The tasks (already longest first) in lockstep chunks, in order: consecutive tasks of one
+    control period, at most `most` each, sized so that the chunks come in whole rounds of `workers`,
+    with a pool at least MIN_ROUNDS of them (162 tasks on 2 workers: 7 of 21 and one of 15; on 1:
+    6 of 27; progress and a resume are per chunk). A chunk spans a narrow range of durations (longest first), so its robots end
+    about together."""
+    n = len(tasks)
+    rounds = max(MIN_ROUNDS if workers > 1 else 1, math.ceil(n / (max(1, workers) * most)))
+    size = max(1, math.ceil(n / (max(1, workers) * rounds)))
+    chunk: list[Task] = []
+    for task in tasks:
+        if chunk and (len(chunk) >= size or _period(task) != _period(chunk[0])):
+            yield chunk
+            chunk = []
+        chunk.append(task)
+    if chunk:
+        yield chunk
+
+
+def run_local_batch(tasks: Sequence[Task], record: Record, workers: int = 1, *, threads: int = 1,
+                    ordered: bool = False) -> None:
+    """`run_local` on the batched engine: the tasks in lockstep chunks (`chunks`), each run by
+    `execute_batch` on `threads` threads, here (workers ≤ 1) or in a pool of `workers` processes
+    (at most `usable_cpus()`); `record` each result line as its chunk finishes, in task order."""
+    order = tasks if ordered else longest_first(tasks)
+    workers = max(1, min(workers, usable_cpus(), len(order)))
+    if not order:
+        return
+    queue: Iterator[list[Task]] = chunks(order, workers)
+    if workers <= 1:
+        for chunk in queue:
+            for row in execute_batch(chunk, threads):
+                record(row)
+        return
+    plants = {order[0][2]}  # one sweep, one plant
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context(plants | {"batch"}),
+                               initializer=_init_worker)
+    try:
+        pending: set[Future[list[dict[str, Any]]]] = set()
+        for chunk in queue:  # one chunk queued beyond each running: a kill loses those in flight
+            pending.add(pool.submit(execute_batch, chunk, threads))
+            if len(pending) >= workers + 1:
+                break
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                for row in fut.result():
+                    record(row)
+                nxt = next(queue, None)
+                if nxt is not None:
+                    pending.add(pool.submit(execute_batch, nxt, threads))
+    except BaseException:  # Ctrl-C, SIGTERM: as run_local
+        pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
 

@@ -20,7 +20,7 @@ import numpy as np
 from twir_mj.errors import UsageError
 from twir_mj.readers import read_bounded
 from twir_mj.scenario.yaml_input import MAX_BYTES as YAML_MAX_BYTES
-from twir_mj.studies.sweep.executors import EXECUTORS, RayExecutor, Task, run_local
+from twir_mj.studies.sweep.executors import ENGINES, EXECUTORS, RayExecutor, Task, run_local, run_local_batch
 from twir_mj.studies.sweep.expansion import Run, context_digest, expand, scenario_data
 from twir_mj.studies.sweep.folder import _Described, check_folder, fingerprint
 from twir_mj.studies.sweep.results import RESULTS_FILE, _Bad, _parse_results, _read_results_file, _results_fail
@@ -28,6 +28,10 @@ from twir_mj.studies.sweep.spec import SweepSpec, load_sweep, parse_overrides
 from twir_mj.studies.sweep.validate import validate_runs
 
 __all__ = ["run_sweep"]
+
+BATCH_THREADS = 1
+"""MuJoCo threads of each worker's batch (see docs/sweeps.md: on 2 cores, 2 workers of 1 thread
+beat 1 worker of 2)."""
 
 
 def run_sweep(
@@ -44,6 +48,7 @@ def run_sweep(
     force: bool = False,
     provenance: Mapping[str, Any] | None = None,
     announce: Callable[[int, int], None] | None = None,
+    engine: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run every unfinished run of the sweep file `path` into `out`; returns all result lines.
 
@@ -55,7 +60,9 @@ def run_sweep(
     each.
 
     executor "local": `workers` processes (≤ 1: in this process; at most the CPUs this process may
-    use); "ray": Ray tasks on the cluster at `address` (None: a local Ray), at most `workers` in
+    use), each stepping its share of the runs in lockstep chunks (`engine` "batch", the default:
+    `twir_mj.batch.simulate_batch`) or one at a time ("single"); the same result lines either
+    way, apart from wall_time_s. "ray": Ray tasks on the cluster at `address` (None: a local Ray), at most `workers` in
     flight (None: two per cluster CPU). Everything that can be refused is refused before anything
     is written (BadInput): the options, `out` (a folder of the user's), the sweep and every run's
     scenario (`validate_runs`), an unusable results.jsonl. Bad lines of results.jsonl are skipped,
@@ -67,6 +74,11 @@ def run_sweep(
         raise UsageError(f"--executor: expected one of {', '.join(EXECUTORS)} (got {executor!r})")
     if address is not None and executor != "ray":
         raise UsageError("--address: only with --executor ray")
+    if engine is not None and engine not in ENGINES:
+        raise UsageError(f"--engine: expected one of {', '.join(ENGINES)} (got {engine!r})")
+    if engine == "batch" and executor == "ray":
+        raise UsageError("--engine batch: only with --executor local (Ray runs each run as its own task)")
+    engine = engine or ("single" if executor == "ray" else "batch")
     from twir_mj.output import provenance as prov
 
     info = dict(provenance) if provenance is not None else prov.collect()
@@ -94,7 +106,7 @@ def run_sweep(
         ray = stack.enter_context(RayExecutor(address)) if executor == "ray" else None
         described = _Described(mine, sweep_bytes, base, source, info, stale)
         return _run(spec, base, runs, durations, done, whole if len(data) != whole else None, source, str(path), out,
-                    plant, workers, ray, progress, described, announce)
+                    plant, workers, ray, progress, described, announce, engine)
 
 
 class _Tasks(Sequence[Task]):
@@ -138,6 +150,7 @@ def _run(
     progress: Callable[[dict[str, int], int], None] | None,
     described: _Described,
     announce: Callable[[int, int], None] | None,
+    engine: str = "batch",
 ) -> list[dict[str, Any]]:
     """run_sweep's work once the sweep is loaded and validated, results read and the executor open."""
     try:
@@ -180,6 +193,8 @@ def _run(
 
         if ray is not None:
             ray.run(tasks, record, max_in_flight=workers, ordered=True)
+        elif engine == "batch":
+            run_local_batch(tasks, record, workers or 1, threads=BATCH_THREADS, ordered=True)
         else:
             run_local(tasks, record, workers or 1, ordered=True)
     return [done[r.id] for r in runs]
