@@ -317,13 +317,16 @@ def _check_arguments(plant: str, scale: float, action_repeat: int) -> None:
         raise UsageError(f"action scale: expected a positive number of N·m (got {scale!r})")
 
 
-_ROW0 = np.zeros(1, dtype=np.intp)
+_ONE = slice(0, 1)
 
 
 class Robot:
-    """One robot (`BalanceEnv`'s engine): a RobotBatch of one on the scenario's own controller
-    object (the one `simulate` builds, `PerRobotControllers.of`), with a single robot's API.
-    Arguments as RobotBatch's (without n and threads)."""
+    """One robot (`BalanceEnv`'s engine) on the scenario's own controller object (the one
+    `simulate` builds): the same control period as RobotBatch's, through the Loop's scalar path
+    (`Loop.decide_one`/`act_one`, as `simulate`'s `step_one`) on the environment's observations
+    as they come, with the gym's bookkeeping on (1, …) arrays through the same functions, so
+    that robot i of a RobotBatch equals a Robot bit for bit (tests/test_envs.py) at about half
+    the cost of a batch of one. Arguments as RobotBatch's (without n and threads)."""
 
     def __init__(
         self,
@@ -337,51 +340,127 @@ class Robot:
         init_noise: InitNoise | None = None,
     ) -> None:
         _check_arguments(plant, scale, action_repeat)
-        self.controller = scenario_controller(scenario)
-        self.batch = RobotBatch(scenario, plant, 1, residual=residual, scale=scale, weights=weights,
-                                action_repeat=action_repeat, init_noise=init_noise,
-                                controller=PerRobotControllers.of([self.controller]))
-        self.scenario, self.plant_name, self.env = scenario, plant, self.batch.envs[0]
+        self.scenario, self.plant_name = scenario, plant
         self.residual, self.scale, self.weights, self.action_repeat = residual, float(scale), weights, action_repeat
+        self.env = Environment(scenario, plant)
         self.init_noise, self.Ts, self.n_periods = init_noise, scenario.control_period, scenario.steps
-        self.has_traction = self.batch.has_traction
+        self.controller = scenario_controller(scenario)
+        self.fleet = EnvironmentFleet([self.env])
+        self.loop = Loop(self.fleet, [(PerRobotControllers.of([self.controller]), np.zeros(1, dtype=np.intp))], Log(1, 1), ring=True)
+        self._contact_forces = self.env.plant.contact_forces if self.env.plant.measures_contact else None
+        self.has_traction = self._contact_forces is not None
+        self.slip_tracker = SlipTracker(1)
+        self.traction = np.zeros(NU)
+        self.wheel_load = np.zeros(NU)  # normal force per wheel [N]
+        self.u_base, self.u_applied, self.d_hat = np.zeros(NU), np.zeros(NU), np.zeros(NU)
+        self.slip, self.fell, self.diverged, self.reason = 0.0, False, False, ""
+        self.reward_terms = np.zeros(len(REWARD_TERMS))
+        """The reward of the last step, term by term (spaces.REWARD_TERMS)."""
+        self._shown: tuple[Array, Array] = (np.zeros(NX), np.zeros(NX))  # last finite x and x_d
 
     @property
     def obs(self) -> Observation | None:
         """The environment's last observation."""
-        return self.batch.fleet.obs[0]
-
-    @property
-    def d_hat(self) -> Array:
-        return self.batch.d_hat[0]
-
-    @property
-    def fell(self) -> bool:
-        return bool(self.batch.fell[0])
-
-    @property
-    def diverged(self) -> bool:
-        return bool(self.batch.diverged[0])
-
-    @property
-    def reason(self) -> str:
-        return self.batch.reason[0]
+        return self.fleet.obs[0]
 
     def reset(self, seed: int | None, init_noise: InitNoise | None = None) -> None:
         """Start anew: sensor noise from default_rng(seed) (None: the scenario's seed), the start
-        from init_rng(seed) (`envs.initial`, with `init_noise`, else the robot's own)."""
-        self.batch.reset(_ROW0, [seed], init_noise)
+        from init_rng(seed) (`envs.initial`, with `init_noise`, else the robot's own). A state or
+        first torque that is not finite starts `diverged`, as `simulate` ends such a run."""
+        noise = self.init_noise if init_noise is None else init_noise
+        self.env.scenario = episode_scenario(self.scenario, noise, seed)
+        self.fleet.reset([0], [seed])
+        obs = self.fleet.obs[0]
+        assert obs is not None
+        self._shown = (obs.x, obs.ref.x)
+        self.u_applied = np.zeros(NU)
+        self.reward_terms = np.zeros(len(REWARD_TERMS))
+        self.slip, self.fell, self.diverged, self.reason = 0.0, False, False, ""
+        self.loop.restart(_ROW0)
+        self.slip_tracker.reset(_ONE, obs.x_true[None], obs.pos_xy[None])
+        self.controller.reset(obs.x)
+        self._decide(obs)
+        if self.loop.status[0] == DIVERGED:  # a fall at t_0 is the first step's to find
+            self.diverged, self.reason = True, self.loop.reason[0]
+        self._measure_traction()
 
     def step(self, action: Array) -> tuple[float, bool, bool]:
-        """Hold `action` (2,) for `action_repeat` periods: reward, terminated, truncated."""
-        reward, terminated, truncated = self.batch.step(_ROW0, np.asarray(action, dtype=np.float64).reshape(1, NU))
-        return float(reward[0]), bool(terminated[0]), bool(truncated[0])
+        """Hold `action` (2,) for `action_repeat` periods: reward, terminated, truncated (per
+        period: the command from the action, the loop's act_one, the advance, decide_one)."""
+        a = np.asarray(action, dtype=np.float64).reshape(1, NU)
+        if not np.isfinite(a).all():
+            raise ValueError(f"actions must be finite (got {a.tolist()})")
+        env, controller, loop, fleet = self.env, self.controller, self.loop, self.fleet
+        reward, terminated, truncated = 0.0, False, False
+        terms = np.zeros(len(REWARD_TERMS))
+        for _ in range(self.action_repeat):
+            u = torques(a, self.residual, self.scale, self.u_base[None])[0]
+            u_applied = self.u_applied = loop.act_one(env, controller, u)
+            obs = fleet.obs[0] = env.advance(u_applied)
+            if np.isfinite(obs.x).all():
+                self._shown = (obs.x, obs.ref.x)
+            self.slip = float(self.slip_tracker.update(_ONE, obs.x_true[None], obs.pos_xy[None])[0])
+            ok, ended = self._decide(obs)
+            if ended:
+                status = loop.status[0]
+                self.reason, self.diverged, self.fell = loop.reason[0], status == DIVERGED, status == FELL
+            e, u_held = (obs.x_true - obs.ref.x)[None], np.asarray(u_applied, dtype=np.float64)[None]
+            costs, parts = period_cost_and_terms(e, u_held, self.weights, self.Ts)
+            reward = reward - (costs[0] if ok else 0.0) - (self.weights.fall_penalty if ended else 0.0)
+            if ok:
+                terms[:REWARD_FALL] = terms[:REWARD_FALL] - parts[0]
+            if ended:
+                terms[REWARD_FALL] = terms[REWARD_FALL] - self.weights.fall_penalty
+            terminated = ended
+            truncated = not ended and obs.k >= self.n_periods
+            if terminated or truncated:
+                break
+        self._measure_traction()
+        self.reward_terms = terms
+        return float(reward), terminated, truncated
 
     def observation(self) -> Array:
-        return self.batch.observation(_ROW0)[0]
+        x, x_ref = self._shown
+        return observations(x[None], x_ref[None], self.d_hat[None])[0]
 
     def info(self) -> dict[str, Any]:
-        return self.batch.info(0)
+        obs = self.obs
+        assert obs is not None
+        return {
+            "t": float(obs.t),
+            "x_true": obs.x_true.copy(),
+            "x_ref": obs.ref.x.copy(),
+            "d_true": obs.d_true.copy(),
+            "d_hat": np.array(self.d_hat, dtype=np.float64),
+            "u_base": np.array(self.u_base, dtype=np.float64),
+            "u_applied": np.array(self.u_applied, dtype=np.float64),
+            "f_push": obs.f_push.copy(),
+            "pos_xy": obs.pos_xy.copy(),
+            "traction": self.traction.copy() if self.has_traction else None,
+            "wheel_load": self.wheel_load.copy() if self.has_traction else None,
+            "slip": self.slip,
+            "fell": self.fell,
+            "diverged": self.diverged,
+            **{name: float(v) for name, v in zip(REWARD_TERMS, self.reward_terms.tolist())},
+        }
 
     def close(self) -> None:
-        self.batch.close()
+        """Nothing to release."""
+
+    def _decide(self, obs: Observation) -> tuple[bool, bool]:
+        """The loop's decide_one at `obs`: (whether the controller ran, whether the robot stops);
+        u_base and d̂ are the controller's where it ran."""
+        u, stop = self.loop.decide_one(self.env, self.controller, obs)
+        if u is None:
+            return False, stop
+        self.u_base, self.d_hat = u, self.controller.d_hat
+        return True, stop
+
+    def _measure_traction(self) -> None:
+        if self._contact_forces is not None:
+            forces = self._contact_forces()
+            self.traction = traction_ratio(forces)
+            self.wheel_load = forces[..., NORMAL].copy()
+
+
+_ROW0 = np.zeros(1, dtype=np.intp)

@@ -247,38 +247,61 @@ class Loop:
         self.live, self.k = live, k + 1
         return bool(len(live))
 
-    # -- the same period for one robot on its own controller object (simulate) ----------------
+    # -- the same period for one robot on its own controller object (simulate, BalanceEnv) -----
+    # decide_one / act_one are decide / act for robot 0 of an EnvironmentFleet driven by the
+    # controller object itself, on its Observation (Python floats, fresh arrays: no numpy call
+    # on (1, …) arrays, which would cost a single robot more than the physics). The rules and
+    # their order are decide's and act's; step_one is step's period on them (simulate), and the
+    # Gymnasium engine of one robot (envs.core.Robot) calls them around its own advance.
+    def decide_one(self, env: Any, controller: Any, obs: Any, run_log: Any = None) -> tuple[Any, bool]:
+        """Row obs.k of robot 0 (`env`'s observation `obs`): the termination rule's state checks,
+        the controller unless the state is not finite (u, d̂, compute into `run_log` when given),
+        the stop and why (status and reason recorded: diverged state > fell > non-finite torque).
+        Returns u (None when the controller was not run) and whether the robot stops here."""
+        ended = env.termination(obs)
+        if ended is not None and ended.status == DIVERGED:
+            self.status[0], self.reason[0] = ended.status, ended.reason
+            return None, True
+        c0 = time.perf_counter()
+        u = controller.step(obs.t, obs.x, obs.ref)
+        if run_log is not None:
+            run_log.command(obs.k, u, controller.d_hat, time.perf_counter() - c0)
+        if ended is None and not torque_finite(u):
+            ended = non_finite_torque(controller.name, obs.t)
+        if ended is not None:
+            self.status[0], self.reason[0] = ended.status, ended.reason
+            return u, True
+        return u, False
+
+    def act_one(self, env: Any, controller: Any, u: Any) -> Any:
+        """The actuator on robot 0 commanded u (2,): u_applied (2,), the controller told."""
+        u_applied = env.actuate(u)
+        controller.note_applied(u_applied)
+        return u_applied
+
     def step_one(self, env: Any, controller: Any, run_log: Any) -> bool:
         """Period k of robot 0, an Environment (`fleet.obs[0]` its observation of t_k) driven by
-        the controller object itself (fresh arrays, Python floats: no per-period numpy call);
-        logged into `run_log` (a `sim.loop.RunLog`, 2-D views of this loop's log). The rules and
-        their order are `step`'s. True while it runs."""
+        the controller object itself (`decide_one`, `act_one`); logged into `run_log` (a
+        `sim.loop.RunLog`, 2-D views of this loop's log). The rules and their order are
+        `step`'s. True while it runs."""
         obs = self.fleet.obs[0]  # type: ignore[attr-defined]
         k = self.k = obs.k
         run_log.observe(obs)
-        ended = env.termination(obs)
-        if ended is not None and ended.status == DIVERGED:
-            return self._end_one(k, ended.status, ended.reason)
-        c0 = time.perf_counter()
-        u = controller.step(obs.t, obs.x, obs.ref)
-        run_log.command(k, u, controller.d_hat, time.perf_counter() - c0)
-        if ended is not None:
-            return self._end_one(k, ended.status, ended.reason)
-        if not torque_finite(u):
-            why = non_finite_torque(controller.name, obs.t)
-            return self._end_one(k, why.status, why.reason)
-        u_applied = env.actuate(u)
+        u, stop = self.decide_one(env, controller, obs, run_log)
+        if stop:
+            return self._end_one(k)
+        u_applied = self.act_one(env, controller, u)
         run_log.u_applied[k] = u_applied
-        controller.note_applied(u_applied)
         n = run_log.n_rows
         if self.progress is not None and (k % 500 == 0 or k == n - 1):
             self.progress(k + 1, n)
         if k + 1 >= n:
-            return self._end_one(k, COMPLETED, "")
+            self.status[0], self.reason[0] = COMPLETED, ""
+            return self._end_one(k)
         self.fleet.obs[0] = env.advance(u_applied)  # type: ignore[attr-defined]
         return True
 
-    def _end_one(self, k: int, status: Status, reason: str) -> bool:
-        self.status[0], self.reason[0], self.last[0] = status, reason, k
+    def _end_one(self, k: int) -> bool:
+        self.last[0] = k
         self.live = self.live[:0]
         return False
