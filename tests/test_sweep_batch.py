@@ -123,3 +123,27 @@ def test_engine_is_checked(tmp_path: Path, capsys) -> None:
     assert not any((tmp_path / d).exists() for d in "abc")
     assert main(["sweep", str(path), "--out", str(tmp_path / "d"), "--plant", "analytic", "--engine", "single",
                  "--workers", "1", "--quiet"]) == EXIT_OK
+
+
+@pytest.mark.parametrize("plant", ["analytic", "mujoco"])
+def test_compare_on_the_batch_engine_gives_the_single_engines_results(plant: str) -> None:
+    """compare(engine="batch"): one lockstep batch of the controllers, each log simulate's bit for
+    bit and every figure but the timing ones equal (a fall included, and a run on the IMU on MuJoCo)."""
+    import numpy as np
+
+    from twir_mj.scenario.schema import load_scenario, with_changes
+    from twir_mj.studies.compare import compare
+
+    base = load_scenario(ROOT / "scenarios" / "latency.yaml")  # the observer law falls
+    sc = with_changes(base, "short", duration=0.4, **({"sensor": {"model": "imu"}} if plant == "mujoco" else {}))
+    kinds = ["lqr_dob", "lqr", "pd_cascade"]
+    single, rs = compare(sc, kinds, plant, engine="single")
+    batch, rb = compare(sc, kinds, plant, engine="batch")
+    timing = {"wall_time_s", "compute_per_step_mean_s", "compute_per_step_max_s", "compute_over_period"}
+    assert list(batch) == kinds and {m["status"] for m in single.values()} >= {"fell"}
+    for k in kinds:
+        assert {a: v for a, v in batch[k].items() if a not in timing} == {a: v for a, v in single[k].items() if a not in timing}
+        for field in ("t", "x", "u", "x_ref"):
+            np.testing.assert_array_equal(getattr(rb[k], field), getattr(rs[k], field))
+    with pytest.raises(UsageError, match="--engine"):
+        compare(sc, kinds, plant, engine="fast")

@@ -21,14 +21,14 @@ from typing import Any, Mapping, Sequence
 
 from twir_mj.controllers import python
 from twir_mj.controllers.registry import controller_spec
-from twir_mj.errors import ScenarioError
+from twir_mj.errors import ScenarioError, UsageError
 from twir_mj.progress import ProgressFn
 from twir_mj.scenario.schema import Scenario, with_changes
 from twir_mj.sim.loop import SimResult, simulate
 from twir_mj.sim.robot import scenario_controller
 from twir_mj.model.state import S
 
-__all__ = ["compare", "controller_for", "label_of", "metrics_of", "plot_compare", "COMPARE_JSON", "COMPARE_PNG"]
+__all__ = ["ENGINES", "compare", "controller_for", "label_of", "metrics_of", "plot_compare", "COMPARE_JSON", "COMPARE_PNG"]
 
 COMPARE_JSON = "compare.json"
 COMPARE_PNG = "compare.png"
@@ -79,14 +79,28 @@ def metrics_of(result: SimResult, description: str | None = None) -> dict[str, A
     return out
 
 
+ENGINES = ("single", "batch")
+"""How compare steps its runs: one run after another (`simulate`, the default) or all controllers
+in lockstep (`twir_mj.batch.simulate_batch`); the same results bit for bit, apart from the timing
+fields."""
+
+
 def compare(scenario: Scenario, kinds: Sequence[str], plant: str = "mujoco", *,
             descriptions: Mapping[str, str] | None = None,
-            progress: ProgressFn | None = None) -> tuple[dict[str, dict], dict[str, SimResult]]:
+            progress: ProgressFn | None = None,
+            engine: str = "single") -> tuple[dict[str, dict], dict[str, SimResult]]:
     """Run `scenario` with each controller kind; (name → metrics_of, name → result).
 
     `descriptions`: kind → its one-line description (compare.json's `description`; None without);
     `progress`: called as progress(done, total) in control periods over all the runs (every run
-    counted as the first one's length, so a fall only makes the count jump)."""
+    counted as the first one's length, so a fall only makes the count jump). `engine` "single" (the
+    default): one `simulate` after another (each controller's own compute time); "batch": the runs
+    in one lockstep batch, each result `simulate`'s bit for bit, its wall time the batch's per run
+    and its compute time per step the controller's as the batch steps it. A comparison is a few
+    robots, each controller a group of its own, where the batch is slower than simulate
+    (docs/sweeps.md, "Engines"): hence the default."""
+    if engine not in ENGINES:
+        raise UsageError(f"--engine: expected one of {', '.join(ENGINES)} (got {engine!r})")
     metrics: dict[str, dict] = {}
     results: dict[str, SimResult] = {}
     per_run = [0]  # control periods of one run, known from the first progress call
@@ -102,6 +116,16 @@ def compare(scenario: Scenario, kinds: Sequence[str], plant: str = "mujoco", *,
     for sc in scenarios:  # a python controller's factory called once before any run (its errors: exit 2)
         if sc.controller.kind == "python":
             scenario_controller(sc)
+    if engine == "batch":
+        from twir_mj.batch.engine import simulate_batch
+
+        n = len(scenarios)
+        tick_all = None if progress is None else (lambda done, total: progress(done * n, total * n))
+        for kind, sc, result in zip(labels, scenarios, simulate_batch(scenarios, plant, threads=1, progress=tick_all)):
+            results[kind] = result
+            own = descriptions.get(kind, descriptions.get(sc.controller.kind)) if descriptions is not None else None
+            metrics[kind] = metrics_of(result, own)
+        return metrics, results
     for i, (kind, sc) in enumerate(zip(labels, scenarios)):
         tick = None
         if progress is not None:
