@@ -114,7 +114,21 @@ def test_perturbations_are_written_into_the_imported_model(tmp_path: Path) -> No
     model = robot.model(want)
     got = extract(model, Parts(model.body("chassis").id, model.joint("left_wheel").id, model.joint("right_wheel").id))
     _assert_params(got.params, want)
-    assert want.I1 == robot.params.I1  # explicit inertias stay as given under a perturbation, and in the model
+    # explicit inertias scale with their mass (a heavier body of the same shape), not with a length
+    assert want.I1 == robot.params.I1 * (1.2 / robot.params.M) and want.J == robot.params.J * (0.05 / robot.params.m)
+
+
+def test_a_mass_perturbation_is_physical_on_a_chassis_whose_main_body_carries_little_inertia(tmp_path: Path) -> None:
+    """Several bodies under the chassis, the main one nearly massless: ±ΔM scales every chassis
+    body alike, so no body's inertia is driven negative (it was, when explicit inertias stayed as
+    given and the difference was taken off the main body)."""
+    del tmp_path
+    robot = import_robot(ROBOTS / "boxbot.xml", left_wheel="wheel_left_joint", right_wheel="wheel_right_joint")
+    for scale in (0.5, 1.05, 3.0):
+        want = robot.params.changed(M=robot.params.M * scale)
+        model = robot.model(want)
+        got = extract(model, Parts(model.body("chassis").id, model.joint("left_wheel").id, model.joint("right_wheel").id))
+        _assert_params(got.params, want)
 
 
 def _refusal(tmp_path: Path, xml: str, **names) -> str:

@@ -160,7 +160,14 @@ def test_a_mapping_of_case3s_deltas_is_case3() -> None:
         assert true_params(by_name) == true_params(by_map)
         assert true_params(by_map).M == pytest.approx(nominal_params(by_map).M + 0.5 * d.dM)
     tall = scenario(ROBOTS["tall"], plant={"perturbation": mapping})
-    assert true_params(tall).I2 == ROBOTS["tall"]["I2"]  # explicit inertias stay as given
+    # explicit inertias scale with their mass (a heavier body of the same shape), not with a length
+    true, spec = true_params(tall), ROBOTS["tall"]
+    assert true.I2 == pytest.approx(spec["I2"] * (spec["M"] + d.dM) / spec["M"], rel=1e-15)
+    wheels = ROBOTS["heavy-wheels"]
+    assert true_params(scenario(wheels, plant={"perturbation": mapping})).J == pytest.approx(
+        wheels["J"] * (wheels["m"] + d.dm) / wheels["m"], rel=1e-15)
+    length_only = scenario(ROBOTS["tall"], plant={"perturbation": {"l": 0.1, "d": 0.05, "r": 0.01}})
+    assert true_params(length_only).I1 == spec["I1"]
     assert scenario("paper", plant={"perturbation": "case3"}).plant.perturbation_record() == "case3"
     assert by_map.plant.perturbation_record() == mapping
 

@@ -1,6 +1,6 @@
 # The heavy robot (robots/heavy.yaml) whose true plant is not its description: an explicit
 # perturbation (a 0.8 kg battery pack higher up: ΔM = 0.8 kg, Δl = 0.03 m, and worn bearings:
-# ΔC = 0.01 N·m·s/rad; its explicit inertias stay as given) and a step input disturbance of
+# ΔC = 0.01 N·m·s/rad; its explicit inertias scale with the mass, ×4.3/3.5) and a step input disturbance of
 # 0.1 N·m on each wheel from t = 2 s. The controller is designed on the nominal robot, as in the
 # paper's case 3; the compound observer (eq. 16, 24, 31) estimates what the model misses.
 description: "heavy robot, perturbed plant (mapping of Δ) and a constant disturbance, LQR + observer"

@@ -53,7 +53,8 @@ class Params:
 
     An inertia left at None is derived from the base parameters by the paper's formula (§2, under
     Table 1) and stays derived under a perturbation (`Perturbation.apply`: a perturbed M changes
-    I1, I2, I3); one given explicitly (a CAD value, an imported MJCF's) stays as given.
+    I1, I2, I3); one given explicitly (a CAD value, an imported MJCF's) scales with its mass under
+    a perturbation and stays as given under a change of length (`changed`).
     `derived` names the inertias that were derived.
     """
 
@@ -93,10 +94,16 @@ class Params:
         return {name: getattr(self, name) for name in INERTIAS if name not in self.derived}
 
     def changed(self, **base: float) -> "Params":
-        """A copy with the base parameters `base` changed; derived inertias follow the new values,
-        explicit ones stay as given. Use this, not dataclasses.replace (which would keep the old
+        """A copy with the base parameters `base` changed. Derived inertias follow the new values
+        (the formulas); explicit ones scale with their mass as the formulas do — the body's I1, I2,
+        I3 by M'/M, the wheels' J, K by m'/m (a heavier body of the same shape) — and are not
+        changed by a length (l, d, r). Use this, not dataclasses.replace (which would keep the old
         derived values)."""
-        return replace(self, **({name: None for name in self.derived} | base))
+        out = replace(self, **({name: None for name in self.derived} | base))
+        scales = {"I1": out.M / self.M, "I2": out.M / self.M, "I3": out.M / self.M, "J": out.m / self.m, "K": out.m / self.m}
+        scaled = {name: getattr(self, name) * scales[name] for name in INERTIAS
+                  if name not in self.derived and scales[name] != 1.0}
+        return replace(out, **({name: None for name in out.derived} | scaled)) if scaled else out
 
     def as_dict(self) -> dict[str, float]:
         """Base parameters and inertias, for logs and summaries."""
@@ -119,8 +126,8 @@ class Perturbation:
     dC: float = 0.0
 
     def apply(self, p: Params) -> Params:
-        """Return a new parameter set p + Δ; derived inertias follow from the new base values
-        (explicit ones stay as given)."""
+        """Return a new parameter set p + Δ; derived inertias follow from the new base values,
+        explicit ones scale with their mass (`Params.changed`)."""
         return p.changed(
             M=p.M + self.dM,
             m=p.m + self.dm,

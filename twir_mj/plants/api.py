@@ -115,7 +115,7 @@ def zero_disturbance(t: float) -> Vector:
 def payload_params(p: Params, mass: float, height: float) -> Params:
     """The body with a payload of `mass` [kg] at `height` [m] above the axle: the paper's body of
     mass M + m_p with CoM at (M l + m_p h)/(M + m_p) (derived inertias follow from M and l;
-    explicit ones stay as given)."""
+    explicit ones scale with the mass, `Params.changed`)."""
     M = p.M + mass
     return p.changed(M=M, l=(p.M * p.l + mass * height) / M)
 
