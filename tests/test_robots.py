@@ -366,3 +366,28 @@ def test_validate_an_unknown_robot_is_bad_input(tmp_path: Path, capsys, robot: s
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--robot" in err and words in err
     assert not out.exists()
+
+
+def test_the_default_gain_is_designed_on_the_robot_and_eq45_only_when_written() -> None:
+    """gain left out: eq. (45) on the paper's robot, the LQR of the paper's weights (Q_c, R_c) on
+    any other robot's own A, B; `gain: paper_eq45` written is eq. (45) on any robot."""
+    import numpy as np
+
+    from twir_mj.controllers import paper as control
+    from twir_mj.controllers.registry import build_controller, controller_spec
+    from twir_mj.model.equations import linear_ab
+    from twir_mj.model.params import PAPER, Params
+
+    def gain(spec, nominal):
+        return build_controller(spec, 0.001, nominal).law.K
+
+    default, eq45 = controller_spec(kind="lqr_dob"), controller_spec(kind="lqr_dob", gain="paper_eq45")
+    assert np.array_equal(gain(default, PAPER), control.PAPER_K)
+    for name, values in ROBOTS.items():
+        nominal = Params(**values)
+        A, B = linear_ab(nominal)
+        K = gain(default, nominal)
+        designed = control.PAPER_K if nominal == PAPER else control.lqr_gain(A, B, control.PAPER_QC, control.PAPER_RC)
+        assert np.array_equal(K, designed), name  # "paper-like" is the paper's robot, number for number
+        assert np.max(np.linalg.eigvals(A - B @ K).real) < 0, name
+        assert np.array_equal(gain(eq45, nominal), control.PAPER_K), name

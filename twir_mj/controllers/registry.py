@@ -150,8 +150,15 @@ class _GainLawSpec(StrictModel):
         return control.StateFeedbackLaw(K)
 
     def _designed_law(self, nominal: Params) -> tuple[control.Law, np.ndarray, np.ndarray]:
-        """The law on `gain`, designed on the nominal A, B (returned too: the observer's model)."""
+        """The law on `gain`, designed on the nominal A, B (returned too: the observer's model).
+
+        `gain` left unset means eq. (45) on the paper's robot and, on any other robot, the LQR of
+        the paper's stated weights (Q_c, R_c, §4) designed on that robot's A, B: a gain printed
+        for the paper's 0.765 kg robot is no default for another. Written explicitly,
+        `gain: paper_eq45` is eq. (45) on any robot (a legitimate experiment)."""
         A, B = linear_ab(nominal)
+        if "gain" not in self.model_fields_set and nominal != PAPER:
+            return self._law(A, B, control.lqr_gain(A, B, control.PAPER_QC, control.PAPER_RC)), A, B
         return self._law(A, B, resolve_gain(self.gain, A, B)), A, B
 
     def build(self, Ts: float, nominal: Params = PAPER) -> control.Controller:
