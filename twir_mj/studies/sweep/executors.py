@@ -11,6 +11,10 @@ died on Ray (after Ray's retries).
   starts in milliseconds instead of importing MuJoCo again), or from a forkserver that preloads it
   where fork is unsafe (other threads alive) or unavailable. Workers ignore Ctrl-C (the parent
   cancels the queued runs and waits for those in flight) and, on Linux, die with the parent.
+- `run_local_batch(tasks, record, workers, threads=1)`: the same on the batched engine (`twir sweep
+  --engine batch`, the local default): the tasks in lockstep chunks (`chunks`), each chunk one
+  `execute_batch` (`twir_mj.batch.simulate_batch`), its lines those `execute` gives one at a time
+  (apart from wall_time_s), recorded as the chunk finishes.
 - `RayExecutor(address).run(tasks, record, max_in_flight)`: the runs as Ray tasks (one CPU
   each) on the cluster at `address`, or on a local Ray started for the sweep; the package is
   shipped by Ray's runtime environment (`runtime_env()`: py_modules), so a cluster's nodes need
