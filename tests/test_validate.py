@@ -302,3 +302,14 @@ def test_every_options_variant_builds_and_keeps_the_parameters() -> None:
     for name in V.VARIANTS:
         model = V.variant_model(name, PAPER)
         assert not failed(V.check_parameters(model, PAPER)), name
+
+
+def test_the_contact_table_shows_a_dash_where_a_fallen_run_has_no_figure() -> None:
+    """A closed-loop check run that fell in its first 50 ms has no after-50-ms figures (None): the
+    report says "—" there instead of failing to format it (twir validate exited 1 on such a robot)."""
+    from twir_mj.studies.validation.report_markdown import _contact_figure
+
+    f = _contact_figure({"max_slip_speed": 65.3, "max_slip_speed_after_50ms": None, "x": float("nan")})
+    assert (f("max_slip_speed", ".3g"), f("max_slip_speed_after_50ms", ".3g"), f("x", ".2f"), f("absent", ".2f")) == (
+        "65.3", "—", "—", "—")
+    assert f("max_slip_speed", ".0f", 1e3) == "65300"

@@ -222,6 +222,17 @@ def _closed_loop(data: dict[str, Any], add: Callable[[str], None]) -> None:
     add("")
 
 
+def _contact_figure(figures: dict[str, Any]) -> Callable[..., str]:
+    """f(key, format, scale=1): figures[key] × scale formatted, or "—" where the run has none
+    (None or not finite: e.g. the after-50-ms figures of a run that fell in its first 50 ms)."""
+    def f(key: str, spec: str, scale: float = 1.0) -> str:
+        value = figures.get(key)
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            return "—"
+        return format(scale * value, spec)
+    return f
+
+
 def _contact(data: dict[str, Any], add: Callable[[str], None]) -> None:
     """Section 5: the contact figures of the MuJoCo closed-loop runs."""
     add("## 5. Contact diagnostics over the closed-loop runs (MuJoCo)")
@@ -230,10 +241,11 @@ def _contact(data: dict[str, Any], add: Callable[[str], None]) -> None:
     add("|---|---|---|---|---|---|---|")
     for cl in data["closed_loop"]:
         c = cl["contact"]
-        add(f"| {cl['scenario']} | {c['max_slip_speed']:.3g} / {c['max_slip_speed_after_50ms']:.3g} | "
-            f"{1e3 * c['odometry_final_error']:+.2f} ({100 * c['odometry_rel_error']:.3f} % of {c['path_length']:.2f} m) | "
-            f"{1e3 * c['max_penetration']:.3f} | {c['ncon_min']}–{c['ncon_max']} | {c['left_share_min']:.2f}–{c['left_share_max']:.2f} | "
-            f"{c['max_friction_ratio']:.3g} ({1e3 * c['t_max_friction_ratio']:.0f} ms) / {c['max_friction_ratio_after_50ms']:.3g} |")
+        f = _contact_figure(c)  # "—" for a figure a short (fallen) run does not have
+        add(f"| {cl['scenario']} | {f('max_slip_speed', '.3g')} / {f('max_slip_speed_after_50ms', '.3g')} | "
+            f"{f('odometry_final_error', '+.2f', 1e3)} ({f('odometry_rel_error', '.3f', 100)} % of {f('path_length', '.2f')} m) | "
+            f"{f('max_penetration', '.3f', 1e3)} | {c['ncon_min']}–{c['ncon_max']} | {f('left_share_min', '.2f')}–{f('left_share_max', '.2f')} | "
+            f"{f('max_friction_ratio', '.3g')} ({f('t_max_friction_ratio', '.0f', 1e3)} ms) / {f('max_friction_ratio_after_50ms', '.3g')} |")
     add("")
     for name, facts in data["model"].items():
         add(f"- Rolling radius ({name}): the soft sphere–plane contact point lies δ/2 inside the wheel, so the wheels roll "
