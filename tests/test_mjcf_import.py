@@ -303,3 +303,18 @@ def test_boxbot_with_cylinder_colliders_keeps_their_mass_and_balances_like_boxbo
            "through a sphere of its radius" in out and "(touching the floor through same-radius spheres)" in out
     assert main(["robot", str(tmp_path / "boxbot_cyl.xml"), *names, "--cylinder-contact"]) == 0
     assert "touch the floor as such" in capsys.readouterr().out
+
+
+def test_twir_run_says_what_the_import_approximated(tmp_path: Path, capsys) -> None:
+    """The importer's warnings reach the user of twir run (stderr, one line each, naming the MJCF)
+    and summary.json's robot.warnings, not only twir robot."""
+    xml = _write(tmp_path, "cyl.xml", cylinder_wheels(users_style(project_xml(PAPER))))
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump({
+        "duration": 0.05, "robot": {"mjcf": "cyl.xml", **USER_NAMES},
+        "reference": {"kind": "setpoint"}, "controller": {"kind": "lqr"}}))
+    assert main(["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "run"), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    warned = [line for line in err.splitlines() if line.startswith(f"twir: warning: {xml}: ")]
+    assert warned and any("cylinder" in line for line in warned)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert len(summary["robot"]["warnings"]) == len(warned)

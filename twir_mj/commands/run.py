@@ -14,6 +14,7 @@ before.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +62,10 @@ def _run(args: argparse.Namespace) -> int:
 
     started = provenance.collect()  # at the start: the command line, versions, the time it began
     scenario = load_scenario_arg(args)  # the file or shipped name, with --set (and --duration) applied
+    from twir_mj.sim.robot import robot_warnings
+
+    for warning in robot_warnings(scenario):  # also in summary.json's robot.warnings
+        print(f"twir: warning: {scenario.robot.mjcf}: {warning}", file=sys.stderr)
     options = None
     if args.video:
         from twir_mj.output.render import check_video

@@ -44,6 +44,7 @@ __all__ = [
     "scenario_controller",
     "imported_robot",
     "robot_record",
+    "robot_warnings",
 ]
 
 
@@ -144,6 +145,13 @@ def scenario_controller(scenario: Scenario) -> "Controller":
     return build_controller(scenario.controller, scenario.control_period, nominal_params(scenario))
 
 
+def robot_warnings(scenario: Scenario) -> tuple[str, ...]:
+    """What the import of the scenario's MJCF robot approximated or found risky (a cylinder collider
+    replaced by a sphere, a pyramidal friction cone, a CoM off the axle, …), each one line; none
+    for a robot described by its parameters."""
+    return imported_robot(scenario).warnings if scenario.robot.kind == "mjcf" else ()
+
+
 def robot_record(scenario: Scenario) -> dict[str, Any]:
     """summary.json's `robot`: its name, kind (parameters | mjcf), the file it was read from (None
     inline), its MJCF, its nominal parameters [SI], the inertias the paper's formulas gave, and
@@ -161,6 +169,7 @@ def robot_record(scenario: Scenario) -> dict[str, Any]:
         imported = imported_robot(scenario)
         out["mjcf"] = str(imported.path)
         out["parameter_sources"] = dict(imported.sources)
+        out["warnings"] = list(imported.warnings)
     else:
         where = "given" if robot.source is None else f"given in {Path(robot.source).name}"
         out["parameter_sources"] = {
