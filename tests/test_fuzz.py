@@ -72,7 +72,8 @@ def check_load(path: Path) -> Scenario | None:
     try:
         env = Environment(scenario, "analytic")
     except ScenarioError as exc:  # a condition the analytic plant cannot represent: bad input too
-        assert "friction_change" in str(exc)
+        assert exc.key in ("environment.friction_change", "sensor.model", "plant.friction"), str(exc)
+        assert "--plant mujoco" in exc.expected, str(exc)
     else:
         env.reset()
     return scenario
