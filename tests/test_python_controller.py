@@ -351,3 +351,32 @@ def test_a_python_spec_validated_from_python_names_its_source_in_build_errors(co
         scenario_controller(sc)
     assert str(caught.value).startswith("my_dict: controller.factory: expected the factory to return")
     assert os.path.basename(caught.value.expected.rsplit("(", 1)[-1]).startswith("mine.py:raises")
+
+
+class _Bare:
+    """A controller as a user writes one in Python: reset and step only (no name, d_hat, note_applied)."""
+
+    def __init__(self, K):
+        self.K = K
+
+    def reset(self, x0):
+        pass
+
+    def step(self, t, x, ref):
+        return -self.K @ (x - ref.x)
+
+
+def test_a_bare_controller_object_runs_through_simulate_and_simulate_batch() -> None:
+    """name, d_hat and note_applied are optional for objects given in Python too (as for a
+    factory's): the run equals the built-in lqr's with the same gain, bit for bit."""
+    from twir_mj.controllers.paper import PAPER_K
+    from twir_mj.scenario.schema import load_scenario, shortened
+    from twir_mj import simulate, simulate_batch
+
+    sc = shortened(load_scenario(ROOT / "scenarios" / "paper_case2_lqr_only.yaml"), 0.5)
+    reference = simulate(sc, "analytic")
+    alone = simulate(sc, "analytic", controller=_Bare(PAPER_K))
+    (batched,) = simulate_batch([sc], "analytic", controllers=[_Bare(PAPER_K)])
+    for result in (alone, batched):
+        assert result.status == reference.status
+        assert np.array_equal(result.u, reference.u) and np.array_equal(result.x, reference.x)

@@ -53,4 +53,6 @@ def checked_controllers(controllers: object, n: int) -> list[Any]:
     listed = list(controllers)
     if len(listed) != n:
         raise UsageError(f"controllers: expected one per scenario ({n}), or None (got {len(listed)})")
-    return listed
+    from twir_mj.controllers.python import as_controller
+
+    return [None if c is None else as_controller(c) for c in listed]

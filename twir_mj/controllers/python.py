@@ -250,6 +250,23 @@ def adapt(obj: Any, name: str, *, law_only: bool = False) -> "CheckedLaw | Check
                        f"got {type(obj).__name__}")
 
 
+def as_controller(obj: Any) -> Any:
+    """A controller object given in Python (`simulate(..., controller=obj)`,
+    `simulate_batch(..., controllers=[...])`) ready for the loop: as it is when it has everything
+    `controllers.paper.Controller` says (name, d_hat, reset, step, note_applied), else checked as a
+    factory's controller is (`CheckedController`: named after its class, d_hat zeros and
+    note_applied a no-op where it has none). FactoryError (a ValueError) for an object that is no
+    controller."""
+    if isinstance(obj, (CheckedController, CheckedLaw)) or (
+        _has(obj, "reset", "step", "note_applied") and isinstance(getattr(obj, "name", None), str)
+        and getattr(obj, "d_hat", None) is not None
+    ):
+        return obj
+    if not _has(obj, "reset", "step"):
+        raise FactoryError(f"expected a controller object (reset(x0), step(t, x, ref) -> 2 torques), got {type(obj).__name__}")
+    return CheckedController(obj, getattr(obj, "name", None) if isinstance(getattr(obj, "name", None), str) else type(obj).__name__)
+
+
 _NAN_TORQUE = np.full(NU, np.nan)
 
 

@@ -41,6 +41,7 @@ from twir_mj.sim.fleets import EnvironmentFleet
 from twir_mj.controllers.batched import PerRobotControllers
 from twir_mj.plants.api import Plant
 from twir_mj.scenario.schema import Scenario
+from twir_mj.controllers.python import as_controller
 from twir_mj.sim.robot import scenario_controller
 
 __all__ = ["SimResult", "simulate", "run_loop", "LoopStepper", "RunLog", "run_result", "log_arrays", "LOG_ARRAYS", "FALL_PITCH", "Status"]
@@ -256,8 +257,7 @@ def simulate(
         ScenarioError: a condition the plant cannot represent (before anything runs).
     """
     env = Environment(scenario, plant)
-    if controller is None:
-        controller = scenario_controller(scenario)
+    controller = scenario_controller(scenario) if controller is None else as_controller(controller)
     start = time.perf_counter()
     log, last, status, reason = run_loop(env, controller, progress=progress)
     wall = time.perf_counter() - start
