@@ -134,6 +134,7 @@ def theory_loop(controller: Any) -> Loop | str:
     sentence). See the module docstring for the principle."""
     from twir_mj.controllers import baselines
     from twir_mj.controllers import paper as control
+    from twir_mj.controllers.python import CheckedLaw
 
     law = getattr(controller, "law", None)
     if isinstance(controller, control.WithRobustObserver) and controller.alpha is not None:
@@ -146,7 +147,8 @@ def theory_loop(controller: Any) -> Loop | str:
     elif isinstance(law, baselines.HinfRelin):
         K = np.asarray(law.K0, dtype=float)  # re-linearising moves K only to second order in x
     else:
-        return f"not applicable: its law ({type(law).__name__}) is not a static linear feedback the theory knows"
+        shown = law.law if isinstance(law, CheckedLaw) else law  # a user's law: its own class
+        return f"not applicable: its law ({type(shown).__name__}) is not a static linear feedback the theory knows"
     if isinstance(controller, control.WithObserver):
         return K, True
     if isinstance(controller, control.WithoutObserver):
