@@ -262,8 +262,15 @@ class MujocoPlant:
         return self._steps
 
     def advance(
-        self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None
+        self, u: Vector, disturbance: DisturbanceFn, t0: float, duration: float, push: PushFn | None = None,
+        inputs: tuple[Vector, Vector | None] | None = None,
     ) -> None:
+        """Hold u over [t0, t0 + duration) with d(t) (and the push) at every physics step t0 + i h;
+        `inputs`: those already sampled, (steps, 2) d and (steps, 2) push or None (the
+        Environment's tables, `batch.tables.BlockTables`: the same values, no call per step)."""
+        if inputs is not None and self.physics_steps(duration) == len(inputs[0]):
+            self._advance_tabled(u, inputs[0], inputs[1])
+            return
         n = self.physics_steps(duration)
         model, data = self.model, self.data
         ctrl = data.ctrl
@@ -295,6 +302,39 @@ class MujocoPlant:
             xfrc[:] = 0.0
         # MuJoCo resets the state (bad qpos, qvel, qacc) or zeroes the controls (bad ctrl) and
         # counts a warning: the simulation is no longer the one asked for, so the run has diverged.
+        if not self.diverged:
+            for w in SIMULATION_CHANGING_WARNINGS:
+                if data.warning[w].number > 0:
+                    self.diverged = True
+                    self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0] or w.name}"
+                    break
+        self._after_period()
+
+    def _advance_tabled(self, u: Vector, d_steps: Vector, p_steps: Vector | None) -> None:
+        """advance's steps with d and the push of every step given: ctrl = u + d_i (the same
+        additions, on the (steps, 2) table at once), xfrc only while pushed."""
+        model, data = self.model, self.data
+        ctrl, l, r = data.ctrl, self._ctrl_l, self._ctrl_r
+        cmd = (u + d_steps).tolist()
+        n = len(cmd)
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+        xfrc = data.xfrc_applied[self._chassis] if p_steps is not None else None
+        for i in range(n):
+            c = cmd[i]
+            ctrl[l] = c[0]
+            ctrl[r] = c[1]
+            if xfrc is not None:
+                xfrc[:2] = p_steps[i]  # type: ignore[index]
+            step2(model, data)
+            if i == n - 1:
+                self._measure_contacts()
+                if self.imu_enabled:
+                    self._measure_accel()
+            self._after_step()
+            step1(model, data)
+        self._measure_sliding()
+        if xfrc is not None:
+            xfrc[:] = 0.0
         if not self.diverged:
             for w in SIMULATION_CHANGING_WARNINGS:
                 if data.warning[w].number > 0:

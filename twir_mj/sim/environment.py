@@ -30,7 +30,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from twir_mj.batch.tables import BlockTables
+from twir_mj.signals import disturbances as dist
+from twir_mj.signals import references as refs
 from twir_mj.signals.disturbances import no_disturbance, pair_sampler
+from twir_mj.plants.mujoco_plant import MujocoPlant
 from twir_mj.sim.build import build_parts
 from twir_mj.sim.conditions import TractionLog, wheel_speeds
 from twir_mj.controllers.paper import RefSample
@@ -101,12 +105,16 @@ class Environment:
         self._k = 0
         self._d_src: object = None  # the disturbance that _d_pair samples (rebuilt if it is replaced)
         self._d_pair = pair_sampler(self.disturbance)
+        self._tables: BlockTables | None = None  # the run's known functions of time (reset)
+        self._tab_mujoco = False
+        self._tab_src: tuple[object, object, object] = (None, None, None)
 
     def __getstate__(self) -> dict[str, object]:
         """For pickle and deepcopy: everything but the cached d(t) sampler (a closure of
         `disturbances.pair_sampler`), rebuilt from the disturbance on its next use."""
         state = self.__dict__.copy()
         state["_d_src"], state["_d_pair"] = None, no_disturbance
+        state["_tables"], state["_tab_src"] = None, (None, None, None)  # made anew at the next reset
         return state
 
     def time(self, k: int) -> float:
@@ -134,8 +142,46 @@ class Environment:
         self.actuator.reset()
         self.events.reset()
         self.traction = TractionLog(self.n_periods + 1) if self.plant.measures_contact else None
+        self._tables = self._make_tables()
         self._k = 0
         return self._observe()
+
+    def _make_tables(self) -> BlockTables | None:
+        """x_d(t_k), ẋ_d(t_k), d(t_k), the push at t_k and (MuJoCo) d and the push at every
+        physics step t_k + i h, as tables of blocks of periods: the batched engine's
+        `batch.tables.BlockTables` (one implementation, `signals.sampling`'s arithmetic, the
+        scalar calls' bits) for this one robot. None where a signal is not one of the kinds
+        sampled on arrays (or was replaced by a live one, as the viewer's pushes): then each is
+        called at its instants."""
+        reference, disturbance, pushes = self.reference, self.disturbance, self.pushes
+        known = (
+            isinstance(reference, (refs.Setpoint, refs.Circle))
+            and isinstance(disturbance, dist.Sum)
+            and all(isinstance(p, (dist.Sinusoid, dist.Constant, dist.Step, dist.Ramp)) for p in disturbance.parts)
+            and (pushes is None or (isinstance(pushes, dist.PushSum) and all(isinstance(p, dist.Push) for p in pushes.parts)))
+        )
+        if not known:
+            return None
+        mujoco = isinstance(self.plant, MujocoPlant)
+        substeps = self.plant.physics_steps(self.control_period) if mujoco else 1
+        robot = _TableRobot(reference, disturbance, pushes, self.control_period, substeps,
+                            self.plant.timestep if mujoco else 0.0, self.n_periods + 1)
+        self._tab_src = (reference, disturbance, pushes)
+        self._tab_mujoco = mujoco
+        return BlockTables([robot], False, substeps, pushes is not None)
+
+    def _table(self, k: int) -> BlockTables | None:
+        """The tables holding period k, loaded; None where the signals are called (see _make_tables)."""
+        T = self._tables
+        if T is None or not 0 <= k <= self.n_periods:
+            return None
+        src = self._tab_src
+        if self.reference is not src[0] or self.disturbance is not src[1] or self.pushes is not src[2]:
+            T = self._tables = self._make_tables()
+            if T is None:
+                return None
+        T.load(k)
+        return T
 
     def actuate(self, u: Vector) -> Vector:
         """The torque the motors hold over the coming period when `u` [N·m] is commanded now.
@@ -150,8 +196,15 @@ class Environment:
 
     def advance(self, u_applied: Vector) -> Observation:
         """Hold `u_applied` (plus d(t) and pushes) over [t_k, t_{k+1}); the observation at t_{k+1}."""
-        self.plant.advance(u_applied, self.disturbance, self.time(self._k), self.control_period, push=self.pushes)
-        self._k += 1
+        k = self._k
+        T = self._table(k) if self._tab_mujoco else None
+        if T is not None:  # d(t) and the push at the physics steps from the tables
+            kb = k - T.k0
+            inputs = (T.t_in[kb, 0], None if T.t_in_push is None else T.t_in_push[kb, 0])
+            self.plant.advance(u_applied, self.disturbance, self.time(k), self.control_period, push=self.pushes, inputs=inputs)  # type: ignore[call-arg]
+        else:
+            self.plant.advance(u_applied, self.disturbance, self.time(k), self.control_period, push=self.pushes)
+        self._k = k + 1
         return self._observe()
 
     def step(self, u: Vector) -> tuple[Observation, StepInfo]:
@@ -172,13 +225,28 @@ class Environment:
         self._x_true = x_true
         if self.traction is not None:
             self.traction.record(self._k, self.plant.contact_forces())
-        return Observation(
-            k=self._k,
-            t=t,
-            x=self.sensor.measure(x_true if self.imu is None else self.imu.measure(*self.plant.imu_reading())),
-            x_true=x_true,
-            ref=self.reference(t),
-            d_true=self._d_true(t),
-            f_push=self.pushes(t) if self.pushes is not None else np.zeros(2),
-            pos_xy=self.plant.position_xy(),
-        )
+        x = self.sensor.measure(x_true if self.imu is None else self.imu.measure(*self.plant.imu_reading()))
+        T = self._table(self._k)
+        if T is not None:
+            kb = self._k - T.k0
+            ref, d_true, f_push = RefSample(T.t_ref[kb, 0], T.t_dref[kb, 0]), T.t_d[kb, 0], T.t_push[kb, 0]
+        else:
+            ref, d_true = self.reference(t), self._d_true(t)
+            f_push = self.pushes(t) if self.pushes is not None else np.zeros(2)
+        return Observation(k=self._k, t=t, x=x, x_true=x_true, ref=ref, d_true=d_true, f_push=f_push, pos_xy=self.plant.position_xy())
+
+
+@dataclass(frozen=True, slots=True)
+class _TableRobot:
+    """What `batch.tables.BlockTables` reads of one robot (its `TableRobot`): signals, periods, no noise."""
+
+    reference: object
+    disturbance: object
+    pushes: object
+    Ts: float
+    substeps: int
+    h: float
+    n_rows: int
+    last: int = -1
+    rng: None = None
+    noise_std: object = None
