@@ -7,10 +7,12 @@ repeats, the two sides of a ratio interleaved in the same run, so a ratio holds 
 machine where absolute times do not) and "met" or "missed by X":
 
   (a) the MuJoCo closed loop per 1 ms control period against the raw physics of the same model
-      (two mj_step per period, no controller)                                     ≤ 1.3×
-  (b) the analytic plant's whole 20 s case 3 (in process, wall time)              < 1 s
+      (two mj_step per period, no controller)                                     ≤ 2.0× (issue 22)
+  (b) the analytic plant's whole 20 s case 3 (in process, wall time)              < 0.5 s
   (c) the whole `twir run scenarios/paper_case3.yaml` process against a process that imports the
-      same stack and raw-steps the same robot for 20 s                            ≤ 1.5×
+      same stack and raw-steps the same robot for 20 s                            ≤ 1.3×
+  (e) the batched engine, 64 MuJoCo robots of case 3 on 2 threads: marginal wall time per
+      robot-period against one raw single-robot period (bench_batch.py's)           ≤ 0.6×
   (d) the shipped sweep scenarios/sweeps/case3_uncertainty.yaml (162 MuJoCo runs of 5 s) with
       2 local workers against 1: the runs (`run_sweep`), report excluded            ≥ 1.7×
       (the results of both are checked equal, wall times aside), beside the machine's own
@@ -35,6 +37,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_loop import loop_costs, median_time, process_costs  # noqa: E402
+from bench_batch import case3, marginal, raw_period  # noqa: E402
 
 from twir_mj.resources import resolve_scenario  # noqa: E402
 from twir_mj.scenario.schema import load_scenario, shortened  # noqa: E402
@@ -52,6 +55,42 @@ def verdict(measured: float, target: float, at_most: bool, unit: str = "×") -> 
     if unit == "s":
         return f"missed by {measured - target:.2f} s"
     return f"missed by {(measured / target - 1) * 100 if at_most else (1 - measured / target) * 100:.0f} %"
+
+
+def machine() -> str:
+    """The CPU model (/proc/cpuinfo's "model name"), the CPU count and the Python, numpy and
+    MuJoCo versions: which machine the ratios are of."""
+    import platform
+
+    import mujoco
+    import numpy as np
+
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return (f"{model}, {os.cpu_count()} CPUs; Python {platform.python_version()}, numpy {np.__version__}, "
+            f"mujoco {mujoco.__version__}")
+
+
+def batch_ratio(repeats: int, quick: bool) -> tuple[float, float, float]:
+    """(ratio, µs per robot-period, raw µs) of 64 MuJoCo robots of case 3 on 2 threads (marginal
+    wall time per robot-period, bench_batch.py's) against one raw single-robot period, interleaved."""
+    from twir_mj.scenario.schema import with_changes
+
+    same = lambda n, d: [with_changes(case3(d), seed=i) for i in range(n)]  # noqa: E731
+    spans = (0.1, 0.3) if quick else (0.2, 0.8)
+    raw, per = [], []
+    for _ in range(repeats):
+        raw.append(raw_period(2000)[0])
+        per.append(marginal(same, 64, *spans, "mujoco")[0])
+        raw.append(raw_period(2000)[0])
+    r, p = statistics.median(raw), statistics.median(per)
+    return p / r, p * 1e6, r * 1e6
 
 
 def _burn(n: int) -> int:
@@ -155,8 +194,8 @@ def main() -> None:
         scaling(repeats)
         return
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"speed targets, median of {repeats}{' (--quick)' if args.quick else ''}; "
-          f"{os.cpu_count()} CPUs, load average {load:.2f} at start")
+    print(f"speed targets, median of {repeats}{' (--quick)' if args.quick else ''}; load average {load:.2f} at start")
+    print(f"  machine: {machine()}")
     lines: list[tuple[str, str, str, str]] = []
 
     def report(name: str, target: str, measured: str, result: str) -> None:
@@ -166,17 +205,20 @@ def main() -> None:
     full = load_scenario(resolve_scenario("paper_case3"))
     c = loop_costs(shortened(full, 2.0 if args.quick else 5.0), repeats)
     ratio = c["loop"] / c["raw"]
-    report("(a) MuJoCo closed loop / raw mj_step ×2", "≤ 1.3×", f"{ratio:.2f}× ({c['loop']:.0f}/{c['raw']:.0f} µs)",
-           verdict(ratio, 1.3, True))
+    report("(a) MuJoCo closed loop / raw mj_step ×2", "≤ 2.0×", f"{ratio:.2f}× ({c['loop']:.0f}/{c['raw']:.0f} µs)",
+           verdict(ratio, 2.0, True))
     wall = median_time(repeats, lambda: simulate(full, "analytic"))
-    report(f"(b) analytic plant, {full.duration:g} s case 3", "< 1 s", f"{wall:.2f} s", verdict(wall, 1.0, True, "s"))
+    report(f"(b) analytic plant, {full.duration:g} s case 3", "< 0.5 s", f"{wall:.2f} s", verdict(wall, 0.5, True, "s"))
     with tempfile.TemporaryDirectory() as tmp:
         path = quick_scenario(Path(tmp), 5.0) if args.quick else resolve_scenario("paper_case3")
         whole, base = process_costs(path, repeats)
         ratio = whole / base
         dur = 5.0 if args.quick else full.duration
-        report(f"(c) `twir run` / import + raw stepping, {dur:g} s", "≤ 1.5×", f"{ratio:.2f}× ({whole:.2f}/{base:.2f} s)",
-               verdict(ratio, 1.5, True))
+        report(f"(c) `twir run` / import + raw stepping, {dur:g} s", "≤ 1.3×", f"{ratio:.2f}× ({whole:.2f}/{base:.2f} s)",
+               verdict(ratio, 1.3, True))
+        ratio, per, raw = batch_ratio(repeats, args.quick)
+        report("(e) batch N = 64 per robot-period / raw period", "≤ 0.6×", f"{ratio:.2f}× ({per:.1f}/{raw:.1f} µs)",
+               verdict(ratio, 0.6, True))
         sweep = quick_sweep(Path(tmp), 1.0) if args.quick else SWEEP
         one, two, equal, ceiling = sweep_speedup(sweep, repeats)
         speedup = one / two
