@@ -455,7 +455,7 @@ def test_imu_estimate_follows_the_start_of_case3() -> None:
 def test_encoders_are_quantised() -> None:
     from twir_mj.sim.conditions import ImuConfig, ImuSensor
 
-    imu = ImuSensor(ImuConfig(0.0, (0.0, 0.0, 0.0), 0.0, encoder_counts=100, speed_window=2), r=0.05, d=0.3, period=0.001)
+    imu = ImuSensor(ImuConfig(gyro_noise_std=0.0, gyro_bias=(0.0, 0.0, 0.0), accel_noise_std=0.0, encoder_counts=100, speed_window=2), r=0.05, d=0.3, period=0.001)
     imu.reset(np.random.default_rng(0), np.zeros(6))
     g = np.array([0.0, 0.0, 9.81])
     q = 2 * math.pi / 100

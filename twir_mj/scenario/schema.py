@@ -284,7 +284,8 @@ class StateOffsets(_StateVector):
 
 
 class ImuSpec(StrictModel):
-    """The robot's IMU, encoders and firmware filters for sensor.model imu (conditions.ImuConfig:
+    """The robot's IMU, encoders and firmware filters for sensor.model imu, and the configuration
+    `sim.conditions.ImuSensor` runs on (`ImuConfig` there is this class; one declaration:
     gyro noise and bias [rad/s], how long the gyro is averaged at rest before release to estimate
     that bias [s] (0: never), accelerometer noise [m/s²], encoder counts per wheel turn, the
     speed's difference window [periods], the pitch and heading filters' time constants and the

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from twir_mj.plants.api import Plant
 from twir_mj.scenario.schema import Scenario
-from twir_mj.sim.conditions import Actuator, FrictionChange, ImuConfig, ImuSensor, Motor, Payload, Sensor, TimedEvents
+from twir_mj.sim.conditions import Actuator, FrictionChange, ImuSensor, Motor, Payload, Sensor, TimedEvents
 
 __all__ = ["Part", "PARTS", "RunParts", "build_parts", "fast_path_reason", "array_parts", "sensor_errors", "actuator"]
 
@@ -100,10 +100,8 @@ def imu(scenario: Scenario, plant: Plant) -> ImuSensor | None:
     if scenario.sensor.model != "imu":
         return None
     plant.enable_imu()
-    i = scenario.sensor.imu
-    cfg = ImuConfig(**(i.model_dump() | {"gyro_bias": tuple(i.gyro_bias)}))
-    p = plant.params
-    return ImuSensor(cfg, p.r, p.d, scenario.control_period, p.g)
+    p = plant.params  # the scenario's sensor.imu (an ImuSpec) is the sensor's configuration
+    return ImuSensor(scenario.sensor.imu, p.r, p.d, scenario.control_period, p.g)
 
 
 @dataclass

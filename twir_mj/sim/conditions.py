@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 
 from twir_mj.plants.api import CONTACT_NORMAL, CONTACT_SLIDING, CONTACT_TANGENTIAL, Plant
 from twir_mj.model.state import NU, NX
+from twir_mj.scenario.schema import ImuSpec
 
 __all__ = ["Sensor", "Actuator", "Motor", "TimedEvents", "EVENT_TIME_TOL", "wheel_speeds", "TractionLog", "TRANSIENT", "LIFT_FORCE", "CREEP_SPEED", "odometry_drift", "ImuConfig", "ImuSensor"]
 
@@ -264,31 +265,10 @@ def odometry_drift(x_true: Array, pos_xy: Array) -> float:
     return abs(float(x_true[-1, 0] - x_true[0, 0]) - path)
 
 
-@dataclass(frozen=True, slots=True)
-class ImuConfig:
-    """The robot's own sensors and firmware (`ImuSensor`); SI units.
-
-    gyro_noise_std [rad/s] and gyro_bias (3,) [rad/s, site frame x, y, z]: the rate gyro;
-    accel_noise_std [m/s²]: the accelerometer; encoder_counts: counts per wheel turn (after the
-    gear); speed_window [periods]: the encoder speed is the count difference over that many periods;
-    pitch_time_constant, heading_time_constant [s]: the complementary filters' crossover (gyro
-    below it, accelerometer / odometry above); accel_time_constant [s]: a first-order low-pass on
-    the accelerometer before its tilt is taken (the axle vibrates with every torque step);
-    slip_rate [rad/s]: odometry and gyro yaw rates further apart than this mean a wheel slips;
-    gyro_calibration_time [s]: how long the firmware averages the gyro at rest before release to
-    estimate its bias (0: never). Defaults: docs/realistic.md, "Sensors".
-    """
-
-    gyro_noise_std: float = 0.0015
-    gyro_bias: tuple[float, float, float] = (0.001, -0.001, 0.001)
-    accel_noise_std: float = 0.06
-    encoder_counts: int = 4096
-    speed_window: int = 10
-    pitch_time_constant: float = 0.5
-    heading_time_constant: float = 30.0
-    accel_time_constant: float = 0.02
-    slip_rate: float = 0.5
-    gyro_calibration_time: float = 1.0
+ImuConfig = ImuSpec
+"""The robot's own sensors and firmware (`ImuSensor`), declared once: the scenario's
+`sensor.imu` (`scenario.schema.ImuSpec`, with its bounds and defaults; docs/realistic.md,
+"Sensors"). Build one with keywords: `ImuConfig(gyro_noise_std=0.0, encoder_counts=100)`."""
 
 
 def _sum(values: deque[float]) -> float:
