@@ -20,7 +20,7 @@ The fast path does this on (N, …) arrays:
   spec and control period (laws 31/33/39 with or without the observer as array operations, other
   kinds one object per robot);
 - d(t), pushes and x_d(t), and the sensor noise (each robot's default_rng(seed), drawn in the
-  order of the single run), as tables computed per block of periods (`batch.tables`);
+  order of the single run), as tables computed per block of periods (`sim.tables`);
 - logs preallocated as (N, rows, …) arrays.
 Scenarios with what the fast path does not model — a slope, a payload, a friction change, the imu
 sensor model, a motor — are stepped as their own `sim.environment.Environment` with their own
@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 from twir_mj.batch.arguments import MUJOCO_ENGINES, checked_arguments, checked_controllers
 from twir_mj.batch.fleet import ArrayFleet
 from twir_mj.batch.single import fast_path_reason
-from twir_mj.batch.tables import BLOCK_PERIODS
+from twir_mj.sim.tables import BLOCK_PERIODS
 from twir_mj.controllers.batched import PerRobotControllers, batch_controller
 from twir_mj.controllers.paper import Controller
 from twir_mj.plants.api import check_plant_conditions

@@ -5,7 +5,7 @@ Plants: `plants.analytic_batch.AnalyticBatch` (vectorised RK4) or `plants.mujoco
 friction and control period share one compiled MjModel; `mujoco_engine="pool"`: `MujocoPoolBatch`,
 one MjData per robot on a thread pool). d(t), pushes, x_d(t) and the sensor noise (each robot's
 default_rng(seed), drawn in the order of the single run) come from per-block tables
-(`batch.tables`). The arithmetic is the single run's, operation for operation: the sensed state
+(`sim.tables`). The arithmetic is the single run's, operation for operation: the sensed state
 x_true + bias + noise, u + d(t) at each physics step / RK4 stage, the batch's sensing of the same
 sensor layout. What the arrays do not model (slope, payload, friction change, IMU, motor) is not
 given to this fleet (`sim.build.fast_path_reason`).
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.batch.tables import BlockTables
+from twir_mj.sim.tables import BlockTables
 from twir_mj.model.state import NX, S
 from twir_mj.plants.analytic_batch import AnalyticBatch
 from twir_mj.scenario.schema import Scenario

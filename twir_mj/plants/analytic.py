@@ -67,6 +67,8 @@ class AnalyticPlant:
     """A contact-free model: no contact forces to measure."""
     has_imu = False
     """No sensor model: the state itself is what it reports."""
+    steps_physics = False
+    """RK4 of the model itself: d(t) sampled at the stages (no physics-step tables)."""
 
     def contact_forces(self) -> Vector:
         raise ConditionError("the analytic plant has no contacts: contact forces need --plant mujoco")

@@ -133,6 +133,10 @@ class Plant(Protocol):
     """Whether `contact_forces` measures the wheels' contact forces (MuJoCo) or has none (analytic)."""
     has_imu: bool
     """Whether the plant can read an IMU and wheel encoders (`enable_imu`, `imu_reading`)."""
+    steps_physics: bool
+    """Whether the plant steps a physics engine in `physics_steps(period)` fixed steps of
+    `timestep` whose d(t) and pushes `advance(..., inputs=)` takes as tables (MuJoCo), or
+    integrates the model itself (analytic: RK4 stages)."""
 
     def reset(self, x0: Vector) -> None:
         """Place the robot at paper state x0 (rolling without slip) at t = 0, on a level floor."""

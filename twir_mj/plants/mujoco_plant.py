@@ -126,6 +126,8 @@ class MujocoPlant:
     """contact_forces() reads MuJoCo's contact forces."""
     has_imu = True
     """The MJCF carries an IMU site (accelerometer, gyro) and wheel encoders."""
+    steps_physics = True
+    """MuJoCo's fixed physics steps; advance() takes d and pushes tabled at them (`inputs`)."""
 
     def __getstate__(self) -> dict[str, object]:
         """For pickle and deepcopy: everything (MjModel and MjData pickle whole) but the cached
@@ -267,7 +269,7 @@ class MujocoPlant:
     ) -> None:
         """Hold u over [t0, t0 + duration) with d(t) (and the push) at every physics step t0 + i h;
         `inputs`: those already sampled, (steps, 2) d and (steps, 2) push or None (the
-        Environment's tables, `batch.tables.BlockTables`: the same values, no call per step)."""
+        Environment's tables, `sim.tables.BlockTables`: the same values, no call per step)."""
         if inputs is not None and self.physics_steps(duration) == len(inputs[0]):
             self._advance_tabled(u, inputs[0], inputs[1])
             return

@@ -30,11 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.batch.tables import BlockTables
+from twir_mj.sim.tables import BlockTables
 from twir_mj.signals import disturbances as dist
 from twir_mj.signals import references as refs
 from twir_mj.signals.disturbances import no_disturbance, pair_sampler
-from twir_mj.plants.mujoco_plant import MujocoPlant
 from twir_mj.sim.build import build_parts
 from twir_mj.sim.conditions import TractionLog, wheel_speeds
 from twir_mj.controllers.paper import RefSample
@@ -149,7 +148,7 @@ class Environment:
     def _make_tables(self) -> BlockTables | None:
         """x_d(t_k), ẋ_d(t_k), d(t_k), the push at t_k and (MuJoCo) d and the push at every
         physics step t_k + i h, as tables of blocks of periods: the batched engine's
-        `batch.tables.BlockTables` (one implementation, `signals.sampling`'s arithmetic, the
+        `sim.tables.BlockTables` (one implementation, `signals.sampling`'s arithmetic, the
         scalar calls' bits) for this one robot. None where a signal is not one of the kinds
         sampled on arrays (or was replaced by a live one, as the viewer's pushes): then each is
         called at its instants."""
@@ -162,7 +161,7 @@ class Environment:
         )
         if not known:
             return None
-        mujoco = isinstance(self.plant, MujocoPlant)
+        mujoco = self.plant.steps_physics  # d and pushes tabled at its physics steps, not RK4 stages
         substeps = self.plant.physics_steps(self.control_period) if mujoco else 1
         robot = _TableRobot(reference, disturbance, pushes, self.control_period, substeps,
                             self.plant.timestep if mujoco else 0.0, self.n_periods + 1)
@@ -238,7 +237,7 @@ class Environment:
 
 @dataclass(frozen=True, slots=True)
 class _TableRobot:
-    """What `batch.tables.BlockTables` reads of one robot (its `TableRobot`): signals, periods, no noise."""
+    """What `sim.tables.BlockTables` reads of one robot (its `TableRobot`): signals, periods, no noise."""
 
     reference: object
     disturbance: object
