@@ -24,7 +24,7 @@ from twir_mj.controllers.registry import SPECS
 from twir_mj.envs.spaces import GAIN_SPECS, reward_weights
 from twir_mj.model.params import PAPER, Params
 from twir_mj.model.state import NX
-from twir_mj.plants.analytic_batch import AnalyticBatch
+from twir_mj.plants.analytic_batch import STAGES, AnalyticBatch
 from twir_mj.plants.api import MUJOCO_ENGINES, BatchPlant
 
 PLANTS_DIR = Path(__file__).resolve().parent.parent / "twir_mj" / "plants"
@@ -166,6 +166,56 @@ def test_every_batch_advances_rows_first_and_returns_rows() -> None:
         assert params[1].annotation == "Rows", cls
         assert all(q.kind is inspect.Parameter.POSITIONAL_OR_KEYWORD for q in params), cls
         assert sig.return_annotation in ("Rows", "list[int]"), cls
+
+
+def _protocol_members(proto: type) -> set[str]:
+    """The members a Protocol declares: its annotations and its functions (not object's)."""
+    return set(proto.__annotations__) | {k for k, v in vars(proto).items() if callable(v) and not k.startswith("_")}
+
+
+def test_every_batch_has_every_protocol_member_with_its_shapes() -> None:
+    """Each batch implements every member of BatchPlant (no member defaulted by the Protocol),
+    with the documented shapes: sense (m, 6) and (m, 2), contacts (m, 2, 3), advance's failed rows."""
+    from twir_mj.plants.mujoco_batch import MujocoBatch, MujocoPoolBatch
+
+    members = _protocol_members(BatchPlant)
+    assert members == {"n", "measures_contact", "advance", "sense", "contacts", "close"}
+    x0 = np.array([0.0, 0.05, 0.3, 0.1, 0.0, 0.2])
+    analytic = AnalyticBatch([PAPER, OTHER], 2, np.full(2, 0.5e-3))
+    analytic.set_state(0, x0, np.array([1.0, 2.0]))
+    plants = _plants([PAPER, OTHER])
+    batches = [(analytic, (2, STAGES, 2, 2)), *((engine(plants, 1), (2, 2, 2)) for engine in (MujocoBatch, MujocoPoolBatch))]
+    rows, all_rows = np.array([1], dtype=np.intp), np.arange(2, dtype=np.intp)
+    try:
+        for batch, table in batches:
+            cls = type(batch)
+            for name in members - set(BatchPlant.__annotations__):  # the methods are the class's own
+                assert getattr(cls, name) is not getattr(BatchPlant, name), (cls, name)
+            assert isinstance(batch.measures_contact, bool) and batch.n == 2
+            assert batch.measures_contact is (cls is not AnalyticBatch)
+            x, xy = np.full((2, NX), -1.0), np.full((2, 2), -1.0)
+            batch.sense(slice(None), x, xy)  # the state after the reset
+            if cls is AnalyticBatch:
+                assert x[0].tolist() == x0.tolist() and xy[0].tolist() == [1.0, 2.0]
+            failed = batch.advance(rows, np.zeros((1, 2)), np.zeros(table), None, np.zeros(2, dtype=bool))
+            assert list(failed) == []
+            failed = batch.advance(all_rows, np.zeros((2, 2)), np.zeros(table), None, np.zeros(2, dtype=bool))
+            assert list(failed) == []
+            x1, xy1 = np.full((1, NX), np.inf), np.full((1, 2), np.inf)
+            batch.sense(rows, x1, xy1)
+            assert np.isfinite(x1).all() and np.isfinite(xy1).all()
+            c = np.full((1, 2, 3), -1.0)
+            batch.contacts(rows, c)
+            if batch.measures_contact:
+                assert np.isfinite(c).all() and (c[:, :, 0] > 0).all()  # standing on both wheels
+            else:
+                assert np.isnan(c).all()
+            c2 = np.full((2, 2, 3), -1.0)
+            batch.contacts(slice(None), c2)
+            assert (c2 != -1.0).all()
+    finally:
+        for batch, _ in batches:
+            batch.close()
 
 
 # Engines -----------------------------------------------------------------------------------------------

@@ -3,7 +3,9 @@
 Plants: `plants.analytic_batch.AnalyticBatch` (vectorised RK4) or `plants.mujoco_batch.MujocoBatch`
 (every robot a simulation of one persistent `mujoco.batch.Batch`; robots with equal parameters,
 friction and control period share one compiled MjModel; `mujoco_engine="pool"`: `MujocoPoolBatch`,
-one MjData per robot on a thread pool). d(t), pushes, x_d(t) and the sensor noise (each robot's
+one MjData per robot on a thread pool), built from the robots' single plants reset to their
+initial states and, once built, used only through `plants.api.BatchPlant` (advance, sense,
+contacts, measures_contact, close). d(t), pushes, x_d(t) and the sensor noise (each robot's
 default_rng(seed), drawn in the order of the single run) come from per-block tables
 (`sim.tables`). The arithmetic is the single run's, operation for operation: the sensed state
 x_true + bias + noise, u + d(t) at each physics step / RK4 stage, the batch's sensing of the same
@@ -20,8 +22,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.sim.tables import BlockTables
-from twir_mj.model.state import NX, S
+from twir_mj.model.state import NX
 from twir_mj.plants.analytic_batch import AnalyticBatch
+from twir_mj.plants.api import BatchPlant
 from twir_mj.scenario.schema import Scenario
 from twir_mj.sim.build import actuator, array_parts, sensor_errors
 from twir_mj.sim.conditions import Actuator, TractionLog
@@ -89,28 +92,27 @@ class ArrayFleet:
         self.has_actuator = np.array([r.actuator is not None for r in self.robots])
         self.x_true = np.zeros((n, NX))
         self.pos_xy = np.zeros((n, 2))
-        self._build_plants(scenarios, plant, threads)
+        self.batch: BatchPlant = self._build_plants(scenarios, plant, threads)
+        self.batch.sense(slice(None), self.x_true, self.pos_xy)  # the state after the plants' reset
+        # the input tables in the plant's own layout: at the RK4 stages' times (analytic) or physics steps
         self.tables = BlockTables(self.robots, plant == "analytic", self.substeps, bool(self.pushed.any()))
-        self.psi_prev = self.x_true[:, S.PSI].copy()  # ψ unwrapped from the last sensed heading (MuJoCo)
 
     def new_log(self) -> Log:
         """The log of these robots: rows up to the longest run's, contact forces where measured."""
-        return Log(self.rows_max, self.n, contact=self.plant == "mujoco")
+        return Log(self.rows_max, self.n, contact=self.batch.measures_contact)
 
     # ------------------------------------------------------------------------------------------
-    def _build_plants(self, scenarios: list[Scenario], plant: str, threads: int) -> None:
+    def _build_plants(self, scenarios: list[Scenario], plant: str, threads: int) -> BatchPlant:
+        """The robots' batch plant, built from their single plants reset to their initial states
+        (what it is built of is each plant's own; afterwards the fleet uses only `BatchPlant`)."""
         x0 = [sc.initial_state.vector() for sc in scenarios]
         if plant == "analytic":
             single = [scenario_plant(sc, "analytic") for sc in scenarios]
             self.substeps = single[0].substeps  # type: ignore[attr-defined]
-            self.analytic = AnalyticBatch([p.params for p in single], self.substeps)
             for i, (p, x) in enumerate(zip(single, x0)):
                 p.reset(x)
-                self.x_true[i], self.pos_xy[i] = p.sense(), p.position_xy()
-                self.analytic.set_state(i, self.x_true[i], self.pos_xy[i])
                 self.robots[i].h, self.robots[i].substeps = self.Ts[i] / self.substeps, self.substeps
-            self.h = self.Ts / self.substeps
-            return
+            return AnalyticBatch.from_plants(single, self.substeps, self.Ts / self.substeps)
         from twir_mj.plants.mujoco_batch import MujocoBatch, MujocoPoolBatch
 
         models: dict[tuple[Any, float, float], Any] = {}
@@ -122,13 +124,12 @@ class ArrayFleet:
             plants.append(scenario_plant(sc, "mujoco", models[key]))
         for p, x in zip(plants, x0):
             p.reset(x)
-        for i, (p, r) in enumerate(zip(plants, self.robots)):
+        for p, r in zip(plants, self.robots):
             r.substeps = p.physics_steps(r.Ts)
             r.h = float(p.model.opt.timestep)
-            self.x_true[i], self.pos_xy[i] = p.sense(), p.position_xy()
-        engine = MujocoPoolBatch if self.mujoco_engine == "pool" else MujocoBatch
-        self.mujoco = engine(plants, threads)  # "batch": the plants' MjData are not kept
         self.substeps = max(r.substeps for r in self.robots)
+        engine = MujocoPoolBatch if self.mujoco_engine == "pool" else MujocoBatch
+        return engine(plants, threads)  # "batch": the plants' MjData are not kept
 
 
     # -- the Fleet protocol ----------------------------------------------------------------------
@@ -144,7 +145,12 @@ class ArrayFleet:
         log.d_true[k, ix], log.f_push[k, ix] = tab.t_d[kb, ix], tab.t_push[kb, ix]
         log.pos_xy[k, ix] = self.pos_xy[ix]
         if log.contact is not None:
-            log.contact[k, ix] = self.mujoco.contact[ix]
+            if isinstance(ix, slice):  # a view: written in place
+                self.batch.contacts(ix, log.contact[k, ix])
+            else:
+                contact = np.empty((len(ix), 2, 3))
+                self.batch.contacts(ix, contact)
+                log.contact[k, ix] = contact
 
     def actuate(self, rows: Rows, u: Array) -> Array:
         """The latency and torque limit of the robots that have them (no motor on this fleet)."""
@@ -160,21 +166,18 @@ class ArrayFleet:
         """Hold u_applied (m, 2) over [t_k, t_{k+1}) and sense; the robots to re-run alone (a
         state no longer finite, a MuJoCo warning or error)."""
         every = len(rows) == self.n
-        bad = self._advance(k, rows, every, u_applied)
+        bad = self._advance(k, rows, u_applied)
         if bad:
             rows = rows[~np.isin(rows, bad)]
             if not len(rows):
                 return bad
             every = False
-        jx: Any = slice(None) if every else rows
-        if self.plant == "analytic":
-            y = self.analytic.y
-            self.x_true[jx] = y[:NX, jx].T
-            self.pos_xy[jx] = y[NX:, jx].T
+        if every:
+            self.batch.sense(slice(None), self.x_true, self.pos_xy)
         else:
-            x_new, xy = self.mujoco.sense(jx, self.psi_prev[jx])
-            self.x_true[jx], self.pos_xy[jx] = x_new, xy
-            self.psi_prev[jx] = x_new[:, S.PSI]
+            x_new, xy = np.empty((len(rows), NX)), np.empty((len(rows), 2))
+            self.batch.sense(rows, x_new, xy)
+            self.x_true[rows], self.pos_xy[rows] = x_new, xy
         return bad
 
     def failure_reason(self, i: int) -> str:
@@ -184,25 +187,15 @@ class ArrayFleet:
     def finish(self, i: int, k: int) -> None:
         self.robots[i].last = k
 
-    def _advance(self, k: int, live: Rows, every: bool, u_applied: Array) -> list[int]:
+    def _advance(self, k: int, live: Rows, u_applied: Array) -> list[int]:
+        """The period's input tables, every robot's, in the plant's own layout; the plant takes its rows."""
         tab = self.tables
         kb = k - tab.k0
-        ix: Any = slice(None) if every else live
-        pushed = self.pushed[ix]
-        with_push = tab.t_in_push is not None and bool(pushed.any())
-        if self.plant == "analytic":
-            d = tab.t_in[kb] if every else tab.t_in[kb][..., live]
-            push = None
-            if with_push:
-                push = tab.t_in_push[kb] if every else tab.t_in_push[kb][..., live]  # type: ignore[index]
-            return self.analytic.advance(live, every, u_applied, d, push, pushed, self.h[ix]).tolist()
-        push = tab.t_in_push[kb, ix] if with_push else None  # type: ignore[index]
-        cmd = u_applied[:, None, :] + tab.t_in[kb, ix]  # u + d(t0 + i h), as MujocoPlant.advance
-        return self.mujoco.advance(live, cmd, push, pushed)
+        push = tab.t_in_push[kb] if tab.t_in_push is not None else None
+        return list(self.batch.advance(live, u_applied, tab.t_in[kb], push, self.pushed))
 
     def close(self) -> None:
-        if self.plant == "mujoco":
-            self.mujoco.close()
+        self.batch.close()
 
 
     def result(self, i: int, log: Log, last: int, status: Status, reason: str, wall: float) -> SimResult:

@@ -19,6 +19,8 @@ alone, where the scalar plant says why (the reason of summary.json). This module
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -126,9 +128,13 @@ class AnalyticBatch:
     """n analytic plants (module docstring); robot i has parameters params[i] and timestep
     duration / substeps per control period."""
 
-    def __init__(self, params: list[Params], substeps: int = 2) -> None:
+    measures_contact = False
+    """No contact forces: `contacts` writes NaN (`plants.api.BatchPlant`)."""
+
+    def __init__(self, params: list[Params], substeps: int = 2, h: Array | None = None) -> None:
         self.n = len(params)
         self.substeps = substeps
+        self.h = np.zeros(self.n) if h is None else h  # each robot's RK4 step [s] (control period / substeps)
         self.y = np.zeros((NY, self.n))  # component-major: y[S.THETA] is every robot's θ
         self._coef = _Coef(params)
         self._rows: Rows | None = None
@@ -139,6 +145,28 @@ class AnalyticBatch:
         """Robot i's paper state x (6,) and floor position (x_w, y_w) (2,) [m]."""
         self.y[:NX, i] = x
         self.y[XW:, i] = xy
+
+    @classmethod
+    def from_plants(cls, plants: list[Any], substeps: int, h: Array) -> AnalyticBatch:
+        """The batch of analytic plants `plants` (reset), each robot at its plant's sensed state
+        and floor position, RK4 steps of h (n,) [s]."""
+        batch = cls([p.params for p in plants], substeps, h)
+        for i, p in enumerate(plants):
+            batch.set_state(i, p.sense(), p.position_xy())
+        return batch
+
+    def sense(self, rows: Rows | slice, x_out: Array, xy_out: Array) -> None:
+        """Paper states (m, 6) and floor positions (m, 2) [m] of robots `rows` into x_out, xy_out."""
+        y = self.y
+        x_out[...] = y[:NX, rows].T
+        xy_out[...] = y[NX:, rows].T
+
+    def contacts(self, rows: Rows | slice, out: Array) -> None:
+        """None measured: NaN into out (m, 2, 3)."""
+        out[...] = np.nan
+
+    def close(self) -> None:
+        """Nothing to stop."""
 
     def _rhs(
         self,
@@ -203,16 +231,20 @@ class AnalyticBatch:
         mul(dx, cpsi, out=out[XW])
         mul(dx, spsi, out=out[YW])
 
-    def advance(
-        self, rows: Rows, every: bool, u: Array, d: Array, push: Array | None, pushed: Array | None, h: Array
-    ) -> Rows:
-        """Hold torques u (m, 2) [N·m] on robots `rows` (m,; `every`: all of them, in order) over
-        one control period of `substeps` RK4 steps of h (m,) [s] each.
+    def advance(self, rows: Rows, u: Array, d: Array, push: Array | None, pushed: NDArray[np.bool_]) -> list[int]:
+        """Hold torques u (m, 2) [N·m] on robots `rows` (m,; sorted) over one control period of
+        `substeps` RK4 steps of `h` each.
 
-        d: (substeps, STAGES, 2, m) input disturbance at the stage times (`stage_times`) [N·m];
-        push: None, or (substeps, STAGES, 2, m) pushes [N], acting on the robots `pushed` (m,)
-        bool. Returns the robots (of `rows`) whose state is no longer finite."""
+        d: (substeps, STAGES, 2, n) every robot's input disturbance at the stage times
+        (`stage_times`) [N·m]; push: None, or (substeps, STAGES, 2, n) pushes [N], acting on the
+        robots `pushed` (n,) bool. Returns the robots (of `rows`) whose state is no longer finite."""
+        every = len(rows) == self.n
         ix: slice | Rows = slice(None) if every else rows
+        pushed = pushed[ix]
+        with_push = push is not None and bool(pushed.any())
+        d = d if every else d[..., rows]
+        push = (push if every else push[..., rows]) if with_push else None  # type: ignore[index]
+        h = self.h[ix]
         if every:
             k = self._coef
         else:
@@ -250,4 +282,4 @@ class AnalyticBatch:
         if not every:
             self.y[:, ix] = y
         finite = np.isfinite(y).all(axis=0)
-        return rows[~finite]
+        return rows[~finite].tolist()

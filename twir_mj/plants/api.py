@@ -177,32 +177,45 @@ class Plant(Protocol):
 
 @runtime_checkable
 class BatchPlant(Protocol):
-    """What the batched engine's n-robot plants offer alike today: `AnalyticBatch`
+    """n robots' plants advanced together, what the batched engine's array fleet
+    (`twir_mj.batch.fleet.ArrayFleet`) uses of them and nothing else: `AnalyticBatch`
     (`twir_mj.plants.analytic_batch`), `MujocoBatch` and `MujocoPoolBatch` (`twir_mj.plants.mujoco_batch`).
 
-    Only `n` and `advance(rows, …)` are shared. The rest is each plant's own, and the batched
-    engine (`twir_mj.batch.engine`) calls it by plant:
-
-    - advance's inputs after `rows`: the analytic batch takes (every, u, d, push, pushed, h), the
-      torques and, apart, the input disturbance and pushes at the RK4 stages' times; the MuJoCo
-      batches (cmd, push, pushed), the controls u + d and the pushes at each physics step;
-    - initial states: the analytic batch is given each robot's (`set_state(i, x, xy)`), the MuJoCo
-      batches take the plants' own, reset before they are built;
-    - the state after a period: the analytic batch holds it in `y` (rows: paper state, floor
-      position), the MuJoCo batches return it from `sense(rows, psi_prev)`;
-    - contact forces: only the MuJoCo batches have them (`contact`, (n, 2, 3): [N], [N], [m/s], as
-      `Plant.contact_forces`), and a `close()`;
-    - `substeps`: RK4 steps per period, one number for every robot (analytic), or each robot's
-      physics steps per period, an (n,) array (MuJoCo).
+    rows: sorted robot indices (m,), each at most once, or a slice for all. A batch is built from
+    its robots' single plants reset to their initial states (how is each plant's own); from then on
+    `sense` gives each robot's state, after its reset or its last period. What stays each plant's
+    own is the layout of the period's input tables given to `advance` (`sim.tables.BlockTables`):
+    the analytic batch's (substeps, STAGES, 2, n), the input disturbance and pushes at the RK4
+    stages' times; the MuJoCo batches' (n, substeps, 2), at each physics step.
     """
 
     n: int
     """Robots, numbered 0 … n − 1."""
 
-    def advance(self, rows: Rows, *period_inputs: Any) -> Rows | list[int]:
-        """Advance robots `rows` (sorted indices, each at most once) by one control period, the
-        period's inputs laid out as the plant takes them (see the class docstring). Returns the
-        robots of `rows` that cannot go on (a state no longer finite, a MuJoCo warning that
-        changed the simulation or a MuJoCo error), in increasing order: the engine re-runs each
-        alone, where the single plant says why."""
+    measures_contact: bool
+    """Whether `contacts` measures anything (MuJoCo) or writes NaN (analytic): the fleet logs
+    contact forces only where it does."""
+
+    def advance(self, rows: Rows, u: Any, d: Any, push: Any, pushed: Any) -> Rows | list[int]:
+        """Hold the torques u (m, 2) [N·m] on robots `rows` over one control period, with the
+        period's input disturbance d and pushes push (None: none this period) for every robot in
+        the plant's table layout (class docstring), the pushes acting on the robots `pushed` (n,)
+        bool only. Returns the robots of `rows` that cannot go on (a state no longer finite, a
+        MuJoCo warning that changed the simulation or a MuJoCo error), in increasing order: the
+        engine re-runs each alone, where the single plant says why."""
+        ...
+
+    def sense(self, rows: Rows | slice, x_out: Any, xy_out: Any) -> None:
+        """Robots `rows`' paper state (m, 6) and axle position on the floor (m, 2) [m] into x_out
+        and xy_out: after their reset, or after their last period that `advance` did not return."""
+        ...
+
+    def contacts(self, rows: Rows | slice, out: Any) -> None:
+        """Robots `rows`' wheel contacts at the last physics step into out (m, 2, 3): per wheel
+        (L, R) normal, |tangential| [N] and sliding speed [m/s], as `Plant.contact_forces`; NaN
+        where `measures_contact` is False."""
+        ...
+
+    def close(self) -> None:
+        """Release what the batch runs on (threads); nothing else is called after."""
         ...

@@ -16,10 +16,11 @@ threads (`threads`, the calling one included), so no Python runs per robot and p
 
 After a period the sensordata (`Batch.bind("sensordata")`) holds the paper state's sensors of the
 new state and the wheels' contact sensors of the period's last physics step (mj_step1 leaves
-acceleration-stage sensors alone): `sense` reads the paper state for all robots together
-(`sensing.StateSensor.read`'s arithmetic on (m,) arrays, atan2 and asin from math, the heading
-unwrapped from each robot's last reading), and `contact` the forces of
-`MujocoPlant.contact_forces` (`mujoco_plant.wheel_contact_forces`). A robot whose MuJoCo counted
+acceleration-stage sensors alone): `advance` reads the paper state of the robots it did not
+return, all together (`sensing.StateSensor.read`'s arithmetic on (m,) arrays, atan2 and asin from
+math, the heading unwrapped from each robot's last reading; before the first period, the plants'
+own sensed states after their reset), and the forces of `MujocoPlant.contact_forces`
+(`mujoco_plant.wheel_contact_forces`), which `sense` and `contacts` give (`plants.api.BatchPlant`). A robot whose MuJoCo counted
 a simulation-changing warning (`mujoco_plant.SIMULATION_CHANGING_WARNINGS`, from the batch's
 warning counters) or raised an error (`mujoco.batch.SimulationError`) is returned by `advance`:
 the caller re-runs it alone, where the plant says why (its reason in summary.json).
@@ -56,7 +57,7 @@ _STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _STAGE_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 _NORMAL, _TANGENTIAL, _SLIDING = 0, 1, 2  # the columns of a wheel's contact (MujocoPlant.contact_forces)
-# the quaternion (w, x, y, z)'s products of `_Sensing.sense`: xy wz xx zz yz wx xz wy yy
+# the quaternion (w, x, y, z)'s products of `_Sensing._sense_rows`: xy wz xx zz yz wx xz wy yy
 _W, _X, _Y, _Z = range(4)
 _PRODUCT_LEFT = [_X, _W, _X, _Z, _Y, _W, _X, _W, _Y]
 _PRODUCT_RIGHT = [_Y, _Z, _X, _Z, _Z, _X, _Z, _Y, _Y]
@@ -85,6 +86,10 @@ class _Sensing:
         self.layout = layouts.pop()
         self.radius = np.array([p.params.r for p in plants])
         self.contact = np.zeros((len(plants), 2, 3))  # per wheel (L, R): normal, |tangential| [N], sliding [m/s]
+        # the robots' sensed states: the plants' own after their reset, then `_sense_rows` after each period
+        self.x = np.array([p.sense() for p in plants]).reshape(len(plants), NX)
+        self.xy = np.array([p.position_xy() for p in plants]).reshape(len(plants), 2)
+        self.psi_prev = self.x[:, S.PSI].copy()  # ψ unwrapped from the last sensed heading
 
     def _read_contacts(self, rows: Rows | slice) -> None:
         """contact[rows] from the contact sensors of sensordata: `wheel_contact_forces`
@@ -99,7 +104,48 @@ class _Sensing:
             # the state after the period, as MujocoPlant._measure_sliding (np.sqrt rounds as math.sqrt)
             self.contact[rows, w, _SLIDING] = np.sqrt(sliding_speed_squared(sd, self.layout, w))
 
-    def sense(self, rows: Rows | slice, psi_prev: Array) -> tuple[Array, Array]:
+    measures_contact = True
+    """Contact forces: `contacts` (`plants.api.BatchPlant`)."""
+
+    def sense(self, rows: Rows | slice, x_out: Array, xy_out: Array) -> None:
+        """Paper states (m, 6) and axle positions (m, 2) [m] of robots `rows` into x_out, xy_out:
+        after the plants' reset, or after the robots' last period (`BatchPlant.sense`)."""
+        x_out[...] = self.x[rows]
+        xy_out[...] = self.xy[rows]
+
+    def contacts(self, rows: Rows | slice, out: Array) -> None:
+        """The wheels' contacts (m, 2, 3) of robots `rows` at their last physics step into out:
+        normal, |tangential| [N], sliding speed [m/s] (`MujocoPlant.contact_forces`)."""
+        out[...] = self.contact[rows]
+
+    def advance(self, rows: Rows, u: Array, d: Array, push: Array | None, pushed: NDArray[np.bool_]) -> list[int]:
+        """Hold torques u (m, 2) [N·m] on robots `rows` (m,; sorted) over one control period:
+        d (n, substeps, 2) every robot's input disturbance at each physics step [N·m], push None or
+        (n, substeps, 2) the pushes [N] of the robots `pushed` (n,) bool. Returns the robots whose
+        MuJoCo counted a simulation-changing warning or raised an error (sorted); the others'
+        states are sensed (`sense`)."""
+        every = len(rows) == self.n
+        ix: Rows | slice = slice(None) if every else rows
+        pushed = pushed[ix]
+        with_push = push is not None and bool(pushed.any())
+        push_rows = push[ix] if with_push else None  # type: ignore[index]
+        cmd = u[:, None, :] + d[ix]  # u + d(t0 + i h), as MujocoPlant.advance
+        bad = self._step(rows, cmd, push_rows, pushed)
+        if bad:
+            rows = rows[~np.isin(rows, bad)]
+            if not len(rows):
+                return bad
+            every = False
+        jx: Rows | slice = slice(None) if every else rows
+        x_new, xy = self._sense_rows(jx, self.psi_prev[jx])
+        self.x[jx], self.xy[jx] = x_new, xy
+        self.psi_prev[jx] = x_new[:, S.PSI]
+        return bad
+
+    def _step(self, rows: Rows, cmd: Array, push: Array | None, pushed: NDArray[np.bool_]) -> list[int]:
+        raise NotImplementedError
+
+    def _sense_rows(self, rows: Rows | slice, psi_prev: Array) -> tuple[Array, Array]:
         """Paper states (m, 6) and axle positions (m, 2) [m] of robots `rows` from their
         sensordata, the heading unwrapped from psi_prev (m,) [rad] (`StateSensor.read`)."""
         L = self.layout
@@ -182,7 +228,7 @@ class MujocoBatch(_Sensing):
             self.ctrl[rows, cl] = c[:, 0]
             self.ctrl[rows, cr] = c[:, 1]
 
-    def advance(self, rows: Rows, cmd: Array, push: Array | None, pushed: NDArray[np.bool_]) -> list[int]:
+    def _step(self, rows: Rows, cmd: Array, push: Array | None, pushed: NDArray[np.bool_]) -> list[int]:
         """One control period of robots `rows` (m,; sorted): cmd (m, substeps, 2) the wheel
         controls u + d(t0 + i h) [N·m] per physics step, push None or (m, substeps, 2) the pushes
         [N] of the robots `pushed` (m,). Returns the robots whose MuJoCo counted a
@@ -277,8 +323,8 @@ class MujocoPoolBatch(_Sensing):
                 out.append(i)
             self.sd[i] = self.sensordata[i]
 
-    def advance(self, rows: Rows, cmd: Array, push: Array | None, pushed: NDArray[np.bool_]) -> list[int]:
-        """As `MujocoBatch.advance`."""
+    def _step(self, rows: Rows, cmd: Array, push: Array | None, pushed: NDArray[np.bool_]) -> list[int]:
+        """As `MujocoBatch._step`."""
         work = list(zip(range(len(rows)), rows.tolist()))
         flags = pushed.tolist()
         parts = [work[t :: self.threads] for t in range(self.threads)]
