@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.sim.tables import BlockTables
+from twir_mj.sim.tables import BLOCK_PERIODS, BlockTables
 from twir_mj.signals import disturbances as dist
 from twir_mj.signals import references as refs
 from twir_mj.signals.disturbances import no_disturbance, pair_sampler
@@ -106,6 +106,10 @@ class Environment:
         self._d_pair = pair_sampler(self.disturbance)
         self._tables: BlockTables | None = None  # the run's known functions of time (reset)
         self._tab_mujoco = False
+        self._tab_stages = False  # the plant reads d and the push at its RK4 stages from the tables
+        self._tab_block = -1  # the block whose stage inputs _tab_in / _tab_in_push hold as lists
+        self._tab_in: list | None = None
+        self._tab_in_push: list | None = None
         self._tab_src: tuple[object, object, object] = (None, None, None)
 
     def __getstate__(self) -> dict[str, object]:
@@ -114,6 +118,7 @@ class Environment:
         state = self.__dict__.copy()
         state["_d_src"], state["_d_pair"] = None, no_disturbance
         state["_tables"], state["_tab_src"] = None, (None, None, None)  # made anew at the next reset
+        state["_tab_block"], state["_tab_in"], state["_tab_in_push"] = -1, None, None
         return state
 
     def time(self, k: int) -> float:
@@ -162,12 +167,17 @@ class Environment:
         if not known:
             return None
         mujoco = self.plant.steps_physics  # d and pushes tabled at its physics steps, not RK4 stages
-        substeps = self.plant.physics_steps(self.control_period) if mujoco else 1
+        # the analytic plant: d and pushes at its RK4 stage times (the batch's analytic layout)
+        stages = not mujoco and getattr(self.plant, "stage_inputs", False)
+        if mujoco:
+            substeps = self.plant.physics_steps(self.control_period)
+        else:
+            substeps = self.plant.substeps if stages else 1  # type: ignore[attr-defined]
         robot = _TableRobot(reference, disturbance, pushes, self.control_period, substeps,
                             self.plant.timestep if mujoco else 0.0, self.n_periods + 1)
         self._tab_src = (reference, disturbance, pushes)
-        self._tab_mujoco = mujoco
-        return BlockTables([robot], False, substeps, pushes is not None)
+        self._tab_mujoco, self._tab_stages, self._tab_block = mujoco, stages, -1
+        return BlockTables([robot], stages, substeps, pushes is not None)
 
     def _table(self, k: int) -> BlockTables | None:
         """The tables holding period k, loaded; None where the signals are called (see _make_tables)."""
@@ -179,7 +189,8 @@ class Environment:
             T = self._tables = self._make_tables()
             if T is None:
                 return None
-        T.load(k)
+        if k // BLOCK_PERIODS != T.block:
+            T.load(k)
         return T
 
     def actuate(self, u: Vector) -> Vector:
@@ -196,8 +207,17 @@ class Environment:
     def advance(self, u_applied: Vector) -> Observation:
         """Hold `u_applied` (plus d(t) and pushes) over [t_k, t_{k+1}); the observation at t_{k+1}."""
         k = self._k
-        T = self._table(k) if self._tab_mujoco else None
-        if T is not None:  # d(t) and the push at the physics steps from the tables
+        T = self._table(k) if self._tab_mujoco or self._tab_stages else None
+        if T is not None and self._tab_stages:  # d(t) and the push at the RK4 stages from the tables
+            if T.block != self._tab_block:  # the block as Python floats, [period][substep][stage][L, R]
+                self._tab_block = T.block
+                self._tab_in = T.t_in[..., 0].tolist()
+                self._tab_in_push = None if T.t_in_push is None else T.t_in_push[..., 0].tolist()
+            kb = k - T.k0
+            p_in = self._tab_in_push
+            inputs = (self._tab_in[kb], None if p_in is None else p_in[kb])  # type: ignore[index]
+            self.plant.advance(u_applied, self.disturbance, self.time(k), self.control_period, push=self.pushes, inputs=inputs)  # type: ignore[call-arg]
+        elif T is not None:  # d(t) and the push at the physics steps from the tables
             kb = k - T.k0
             inputs = (T.t_in[kb, 0], None if T.t_in_push is None else T.t_in_push[kb, 0])
             self.plant.advance(u_applied, self.disturbance, self.time(k), self.control_period, push=self.pushes, inputs=inputs)  # type: ignore[call-arg]
