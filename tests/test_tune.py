@@ -117,7 +117,10 @@ def test_two_workers_share_one_study(tmp_path: Path) -> None:
     out = tmp_path / "out"
     assert tune(tune_file(tmp_path, trials=4), out, "--workers", "2") == EXIT_OK
     done = trials(out)
-    assert sum(t.state.name == "COMPLETE" for t in done) >= 4 and len({t.number for t in done}) == len(done)
+    # trials count as COMPLETE or PRUNED (study.counted): which of the two a trial ends depends on
+    # what the other worker finished first (the median pruner), so only their sum is fixed
+    assert sum(t.state.name in ("COMPLETE", "PRUNED") for t in done) >= 4 and len({t.number for t in done}) == len(done)
+    assert not any(t.state.name == "FAIL" for t in done)
 
 
 def test_another_tune_into_the_folder_is_refused_unless_forced(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
