@@ -257,14 +257,13 @@ def as_controller(obj: Any) -> Any:
     factory's controller is (`CheckedController`: named after its class, d_hat zeros and
     note_applied a no-op where it has none). FactoryError (a ValueError) for an object that is no
     controller."""
-    if isinstance(obj, (CheckedController, CheckedLaw)) or (
-        _has(obj, "reset", "step", "note_applied") and isinstance(getattr(obj, "name", None), str)
-        and getattr(obj, "d_hat", None) is not None
-    ):
+    name = getattr(obj, "name", None)  # a user's object: the documented members are optional
+    complete = _has(obj, "reset", "step", "note_applied") and isinstance(name, str) and getattr(obj, "d_hat", None) is not None
+    if isinstance(obj, (CheckedController, CheckedLaw)) or complete:
         return obj
     if not _has(obj, "reset", "step"):
         raise FactoryError(f"expected a controller object (reset(x0), step(t, x, ref) -> 2 torques), got {type(obj).__name__}")
-    return CheckedController(obj, getattr(obj, "name", None) if isinstance(getattr(obj, "name", None), str) else type(obj).__name__)
+    return CheckedController(obj, name if isinstance(name, str) else type(obj).__name__)
 
 
 _NAN_TORQUE = np.full(NU, np.nan)
