@@ -165,7 +165,7 @@ class AnalyticPlant:
 
         The stage states are formed only for the components the right-hand side reads (θ, ψ, ẋ,
         θ̇, ψ̇), d(t) (and the push) is sampled once per distinct stage time (k2 and k3 share
-        t + h/2), and eq. (5)'s `model.accelerations` is written out on local floats, once per stage, in
+        t + h/2), and eq. (5)'s `model.accelerations` is written out on local floats (`stage`) in
         the same floating-point operations and order, so the same bits as calling it.
 
         inputs: None (d(t) and the push called at the stage times), or (d, push) of this period
@@ -210,6 +210,27 @@ class AnalyticPlant:
         gen = self._generalized_accel_at
         sin, cos = math.sin, math.cos
 
+        def stage(th: float, ps: float, v: float, q: float, p: float, ts: float, td: float, f: Vector) -> tuple[float, ...]:
+            """(ẍ, θ̈, ψ̈, ẋ_w, ẏ_w) at pitch th, heading ps, speeds v, q = θ̇, p = ψ̇, with the wheel
+            torques' sum ts and difference td (R − L) [N·m] and the push f: eq. (5) as
+            model.accelerations writes it, plus the push / slope and the floor path."""
+            s, c = sin(th), cos(th)
+            slip = v / r - q
+            f_x = ts / r - two_C * slip / r + Ml * s * (q * q + p * p)
+            f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (p * p)
+            b = Ml * c
+            det = a_c - b * b
+            acc = (c_ * f_x - b * f_th) / det
+            alpha = (a * f_th - b * f_x) / det
+            i_psi = i_psi0 + k_yaw * s * s
+            cor = (Ml * v + two_k_i * q * c) * p * s
+            w = (td * d / two_r - cor - C_d2 * p / two_r2) / i_psi
+            if extra:
+                ex, eth = gen(th, ps, float(f[0] * cos(ps) + f[1] * sin(ps)))
+                acc += ex
+                alpha += eth
+            return acc, alpha, w, v * cos(ps), v * sin(ps)
+
         f1 = fm = f4 = _ZERO2
         t = t0
         try:
@@ -235,81 +256,17 @@ class AnalyticPlant:
                         fm = push(t_mid) if push is not None else _ZERO2
                         f4 = push(t_end) if push is not None else _ZERO2
 
-                # the four stages (eq. (5) as model.accelerations writes it, written out once per
-                # stage: the same operations and order as a call of it); k3 holds the inputs of k2
+                # the four stages; k3 holds the inputs of k2 (the same instant t + h/2)
                 tl, tr = u_l + d1l, u_r + d1r
-                ts1, td1 = tl + tr, tr - tl
-                s1, c1 = sin(th), cos(th)
-                slip = dx / r - dth
-                f_x = ts1 / r - two_C * slip / r + Ml * s1 * (dth * dth + dps * dps)
-                f_th = -ts1 + two_C * slip + Mgl * s1 + k_i * s1 * c1 * (dps * dps)
-                b = Ml * c1
-                det = a_c - b * b
-                a1 = (c_ * f_x - b * f_th) / det
-                al1 = (a * f_th - b * f_x) / det
-                i_psi = i_psi0 + k_yaw * s1 * s1
-                cor = (Ml * dx + two_k_i * dth * c1) * dps * s1
-                w1 = (td1 * d / two_r - cor - C_d2 * dps / two_r2) / i_psi
-                if extra:
-                    ex, eth = gen(th, ps, float(f1[0] * cos(ps) + f1[1] * sin(ps)))
-                    a1 += ex
-                    al1 += eth
-                vx1, vy1 = dx * cos(ps), dx * sin(ps)
+                a1, al1, w1, vx1, vy1 = stage(th, ps, dx, dth, dps, tl + tr, tr - tl, f1)
                 th2, ps2, v2, q2, p2 = th + h2 * dth, ps + h2 * dps, dx + h2 * a1, dth + h2 * al1, dps + h2 * w1
                 tl, tr = u_l + dml, u_r + dmr
-                tsm, tdm = tl + tr, tr - tl
-                s2, c2 = sin(th2), cos(th2)
-                slip = v2 / r - q2
-                f_x = tsm / r - two_C * slip / r + Ml * s2 * (q2 * q2 + p2 * p2)
-                f_th = -tsm + two_C * slip + Mgl * s2 + k_i * s2 * c2 * (p2 * p2)
-                b = Ml * c2
-                det = a_c - b * b
-                a2 = (c_ * f_x - b * f_th) / det
-                al2 = (a * f_th - b * f_x) / det
-                i_psi = i_psi0 + k_yaw * s2 * s2
-                cor = (Ml * v2 + two_k_i * q2 * c2) * p2 * s2
-                w2 = (tdm * d / two_r - cor - C_d2 * p2 / two_r2) / i_psi
-                if extra:
-                    ex, eth = gen(th2, ps2, float(fm[0] * cos(ps2) + fm[1] * sin(ps2)))
-                    a2 += ex
-                    al2 += eth
-                vx2, vy2 = v2 * cos(ps2), v2 * sin(ps2)
+                a2, al2, w2, vx2, vy2 = stage(th2, ps2, v2, q2, p2, tl + tr, tr - tl, fm)
                 th3, ps3, v3, q3, p3 = th + h2 * q2, ps + h2 * p2, dx + h2 * a2, dth + h2 * al2, dps + h2 * w2
-                s3, c3 = sin(th3), cos(th3)
-                slip = v3 / r - q3
-                f_x = tsm / r - two_C * slip / r + Ml * s3 * (q3 * q3 + p3 * p3)
-                f_th = -tsm + two_C * slip + Mgl * s3 + k_i * s3 * c3 * (p3 * p3)
-                b = Ml * c3
-                det = a_c - b * b
-                a3 = (c_ * f_x - b * f_th) / det
-                al3 = (a * f_th - b * f_x) / det
-                i_psi = i_psi0 + k_yaw * s3 * s3
-                cor = (Ml * v3 + two_k_i * q3 * c3) * p3 * s3
-                w3 = (tdm * d / two_r - cor - C_d2 * p3 / two_r2) / i_psi
-                if extra:
-                    ex, eth = gen(th3, ps3, float(fm[0] * cos(ps3) + fm[1] * sin(ps3)))
-                    a3 += ex
-                    al3 += eth
-                vx3, vy3 = v3 * cos(ps3), v3 * sin(ps3)
+                a3, al3, w3, vx3, vy3 = stage(th3, ps3, v3, q3, p3, tl + tr, tr - tl, fm)
                 th4, ps4, v4, q4, p4 = th + h * q3, ps + h * p3, dx + h * a3, dth + h * al3, dps + h * w3
                 tl, tr = u_l + d4l, u_r + d4r
-                ts4, td4 = tl + tr, tr - tl
-                s4, c4 = sin(th4), cos(th4)
-                slip = v4 / r - q4
-                f_x = ts4 / r - two_C * slip / r + Ml * s4 * (q4 * q4 + p4 * p4)
-                f_th = -ts4 + two_C * slip + Mgl * s4 + k_i * s4 * c4 * (p4 * p4)
-                b = Ml * c4
-                det = a_c - b * b
-                a4 = (c_ * f_x - b * f_th) / det
-                al4 = (a * f_th - b * f_x) / det
-                i_psi = i_psi0 + k_yaw * s4 * s4
-                cor = (Ml * v4 + two_k_i * q4 * c4) * p4 * s4
-                w4 = (td4 * d / two_r - cor - C_d2 * p4 / two_r2) / i_psi
-                if extra:
-                    ex, eth = gen(th4, ps4, float(f4[0] * cos(ps4) + f4[1] * sin(ps4)))
-                    a4 += ex
-                    al4 += eth
-                vx4, vy4 = v4 * cos(ps4), v4 * sin(ps4)
+                a4, al4, w4, vx4, vy4 = stage(th4, ps4, v4, q4, p4, tl + tr, tr - tl, f4)
 
                 X = X + h6 * (dx + 2 * v2 + 2 * v3 + v4)
                 th = th + h6 * (dth + 2 * q2 + 2 * q3 + q4)
