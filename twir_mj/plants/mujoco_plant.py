@@ -299,18 +299,7 @@ class MujocoPlant:
                     self._measure_accel()
             self._after_step()
             mujoco.mj_step1(model, data)
-        self._measure_sliding()
-        if push is not None:
-            xfrc[:] = 0.0
-        # MuJoCo resets the state (bad qpos, qvel, qacc) or zeroes the controls (bad ctrl) and
-        # counts a warning: the simulation is no longer the one asked for, so the run has diverged.
-        if not self.diverged:
-            for w in SIMULATION_CHANGING_WARNINGS:
-                if data.warning[w].number > 0:
-                    self.diverged = True
-                    self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0] or w.name}"
-                    break
-        self._after_period()
+        self._finish_period(push is not None)
 
     def _advance_tabled(self, u: Vector, d_steps: Vector, p_steps: Vector | None) -> None:
         """advance's steps with d and the push of every step given: ctrl = u + d_i (the same
@@ -334,12 +323,19 @@ class MujocoPlant:
                     self._measure_accel()
             self._after_step()
             step1(model, data)
+        self._finish_period(xfrc is not None)
+
+    def _finish_period(self, pushed: bool) -> None:
+        """The end of advance (either form): the wheels' sliding, the push released, MuJoCo's
+        warnings read, the period hook."""
         self._measure_sliding()
-        if xfrc is not None:
-            xfrc[:] = 0.0
+        if pushed:
+            self.data.xfrc_applied[self._chassis][:] = 0.0
+        # MuJoCo resets the state (bad qpos, qvel, qacc) or zeroes the controls (bad ctrl) and
+        # counts a warning: the simulation is no longer the one asked for, so the run has diverged.
         if not self.diverged:
             for w in SIMULATION_CHANGING_WARNINGS:
-                if data.warning[w].number > 0:
+                if self.data.warning[w].number > 0:
                     self.diverged = True
                     self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0] or w.name}"
                     break
