@@ -14,6 +14,8 @@ if command -v apt-get >/dev/null 2>&1; then
   [ "$(id -u)" -ne 0 ] && command -v sudo >/dev/null 2>&1 && sudo="sudo"
   if [ "$(id -u)" -eq 0 ] || [ -n "$sudo" ]; then
     pkgs="libegl1 libegl-mesa0 libgl1 libgles2 libosmesa6"
+    # a C compiler for the package's sensordata kernel (twir_mj/plants/_sensordata.c)
+    command -v cc >/dev/null 2>&1 || pkgs="$pkgs gcc libc6-dev"
     # --dev: a headless browser for tests/test_report_html.py's real-browser check of index.html
     [ -n "$dev" ] && pkgs="$pkgs chromium"
     missing=""

@@ -1,6 +1,6 @@
 """Slip that is slip: each wheel's sliding on the floor from MuJoCo's contact (issue 20, point 2).
 
-The sliding speed (`plants.sensing.sliding_speed_squared`, the third column of
+The sliding speed (`plants.sensing.wheel_contacts`, the third column of
 `MujocoPlant.contact_forces`) is the speed of the wheel's material point at the contact point,
 v_g + ω × (p_c − p_g), in the floor plane; `TractionLog` integrates it into slip_distance and
 counts slip_time above `CREEP_SPEED`. Expected values:
@@ -27,7 +27,7 @@ from twir_mj.output.metrics import summarize
 from twir_mj.plants.api import CONTACT_SLIDING, zero_disturbance
 from twir_mj.plants.mjcf import NAMES, build_model
 from twir_mj.plants.mujoco_plant import MujocoPlant, rest_height
-from twir_mj.plants.sensing import SensorLayout, embed_state, sliding_speed_squared
+from twir_mj.plants.sensing import SensorLayout, embed_state, wheel_contacts
 from twir_mj.scenario.schema import load_scenario
 from twir_mj.sim.conditions import CREEP_SPEED, TractionLog
 from twir_mj.sim.loop import simulate
@@ -53,7 +53,7 @@ def _state(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray) -> mujoco.
 
 def _speeds(model: mujoco.MjModel, data: mujoco.MjData) -> list[float]:
     layout = SensorLayout.of(model)
-    return [math.sqrt(sliding_speed_squared(data.sensordata, layout, w)) for w in WHEELS]
+    return wheel_contacts(data.sensordata, layout)[:, CONTACT_SLIDING].tolist()
 
 
 def _rest(model: mujoco.MjModel, dx: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
@@ -114,9 +114,7 @@ class _EveryStep(MujocoPlant):
 
     def _after_step(self) -> None:
         # after mj_step2: the position and velocity sensors still hold the state the step started from
-        sd = self.data.sensordata.tolist()
-        for w in WHEELS:
-            self.per_step[w] += math.sqrt(sliding_speed_squared(sd, self.sensor.layout, w)) * self.timestep
+        self.per_step += wheel_contacts(self.data.sensordata, self.sensor.layout)[:, CONTACT_SLIDING] * self.timestep
 
 
 def _launch(period: float, periods: int) -> tuple[_EveryStep, np.ndarray]:

@@ -17,10 +17,9 @@ threads (`threads`, the calling one included), so no Python runs per robot and p
 After a period the sensordata (`Batch.bind("sensordata")`) holds the paper state's sensors of the
 new state and the wheels' contact sensors of the period's last physics step (mj_step1 leaves
 acceleration-stage sensors alone): `advance` reads the paper state of the robots it did not
-return, all together (`sensing.StateSensor.read`'s arithmetic on (m,) arrays, atan2 and asin from
-math, the heading unwrapped from each robot's last reading; before the first period, the plants'
-own sensed states after their reset), and the forces of `MujocoPlant.contact_forces`
-(`mujoco_plant.wheel_contact_forces`), which `sense` and `contacts` give (`plants.api.BatchPlant`). A robot whose MuJoCo counted
+return, all together (`sensing.StateSensor.read`, the heading unwrapped from each robot's last reading; before the first period, the plants'
+own sensed states after their reset), and the forces of `MujocoPlant.contact_forces`, by the
+plant's own C kernel (`twir_mj.plants._sensordata`, one call for all of them), which `sense` and `contacts` give (`plants.api.BatchPlant`). A robot whose MuJoCo counted
 a simulation-changing warning (`mujoco_plant.SIMULATION_CHANGING_WARNINGS`, from the batch's
 warning counters) or raised an error (`mujoco.batch.SimulationError`) is returned by `advance`:
 the caller re-runs it alone, where the plant says why (its reason in summary.json).
@@ -32,8 +31,6 @@ bits.
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from concurrent.futures import Future, ThreadPoolExecutor
 
 import mujoco
@@ -41,10 +38,10 @@ import mujoco.batch
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.signals.sampling import cos, sin
 from twir_mj.plants.api import MUJOCO_ENGINES as ENGINES
 from twir_mj.plants.mujoco_plant import SIMULATION_CHANGING_WARNINGS, MujocoPlant
-from twir_mj.plants.sensing import CONTACT_DIM, CONTACT_POINT_DIM, FRAME_DIM, SensorLayout, sliding_speed_squared
+from twir_mj.plants.sensing import SensorLayout, contact_index, state_index
+from twir_mj.plants import _sensordata  # type: ignore[attr-defined]  # the C kernel (_sensordata.c); sensing says if unbuilt
 from twir_mj.model.state import NU, NX, S
 
 __all__ = ["ENGINES", "MujocoBatch", "MujocoPoolBatch"]
@@ -57,40 +54,15 @@ _WARNING_COUNT = 1  # mjWarningStat as Batch.warning's last axis: (lastinfo, num
 _STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 _STAGE_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
-_NORMAL, _TANGENTIAL, _SLIDING = 0, 1, 2  # the columns of a wheel's contact (MujocoPlant.contact_forces)
-# the quaternion (w, x, y, z)'s products of `_Sensing._sense_rows`: xy wz xx zz yz wx xz wy yy
-_W, _X, _Y, _Z = range(4)
-_PRODUCT_LEFT = [_X, _W, _X, _Z, _Y, _W, _X, _W, _Y]
-_PRODUCT_RIGHT = [_Y, _Z, _X, _Z, _Z, _X, _Z, _Y, _Y]
-_XY, _WZ, _XX, _ZZ, _YZ, _WX, _XZ, _WY, _YY = range(9)
-# the axes' terms: y_b = (2(xy − wz), 1 − 2(xx + zz), 2(yz + wx)), z_b = (2(xz + wy), 2(yz − wx), 1 − 2(xx + yy))
-_YB0, _YB1, _YB2, _ZB0, _ZB1, _ZB2 = range(6)  # the columns of the axes buffer
-_AXES_SUMS, _SUM_LEFT, _SUM_RIGHT = [_YB1, _YB2, _ZB0, _ZB2], [_XX, _YZ, _XZ, _XX], [_ZZ, _WX, _WY, _YY]
-_AXES_DIFFS, _DIFF_LEFT, _DIFF_RIGHT = [_YB0, _ZB1], [_XY, _YZ], [_WZ, _WX]
-_AXES_FROM_ONE = [_YB1, _ZB2]  # 1 − 2(…)
-
-_TANGENT_1, _TANGENT_2 = 1, 2  # a contact sensor's values after the normal force (sensing.CONTACT_DIM)
 
 
-def _wheel_gather(layout: SensorLayout) -> tuple[NDArray[np.intp], SensorLayout]:
-    """What `_Sensing._read_contacts` reads of sensordata, gathered: the columns (k, 2) of both
-    wheels (L, R) — contact point and normal, collider centre, linear and angular velocity, contact
-    force — and the layout of the gathered block (k, 2, n), wheel-independent, for
-    `sensing.sliding_speed_squared` (called with wheel 0 on both wheels at once)."""
-    spans = (
-        ("contact_point", CONTACT_POINT_DIM),
-        ("wheel_centre", FRAME_DIM),
-        ("wheel_linvel", FRAME_DIM),
-        ("wheel_angvel", FRAME_DIM),
-        ("contact", CONTACT_DIM),
-    )
-    columns: list[list[int]] = []
-    at: dict[str, tuple[int, int]] = {}
-    for name, dim in spans:
-        at[name] = (len(columns), len(columns))
-        starts = getattr(layout, name)
-        columns.extend([starts[0] + k, starts[1] + k] for k in range(dim))
-    return np.array(columns, dtype=np.intp), dataclasses.replace(layout, **at)
+def _robots(rows: Rows | slice) -> Rows | None:
+    """The kernel's robots argument: None for every robot (slice(None)), else the sorted rows."""
+    if isinstance(rows, slice):
+        if rows != slice(None):
+            raise ValueError(f"rows: expected slice(None) or an index array, got {rows}")
+        return None
+    return np.ascontiguousarray(rows, dtype=np.intp)
 
 
 class _Sensing:
@@ -106,28 +78,18 @@ class _Sensing:
         if len(layouts) != 1:
             raise ValueError("the robots' models have different sensor layouts")
         self.layout = layouts.pop()
-        self._wheel_columns, self._gathered = _wheel_gather(self.layout)
+        self._state_index, self._contact_index = state_index(self.layout), contact_index(self.layout)
         self.radius = np.array([p.params.r for p in plants])
         self.contact = np.zeros((len(plants), 2, 3))  # per wheel (L, R): normal, |tangential| [N], sliding [m/s]
-        # the robots' sensed states: the plants' own after their reset, then `_sense_rows` after each period
+        # the robots' sensed states: the plants' own after their reset, then the kernel after each period
         self.x = np.array([p.sense() for p in plants]).reshape(len(plants), NX)
         self.xy = np.array([p.position_xy() for p in plants]).reshape(len(plants), 2)
         self.psi_prev = self.x[:, S.PSI].copy()  # ψ unwrapped from the last sensed heading
 
     def _read_contacts(self, rows: Rows | slice) -> None:
-        """contact[rows] from sensordata: `wheel_contact_forces` and `sensing.sliding_speed_squared`
-        (`MujocoPlant._measure_contacts`) on both wheels of every robot at once, from one gather of
-        the columns they read (`_wheel_gather`); math.hypot per value (numpy's hypot may differ in
-        the last bit), np.sqrt (rounds as math.sqrt): the same operations, the same bits."""
-        cols = self.sd[rows].T[self._wheel_columns]  # (columns, wheel, robot), contiguous
-        force = self._gathered.contact[0]
-        m = cols.shape[2]
-        tangential = list(map(math.hypot, cols[force + _TANGENT_1].ravel().tolist(), cols[force + _TANGENT_2].ravel().tolist()))
-        out = np.empty((m, 2, 3))
-        out[:, :, _NORMAL] = (0.0 + cols[force]).T
-        out[:, :, _TANGENTIAL] = np.array(tangential).reshape(2, m).T
-        out[:, :, _SLIDING] = np.sqrt(sliding_speed_squared(cols, self._gathered, 0)).T
-        self.contact[rows] = out
+        """contact[rows] from sensordata: `MujocoPlant._measure_contacts`' kernel
+        (`_sensordata.contacts`) on both wheels of the robots, in one call."""
+        _sensordata.contacts(self.sd, _robots(rows), self._contact_index, self.contact)
 
     measures_contact = True
     """Contact forces: `contacts` (`plants.api.BatchPlant`)."""
@@ -161,54 +123,14 @@ class _Sensing:
             if not len(rows):
                 return bad
             every = False
-        jx: Rows | slice = slice(None) if every else rows
-        x_new, xy = self._sense_rows(jx, self.psi_prev[jx])
-        self.x[jx], self.xy[jx] = x_new, xy
-        self.psi_prev[jx] = x_new[:, S.PSI]
+        # the paper states of the robots stepped, their headings unwrapped from psi_prev: the plant's
+        # kernel (`sensing.StateSensor.read`) on their rows, in one call
+        _sensordata.sense(self.sd, None if every else _robots(rows), self._state_index, self.radius, self.psi_prev,
+                          self.x, self.xy)
         return bad
 
     def _step(self, rows: Rows, cmd: Array, push: Array | None, pushed: NDArray[np.bool_]) -> list[int]:
         raise NotImplementedError
-
-    def _sense_rows(self, rows: Rows | slice, psi_prev: Array) -> tuple[Array, Array]:
-        """Paper states (m, 6) and axle positions (m, 2) [m] of robots `rows` from their
-        sensordata, the heading unwrapped from psi_prev (m,) [rad] (`StateSensor.read`)."""
-        L = self.layout
-        sd = self.sd[rows]
-        # the body axes y_b, z_b of the quaternion (sensing.heading_roll_pitch), the same products,
-        # sums and doublings gathered into a few calls
-        q = sd[:, L.quat_values]
-        p = q[:, _PRODUCT_LEFT] * q[:, _PRODUCT_RIGHT]  # xy wz xx zz yz wx xz wy yy
-        axes = np.empty((sd.shape[0], 6))  # before doubling: xy−wz, xx+zz, yz+wx, xz+wy, yz−wx, xx+yy
-        axes[:, _AXES_SUMS] = p[:, _SUM_LEFT] + p[:, _SUM_RIGHT]
-        axes[:, _AXES_DIFFS] = p[:, _DIFF_LEFT] - p[:, _DIFF_RIGHT]
-        axes = 2 * axes
-        axes[:, _AXES_FROM_ONE] = 1 - axes[:, _AXES_FROM_ONE]
-        yb0, yb1, yb2, zb0, zb1, zb2 = (axes[:, c] for c in (_YB0, _YB1, _YB2, _ZB0, _ZB1, _ZB2))
-        # math's atan2 and asin (numpy's differ in the last bit); fmax/fmin clamp as Python's
-        # max(-1.0, min(1.0, v)), NaN to 1.0 included
-        atan2, asin = math.atan2, math.asin
-        psi_raw = np.array(list(map(atan2, (-yb0).tolist(), yb1.tolist())))
-        roll = np.array(list(map(asin, np.fmax(-1.0, np.fmin(1.0, yb2)).tolist())))
-        forward = cos(psi_raw) * zb0 + sin(psi_raw) * zb1
-        cos_roll = cos(roll)
-        theta = np.array(list(map(atan2, (cos_roll * forward).tolist(), zb2.tolist())))
-        psi = psi_prev + (np.remainder(psi_raw - psi_prev + math.pi, 2 * math.pi) - math.pi)  # sensing.wrap_angle
-        wx, wy, wz = sd[:, L.gyro_values].T  # body-frame angular velocity [rad/s]
-        ct, st = cos(theta), sin(theta)
-        dpsi = (ct * wz - st * wx) / cos_roll
-        dtheta = wy - dpsi * sin(roll)
-        phi = 0.5 * (sd[:, L.phi_l] + sd[:, L.phi_r])
-        dphi = 0.5 * (sd[:, L.dphi_l] + sd[:, L.dphi_r])
-        r = self.radius[rows]
-        out = np.empty((sd.shape[0], NX))
-        out[:, S.X] = r * (phi + theta)
-        out[:, S.THETA] = theta
-        out[:, S.PSI] = psi
-        out[:, S.DX] = r * (dphi + dtheta)
-        out[:, S.DTHETA] = dtheta
-        out[:, S.DPSI] = dpsi
-        return out, sd[:, L.axle_xy_values].copy()
 
 
 class MujocoBatch(_Sensing):

@@ -14,13 +14,13 @@ models/twir.xml). Conditions:
 Traction (`contact_forces`): the wheel–floor contact of the last physics step of each control
 period, per wheel: normal and |tangential| force [N], read from each wheel's contact sensor
 (models/twir.xml: the contact-frame force, the values mj_contactForce gives), and the sliding
-speed [m/s] of the wheel's material point at the contact (`sensing.sliding_speed_squared`, from
+speed [m/s] of the wheel's material point at the contact (`sensing.wheel_contacts`, from
 the contact-point and wheel frame sensors, position- and velocity-stage: those of the state at the
 period's end, t_k, that mj_step1 computes; the velocity is the one the last step's solver left), so
 the batched engine (`twir_mj.plants.mujoco_batch`) reads the same numbers from sensordata after the
-period. They change nothing of the simulation. Both are read from one `sensordata.tolist()`
-after the period (the contact sensors are acceleration-stage: mj_step1 leaves the last mj_step2's
-forces in place; `sense()` takes its own read), and the arithmetic is on Python floats, not numpy scalars.
+period. They change nothing of the simulation. Both are read in one call of the C kernel
+`_sensordata.contacts` after the period (the contact sensors are acceleration-stage: mj_step1 leaves
+the last mj_step2's forces in place), the same kernel the batched engine reads n robots with.
 """
 
 from __future__ import annotations
@@ -37,11 +37,12 @@ from numpy.typing import NDArray
 from twir_mj.plants.mjcf import DEFAULT_FRICTION, NAMES, build_model
 from twir_mj.model.params import Params
 from twir_mj.signals.disturbances import no_disturbance, pair_sampler
-from twir_mj.plants.api import CONTACT_NORMAL, CONTACT_SLIDING, CONTACT_TANGENTIAL, DisturbanceFn, PushFn, payload_params
-from twir_mj.plants.sensing import CONTACT_DIM, SensorLayout, StateSensor, embed_state, imu_frame, sliding_speed_squared
+from twir_mj.plants.api import DisturbanceFn, PushFn, payload_params
+from twir_mj.plants.sensing import SensorLayout, StateSensor, contact_index, embed_state, imu_frame
+from twir_mj.plants import _sensordata  # type: ignore[attr-defined]  # the C kernel (_sensordata.c); sensing says if unbuilt
 from twir_mj.model.state import NX, S
 
-__all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "rest_height", "wheel_contact_forces"]
+__all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "rest_height"]
 
 Vector = NDArray[np.float64]
 
@@ -95,8 +96,9 @@ class MujocoPlant:
         self._ctrl_l = int(self.model.actuator(NAMES.left_wheel).id)
         self._ctrl_r = int(self.model.actuator(NAMES.right_wheel).id)
         self._chassis = int(self.model.body(NAMES.chassis).id)
-        self._contact_adr = self.sensor.layout.contact
+        self._contact_index = contact_index(self.sensor.layout)
         self._contact = np.zeros((2, 3))  # per wheel (L, R): normal, |tangential| [N], sliding speed [m/s]
+        self._contact_out = self._contact.reshape(1, 2, 3)  # the same memory, as the kernel's (robots, 2, 3)
         self.imu_enabled = False  # enable_imu(): measure the accelerometer once per period
         self._imu_site = int(self.model.site(NAMES.imu_site).id)
         self._accel = np.zeros(3)
@@ -369,18 +371,10 @@ class MujocoPlant:
 
     def _measure_contacts(self) -> None:
         """The wheels' contact forces and sliding speeds of the current data (after mj_forward or
-        a period's last mj_step1), from one read of sensordata: the contact sensors
-        (`wheel_contact_forces`: acceleration stage, the last mj_step2's forces, which mj_step1
-        leaves as they are) and the contact-point and frame sensors of the positions and
-        velocities (`sensing.sliding_speed_squared`)."""
-        sd = self.data.sensordata.tolist()
-        layout, rows = self.sensor.layout, []
-        for w, adr in enumerate(self._contact_adr):
-            row = [0.0] * len(self._contact[w])
-            row[CONTACT_NORMAL], row[CONTACT_TANGENTIAL] = wheel_contact_forces(sd[adr : adr + CONTACT_DIM])
-            row[CONTACT_SLIDING] = math.sqrt(sliding_speed_squared(sd, layout, w))
-            rows.append(row)
-        self._contact[:] = rows  # one write of both wheels' rows
+        a period's last mj_step1), in one call of the C kernel (`sensing.wheel_contacts`' arithmetic):
+        the contact sensors (acceleration stage, the last mj_step2's forces, which mj_step1 leaves
+        as they are) and the contact-point and frame sensors of the positions and velocities."""
+        _sensordata.contacts(self.data.sensordata, None, self._contact_index, self._contact_out)
 
     def _after_step(self) -> None:
         """Hook called after every physics step (after mj_step2: the new state, with the contacts
@@ -388,12 +382,6 @@ class MujocoPlant:
 
     def _after_period(self) -> None:
         """Hook called at the end of every advance(), with the sensors of the new state (none here)."""
-
-
-def wheel_contact_forces(force: list[float]) -> tuple[float, float]:
-    """(normal, |tangential|) [N] of a contact sensor's contact-frame force (normal, tangent 1,
-    tangent 2) [N]: zeros without a contact; as the sums over the wheel's contacts from zero."""
-    return 0.0 + force[0], 0.0 + math.hypot(force[1], force[2])
 
 
 _REST_HEIGHTS: dict[tuple[bytes, Params], float] = {}

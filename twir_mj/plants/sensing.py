@@ -10,11 +10,13 @@ What the robot measures, as a real one would:
   wheels relative to the chassis, so x is the distance rolled along the heading. With rolling
   without slip it equals the axle's path length; slip shows as a difference (see `axle_xy`).
 
-Where each of those sensors (and the wheels' contact sensors) sits in `data.sensordata` is worked
+The arithmetic of both readings is the C kernel `twir_mj.plants._sensordata` (_sensordata.c: one
+call per reading for one robot or n, Python's float operations in the same order, so the same
+bits), used by the single and the batched MuJoCo paths alike. Where each of those sensors (and the wheels' contact sensors) sits in `data.sensordata` is worked
 out once, by `SensorLayout.of(model)`: `StateSensor`, `mujoco_plant.MujocoPlant` (IMU reading,
 contact forces) and the batched engine (`mujoco_batch`) all read through it.
 
-Slip (`sliding_speed_squared`): each wheel's sliding speed on the floor, the speed of the wheel's
+Slip (`wheel_contacts`): each wheel's sliding speed on the floor, the speed of the wheel's
 material point at its contact, v_c = v_g + ω × (p_c − p_g) (v_g, ω: the wheel collider's linear and
 angular velocity at its centre p_g; p_c: MuJoCo's contact point), in the contact's tangent plane;
 from sensors only (contact position and normal, framepos, framelinvel, frameangvel).
@@ -30,13 +32,18 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+try:
+    from twir_mj.plants import _sensordata  # type: ignore[attr-defined]  # the C kernel (_sensordata.c)
+except ImportError as e:  # a source tree whose extension was not built
+    raise ImportError("twir_mj's C kernel (twir_mj/plants/_sensordata.c) is not built: "
+                      "run `bash scripts/setup.sh` or `pip install -e .` in the repository") from e
 from twir_mj.plants.mjcf import NAMES
 from twir_mj.model.params import Params
 from twir_mj.model.state import NX, S
 
 __all__ = ["SensorLayout", "StateSensor", "wrap_angle", "heading_roll_pitch", "embed_state", "imu_frame",
            "QUAT_DIM", "GYRO_DIM", "AXLE_DIM", "FLOOR_DIM", "CONTACT_DIM", "CONTACT_POINT_DIM", "FRAME_DIM",
-           "sliding_speed_squared"]
+           "state_index", "contact_index", "wheel_contacts"]
 
 Vector = NDArray[np.float64]
 
@@ -136,26 +143,30 @@ class SensorLayout:
         return slice(self.axle, self.axle + FLOOR_DIM)
 
 
-def sliding_speed_squared(sd: Any, layout: SensorLayout, wheel: int) -> Any:
-    """|v_c,t|² [m²/s²] of wheel `wheel` (0 left, 1 right) from sensordata `sd`: (nsensordata,)
-    for one robot (a float), (n, nsensordata) for n (an (n,) array) or columns first, (k, …) (an
-    array of the trailing shape: the batched engine's gathered block), by the same operations in
-    the same order, so that the square root (math.sqrt, np.sqrt: both correctly rounded) gives the
-    same bits either way. v_c = v_g + ω × (p_c − p_g) is the velocity of the wheel's material point
-    at MuJoCo's contact point p_c; its component along the contact normal n is removed (the floor
-    does not move). 0 where the wheel has no contact (the sensor's normal is zero)."""
-    p, g, v, w = layout.contact_point[wheel], layout.wheel_centre[wheel], layout.wheel_linvel[wheel], layout.wheel_angvel[wheel]
-    cols = sd.T if getattr(sd, "ndim", 1) == 2 else sd
-    rx, ry, rz = cols[p] - cols[g], cols[p + 1] - cols[g + 1], cols[p + 2] - cols[g + 2]
-    wx, wy, wz = cols[w], cols[w + 1], cols[w + 2]
-    nx, ny, nz = cols[p + 3], cols[p + 4], cols[p + 5]
-    cx = cols[v] + (wy * rz - wz * ry)
-    cy = cols[v + 1] + (wz * rx - wx * rz)
-    cz = cols[v + 2] + (wx * ry - wy * rx)
-    vn = cx * nx + cy * ny + cz * nz
-    found = nx * nx + ny * ny + nz * nz  # 1 with a contact, 0 without
-    tx, ty, tz = cx - vn * nx, cy - vn * ny, cz - vn * nz
-    return (tx * tx + ty * ty + tz * tz) * found
+def state_index(layout: SensorLayout) -> NDArray[np.intp]:
+    """What `_sensordata.sense` reads of sensordata: where the quaternion, gyro, axle position, left and
+    right hinge angles and speeds start (7,)."""
+    return np.array([layout.quat, layout.gyro, layout.axle, layout.phi_l, layout.phi_r, layout.dphi_l, layout.dphi_r],
+                    dtype=np.intp)
+
+
+def contact_index(layout: SensorLayout) -> NDArray[np.intp]:
+    """What `_sensordata.contacts` reads of sensordata, per wheel (left, right) (2, 5): where its
+    contact force, contact point and normal, collider centre, linear and angular velocity start."""
+    return np.array([[layout.contact[w], layout.contact_point[w], layout.wheel_centre[w], layout.wheel_linvel[w],
+                      layout.wheel_angvel[w]] for w in range(2)], dtype=np.intp)
+
+
+def wheel_contacts(sd: Vector, layout: SensorLayout) -> Vector:
+    """Each wheel's contact (2, 3) from one robot's sensordata `sd` (nsensordata,): rows left, right;
+    columns the normal force, |tangential| force [N] (zeros without a contact) and the sliding speed
+    [m/s] of the wheel's material point at MuJoCo's contact point p_c, v_c = v_g + ω × (p_c − p_g)
+    (v_g, ω: the collider's linear and angular velocity at its centre p_g) less its component along
+    the contact normal (the floor does not move); 0 without a contact (the sensor's normal is zero).
+    The arithmetic is `_sensordata.contacts`', the one the plants use."""
+    out = np.empty((1, 2, CONTACT_DIM))
+    _sensordata.contacts(np.asarray(sd, dtype=np.float64), None, contact_index(layout), out)
+    return out[0]
 
 
 def wrap_angle(a: float) -> float:
@@ -168,26 +179,22 @@ def heading_roll_pitch(quat: Vector) -> tuple[float, float, float]:
 
     ψ ∈ (−π, π] from the axle direction y_b = (−sψ cφ, cψ cφ, sφ); θ ∈ (−π, π] from the body
     axis z_b = Rz(ψ) (sθ, −sφ cθ, cφ cθ): θ = atan2(cφ f·z_b, e_z·z_b), f = (cψ, sψ, 0).
+    The arithmetic is `_sensordata`'s, the one `StateSensor` reads with.
     """
-    w, x, y, z = quat
-    yb = (2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x))
-    zb = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
-    psi = math.atan2(-yb[0], yb[1])
-    roll = math.asin(max(-1.0, min(1.0, yb[2])))
-    forward = math.cos(psi) * zb[0] + math.sin(psi) * zb[1]
-    return psi, roll, math.atan2(math.cos(roll) * forward, zb[2])
+    w, x, y, z = (float(v) for v in quat)
+    return _sensordata.heading_roll_pitch(w, x, y, z)
 
 
 class StateSensor:
     """Reads the paper state from the named sensors of a MuJoCo model (see models/twir.xml)."""
 
     def __init__(self, model: mujoco.MjModel, params: Params) -> None:
-        self._r = params.r
         self._layout = L = SensorLayout.of(model)
-        # read() runs every control period: its indices taken out of the layout once
-        self._quat, self._gyro, self._axle_xy = L.quat_values, L.gyro_values, L.axle_xy_values
-        self._phi_l, self._phi_r, self._dphi_l, self._dphi_r = L.phi_l, L.phi_r, L.dphi_l, L.dphi_r
-        self._psi = 0.0
+        self._index = state_index(L)
+        self._radius = np.array([params.r])
+        self._psi = np.zeros(1)  # the last heading read [rad], unwrapped from it
+        self._xy = np.empty((1, FLOOR_DIM))
+        self._axle_xy = L.axle_xy_values
 
     @property
     def layout(self) -> SensorLayout:
@@ -196,34 +203,16 @@ class StateSensor:
 
     def reset(self, psi0: float) -> None:
         """Start unwrapping the heading at ψ0 [rad] (the heading the robot was placed at)."""
-        self._psi = psi0
+        self._psi[0] = psi0
 
     def read(self, data: mujoco.MjData) -> Vector:
-        """Paper state from `data.sensordata` (valid after mj_forward or mj_step), shape (6,)."""
-        return self.read_values(data.sensordata.tolist())
-
-    def read_values(self, sd: list[float]) -> Vector:
-        """Paper state from sensordata as Python floats (one `tolist()` per reading: the
-        arithmetic below on floats, not on numpy scalars, costs a third), shape (6,)."""
-        q = self._quat.start
-        psi_raw, roll, theta = heading_roll_pitch(sd[q : q + QUAT_DIM])
-        self._psi += wrap_angle(psi_raw - self._psi)
-        g = self._gyro.start
-        wx, wy, wz = sd[g], sd[g + 1], sd[g + 2]  # body-frame angular velocity [rad/s]
-        # ω_b = ψ̇ (−sθ cφ, sφ, cθ cφ) + φ̇ (cθ, 0, sθ) + θ̇ (0, 1, 0), solved for ψ̇ and θ̇.
-        ct, st = math.cos(theta), math.sin(theta)
-        dpsi = (ct * wz - st * wx) / math.cos(roll)
-        dtheta = wy - dpsi * math.sin(roll)
-        phi = 0.5 * (sd[self._phi_l] + sd[self._phi_r])
-        dphi = 0.5 * (sd[self._dphi_l] + sd[self._dphi_r])
-        x = [0.0] * NX
-        x[S.X] = self._r * (phi + theta)
-        x[S.THETA] = theta
-        x[S.PSI] = self._psi
-        x[S.DX] = self._r * (dphi + dtheta)
-        x[S.DTHETA] = dtheta
-        x[S.DPSI] = dpsi
-        return np.array(x)
+        """Paper state from `data.sensordata` (valid after mj_forward or mj_step), shape (6,):
+        θ, φ, ψ from the quaternion (`heading_roll_pitch`), ψ unwrapped from the last reading;
+        ω_b = ψ̇ (−sθ cφ, sφ, cθ cφ) + φ̇ (cθ, 0, sθ) + θ̇ (0, 1, 0) solved for ψ̇ and θ̇; x and ẋ
+        by odometry, r (½(φ_L + φ_R) + θ) (module docstring). One call of `_sensordata.sense`."""
+        x = np.empty((1, NX))
+        _sensordata.sense(data.sensordata, None, self._index, self._radius, self._psi, x, self._xy)
+        return x[0]
 
     def axle_xy(self, data: mujoco.MjData) -> Vector:
         """World position of the axle's midpoint on the floor plane [m], shape (2,)."""
