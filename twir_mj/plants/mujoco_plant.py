@@ -40,6 +40,7 @@ from twir_mj.signals.disturbances import no_disturbance, pair_sampler
 from twir_mj.plants.api import DisturbanceFn, PushFn, payload_params
 from twir_mj.plants.sensing import SensorLayout, StateSensor, contact_index, embed_state, imu_frame
 from twir_mj.plants import _sensordata  # type: ignore[attr-defined]  # the C kernel (_sensordata.c); sensing says if unbuilt
+from twir_mj.plants.mujoco_steps import steps
 from twir_mj.model.state import NX, S
 
 __all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "rest_height"]
@@ -127,6 +128,8 @@ class MujocoPlant:
         wheel_bodies = {int(self.model.joint(w).bodyid[0]) for w in (NAMES.left_wheel, NAMES.right_wheel)}
         self._paper_chassis = imu_frame(self.model) is None and set(children) == wheel_bodies
         self._gravity0 = self.model.opt.gravity.copy()
+        # a subclass's per-step hook: the physics steps are then taken one at a time (_advance_tabled)
+        self._stepwise = type(self)._after_step is not MujocoPlant._after_step
 
     can_slip = True
     """Wheel–floor contact with friction: the wheels can slip."""
@@ -143,7 +146,12 @@ class MujocoPlant:
         advance() rebuilds it from its disturbance (the same function of t, so the same bits)."""
         state = self.__dict__.copy()
         state["_d_src"], state["_d_pair"] = None, no_disturbance
+        del state["_contact_out"]  # a view of _contact: pickle would copy it apart
         return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._contact_out = self._contact.reshape(1, 2, 3)
 
     def set_slope(self, angle: float, direction: float = 0.0) -> None:
         """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
@@ -277,56 +285,51 @@ class MujocoPlant:
         """Hold u over [t0, t0 + duration) with d(t) (and the push) at every physics step t0 + i h;
         `inputs`: those already sampled, (steps, 2) d and (steps, 2) push or None (the
         Environment's tables, `sim.tables.BlockTables`: the same values, no call per step)."""
-        if inputs is not None and self.physics_steps(duration) == len(inputs[0]):
+        n = self.physics_steps(duration)
+        if inputs is not None and n == len(inputs[0]):
             self._advance_tabled(u, inputs[0], inputs[1])
             return
-        n = self.physics_steps(duration)
-        model, data = self.model, self.data
-        ctrl = data.ctrl
-        xfrc = data.xfrc_applied[self._chassis]
-        h = model.opt.timestep
-        # MuJoCo's control-callback pattern: data holds mj_step1's positions, velocities and
-        # sensors of the current state (from reset's mj_forward or the previous step); the
-        # controls are set, mj_step2 finishes the step, mj_step1 prepares the next one. Together
-        # they are mj_step, and the sensors are valid after the period with no extra mj_forward.
+        # d(t) and the push sampled at the steps t0 + i h, as the tables hold them
+        h = self.model.opt.timestep
         if disturbance is not self._d_src:  # d(t) as two floats, bit for bit (built once per object)
             self._d_src, self._d_pair = disturbance, pair_sampler(disturbance)
         d_pair = self._d_pair
-        for i in range(n):
-            ti = t0 + i * h
-            d0, d1 = d_pair(ti)
-            ctrl[self._ctrl_l] = u[0] + d0
-            ctrl[self._ctrl_r] = u[1] + d1
-            if push is not None:
-                xfrc[:2] = push(ti)
-            mujoco.mj_step2(model, data)
-            if i == n - 1 and self.imu_enabled:
-                self._measure_accel()
-            self._after_step()
-            mujoco.mj_step1(model, data)
-        self._finish_period(push is not None)
+        times = [t0 + i * h for i in range(n)]
+        d_steps = np.array([d_pair(ti) for ti in times], dtype=np.float64).reshape(n, 2)
+        p_steps = None if push is None else np.array([push(ti) for ti in times], dtype=np.float64).reshape(n, 2)
+        self._advance_tabled(u, d_steps, p_steps)
 
     def _advance_tabled(self, u: Vector, d_steps: Vector, p_steps: Vector | None) -> None:
-        """advance's steps with d and the push of every step given: ctrl = u + d_i (the same
-        additions, on the (steps, 2) table at once), xfrc only while pushed."""
+        """advance's steps with d and the push of every step given, (steps, 2) each: step i holds
+        ctrl = u + d_i (and xfrc = p_i on the chassis while pushed), then mj_step2 and mj_step1
+        (`mujoco_steps.steps`, in C). MuJoCo's control-callback pattern: data holds mj_step1's
+        positions, velocities and sensors of the current state (from reset's mj_forward or the
+        previous step); the controls are set, mj_step2 finishes the step, mj_step1 prepares the
+        next one. Together they are mj_step, and the sensors are valid after the period with no
+        extra mj_forward. With the IMU on or a subclass's `_after_step`, the steps are taken one
+        at a time so that those run after each mj_step2."""
+        if type(u) is not np.ndarray or u.dtype != np.float64 or not u.flags.c_contiguous:
+            u = np.ascontiguousarray(u, dtype=np.float64)
+        if not d_steps.flags.c_contiguous:
+            d_steps = np.ascontiguousarray(d_steps)
+        pushed = p_steps is not None
+        if pushed and not p_steps.flags.c_contiguous:  # type: ignore[union-attr]
+            p_steps = np.ascontiguousarray(p_steps)
         model, data = self.model, self.data
-        ctrl, l, r = data.ctrl, self._ctrl_l, self._ctrl_r
-        cmd = (u + d_steps).tolist()
-        n = len(cmd)
-        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-        xfrc = data.xfrc_applied[self._chassis] if p_steps is not None else None
-        for i in range(n):
-            c = cmd[i]
-            ctrl[l] = c[0]
-            ctrl[r] = c[1]
-            if xfrc is not None:
-                xfrc[:2] = p_steps[i]  # type: ignore[index]
-            step2(model, data)
-            if i == n - 1 and self.imu_enabled:
-                self._measure_accel()
-            self._after_step()
-            step1(model, data)
-        self._finish_period(xfrc is not None)
+        xfrc = data.xfrc_applied if pushed else None
+        n = len(d_steps)
+        if not (self.imu_enabled or self._stepwise):
+            steps(model._address, data._address, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
+                  self._chassis, p_steps, 0, n, True)
+        else:
+            for i in range(n):
+                steps(model._address, data._address, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
+                      self._chassis, p_steps, i, 1, False)
+                if i == n - 1 and self.imu_enabled:
+                    self._measure_accel()
+                self._after_step()
+                mujoco.mj_step1(model, data)
+        self._finish_period(pushed)
 
     def _finish_period(self, pushed: bool) -> None:
         """The end of advance (either form): the wheels' contact readings, the push released,
