@@ -23,6 +23,7 @@ from typing import Callable, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from twir_mj.controllers.blas import kernel as _kernel  # the C kernel of the observer and laws (_linear.c)
 from twir_mj.model.state import NU, NX, S
 
 __all__ = [
@@ -177,6 +178,11 @@ def lqr_gain(A: Matrix, B: Matrix, Q: Matrix, R: Matrix) -> Matrix:
     return designed_gain(A, B, Q, lambda: ct.lqr(A, B, Q, R)[0])
 
 
+def _vector(v: object) -> Vector:
+    """v as the kernel's vectors are: contiguous float64 (a copy only where it is not)."""
+    return np.ascontiguousarray(v, dtype=float)
+
+
 class RefSample(NamedTuple):
     """The reference at one instant: desired state x_d (6,) and its time derivative ẋ_d (6,)
     (immutable; a NamedTuple, made every control period: a third of a frozen dataclass's cost)."""
@@ -212,14 +218,19 @@ class CompoundDisturbanceObserver:
         self.d_hat = np.zeros(NU)
 
     def update(self, x: Vector, u_applied: Vector) -> Vector:
-        """Steps (2a)–(2c): measure x_k, compute z_k and d̂_k, keep z_k = x_k. Returns d̂_k (2,)."""
+        """Steps (2a)–(2c): measure x_k, compute z_k and d̂_k, keep z_k = x_k. Returns d̂_k (2,).
+        In C (`blas.kernel.observe`): z = A_d x_{k−1} + B_d u, d̂ = (B_dᵀB_d)⁻¹B_dᵀ (x − z), each
+        product np.dot's BLAS call (its bits)."""
         if self._x_prev is None:
             raise RuntimeError("observer used before reset(x0)")
-        # np.dot: the same BLAS product as @ (the same bits), without the gufunc's dispatch
-        z = np.dot(self.Ad, self._x_prev) + np.dot(self.Bd, u_applied)
-        self.d_hat = np.dot(self._pinv, x - z)
-        self._x_prev = np.array(x, dtype=float)
-        return self.d_hat
+        d_hat = np.empty(NU)
+        try:
+            _kernel.observe(self.Ad, self.Bd, self._pinv, self._x_prev, u_applied, x, d_hat)
+        except (TypeError, ValueError, BufferError):  # not contiguous float64 arrays (a list, a view): as arrays
+            Ad, Bd, pinv = (np.ascontiguousarray(a, dtype=float) for a in (self.Ad, self.Bd, self._pinv))
+            _kernel.observe(Ad, Bd, pinv, self._x_prev, _vector(u_applied), _vector(x), d_hat)
+        self.d_hat = d_hat
+        return d_hat
 
 
 class Law(Protocol):
@@ -328,7 +339,13 @@ class StateFeedbackLaw:
         return self._neg_k
 
     def command(self, t: float, x: Vector, ref: RefSample) -> Vector:
-        return np.dot(self._minus_k(), x - ref.x)  # np.dot: @'s product and bits, less dispatch
+        """(−K)(x − x_d) in C (`blas.kernel.feedback`: np.dot's BLAS call, its bits)."""
+        u = np.empty(len(self.K))
+        try:
+            _kernel.feedback(self._minus_k(), x, ref.x, u)
+        except (TypeError, ValueError, BufferError):  # not contiguous float64 arrays: as arrays
+            _kernel.feedback(np.ascontiguousarray(self._minus_k(), dtype=float), _vector(x), _vector(ref.x), u)
+        return u
 
 
 class TrackingLaw(StateFeedbackLaw):
@@ -344,11 +361,19 @@ class TrackingLaw(StateFeedbackLaw):
         self._pinv_b = np.linalg.solve(self.B.T @ self.B, self.B.T)  # (BᵀB)⁻¹Bᵀ, 2×6
 
     def feedforward(self, ref: RefSample) -> Vector:
-        """(BᵀB)⁻¹Bᵀ(A x_d − ẋ_d) [N·m], subtracted from the feedback."""
-        return np.dot(self._pinv_b, np.dot(self.A, ref.x) - ref.dx)
+        """(BᵀB)⁻¹Bᵀ(A x_d − ẋ_d) [N·m], subtracted from the feedback: `command` at x = x_d, negated
+        ((−K)·0 − f = −f exactly)."""
+        return -self.command(0.0, np.array(ref.x, dtype=float), ref)
 
     def command(self, t: float, x: Vector, ref: RefSample) -> Vector:
-        return np.dot(self._minus_k(), x - ref.x) - self.feedforward(ref)
+        """(−K)(x − x_d) − (BᵀB)⁻¹Bᵀ(A x_d − ẋ_d) in C (`blas.kernel.tracking`: np.dot's BLAS calls)."""
+        u = np.empty(len(self.K))
+        try:
+            _kernel.tracking(self._minus_k(), self._pinv_b, self.A, x, ref.x, ref.dx, u)
+        except (TypeError, ValueError, BufferError):  # not contiguous float64 arrays: as arrays
+            K, P, A = (np.ascontiguousarray(a, dtype=float) for a in (self._minus_k(), self._pinv_b, self.A))
+            _kernel.tracking(K, P, A, _vector(x), _vector(ref.x), _vector(ref.dx), u)
+        return u
 
 
 _ROBUST = ("WithRobustObserver", "traction_torque", "Tyre")

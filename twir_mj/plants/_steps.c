@@ -15,6 +15,9 @@
  *     (nbody, 6) with push (steps, 2) [N] on body `chassis`; runs steps first … first + count − 1,
  *     the last one without its mj_step1 unless `finish` (the caller measures between them).
  *
+ * warned(counts, which)
+ *     whether MuJoCo counted any of the warnings `which` (intp) in counts (data.warning.number).
+ *
  * MuJoCo reports an error (mju_error) through the log handler: as the Python bindings do, a
  * thread-local handler set around the calls jumps back here, and the error is raised as
  * mujoco.FatalError with MuJoCo's words; warnings and other messages go on to the handler that was
@@ -183,7 +186,47 @@ done:
     return result;
 }
 
+static PyObject *warned(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "warned(counts, which)");
+        return NULL;
+    }
+    Py_buffer counts, which;
+    if (PyObject_GetBuffer(args[0], &counts, PyBUF_STRIDES | PyBUF_FORMAT) < 0) return NULL;
+    if (PyObject_GetBuffer(args[1], &which, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyBuffer_Release(&counts);
+        return NULL;
+    }
+    PyObject *result = NULL;
+    const char *fc = counts.format ? counts.format : "B", *fw = which.format ? which.format : "B";
+    if (*fc == '<' || *fc == '=' || *fc == '@') fc++;
+    if (*fw == '<' || *fw == '=' || *fw == '@') fw++;
+    if (counts.ndim != 1 || fc[0] != 'i' || counts.itemsize != 4 || which.ndim != 1
+        || !(fw[0] == 'l' || fw[0] == 'q' || fw[0] == 'n') || which.itemsize != (Py_ssize_t)sizeof(Py_ssize_t)) {
+        PyErr_SetString(PyExc_ValueError, "warned: expected counts an int32 vector (data.warning.number), which an intp vector");
+        goto done;
+    }
+    {
+        int any = 0;
+        const Py_ssize_t *w = (const Py_ssize_t *)which.buf;
+        for (Py_ssize_t k = 0; k < which.shape[0]; k++) {
+            if (w[k] < 0 || w[k] >= counts.shape[0]) {
+                PyErr_Format(PyExc_IndexError, "warned: warning %zd of %zd", w[k], counts.shape[0]);
+                goto done;
+            }
+            if (*(const int *)((const char *)counts.buf + w[k] * counts.strides[0]) > 0) any = 1;
+        }
+        result = PyBool_FromLong(any);
+    }
+done:
+    PyBuffer_Release(&counts), PyBuffer_Release(&which);
+    return result;
+}
+
 static PyMethodDef methods[] = {
+    {"warned", (PyCFunction)(void (*)(void))warned, METH_FASTCALL,
+     "warned(counts, which): whether any of MuJoCo's warning counters `which` is positive."},
     {"bind", (PyCFunction)(void (*)(void))bind, METH_FASTCALL,
      "bind(mj_step1, mj_step2, set_tls_log_handler, get_global_log_handler, fatal_error): MuJoCo's functions."},
     {"steps", (PyCFunction)(void (*)(void))steps, METH_FASTCALL,

@@ -40,7 +40,7 @@ from twir_mj.signals.disturbances import no_disturbance, pair_sampler
 from twir_mj.plants.api import DisturbanceFn, PushFn, payload_params
 from twir_mj.plants.sensing import SensorLayout, StateSensor, contact_index, embed_state, imu_frame
 from twir_mj.plants import _sensordata  # type: ignore[attr-defined]  # the C kernel (_sensordata.c); sensing says if unbuilt
-from twir_mj.plants.mujoco_steps import steps
+from twir_mj.plants.mujoco_steps import steps, warned
 from twir_mj.model.state import NX, S
 
 __all__ = ["SIMULATION_CHANGING_WARNINGS", "MujocoPlant", "rest_height"]
@@ -65,7 +65,7 @@ SIMULATION_CHANGING_WARNINGS = (
 """MuJoCo warnings after which the simulation is not the one asked for: a reset state, zeroed
 controls, dropped contacts or constraints. Any of them ends the run as diverged."""
 
-_WARNING_INDEX = tuple(int(w) for w in SIMULATION_CHANGING_WARNINGS)
+_WARNING_INDEX = np.array([int(w) for w in SIMULATION_CHANGING_WARNINGS], dtype=np.intp)
 """SIMULATION_CHANGING_WARNINGS as indices of `data.warning.number` (all counters in one read)."""
 
 
@@ -92,6 +92,7 @@ class MujocoPlant:
         self.params = params
         self.model = build_model(params, friction=friction) if model is None else model
         self.data = mujoco.MjData(self.model)
+        self._warning_counts = self.data.warning.number  # a view of MuJoCo's counters (int32, one per warning)
         self.sensor = StateSensor(self.model, params)
         self.rest_height = _remembered_rest_height(self.model, params)
         self._ctrl_l = int(self.model.actuator(NAMES.left_wheel).id)
@@ -146,12 +147,13 @@ class MujocoPlant:
         advance() rebuilds it from its disturbance (the same function of t, so the same bits)."""
         state = self.__dict__.copy()
         state["_d_src"], state["_d_pair"] = None, no_disturbance
-        del state["_contact_out"]  # a view of _contact: pickle would copy it apart
+        del state["_contact_out"], state["_warning_counts"]  # views (of _contact, data): pickle would copy them apart
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
         self._contact_out = self._contact.reshape(1, 2, 3)
+        self._warning_counts = self.data.warning.number
 
     def set_slope(self, angle: float, direction: float = 0.0) -> None:
         """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
@@ -339,8 +341,7 @@ class MujocoPlant:
             self.data.xfrc_applied[self._chassis][:] = 0.0
         # MuJoCo resets the state (bad qpos, qvel, qacc) or zeroes the controls (bad ctrl) and
         # counts a warning: the simulation is no longer the one asked for, so the run has diverged.
-        counts = self.data.warning.number.tolist()  # every warning's count, one read (no warning: sum 0)
-        if not self.diverged and sum(counts) and any(counts[i] for i in _WARNING_INDEX):
+        if not self.diverged and warned(self._warning_counts, _WARNING_INDEX):  # the counters, read in C
             w = next(w for w in SIMULATION_CHANGING_WARNINGS if self.data.warning[w].number > 0)
             self.diverged = True
             self.failure_reason = f"MuJoCo: {_last_mujoco_warning[0] or w.name}"

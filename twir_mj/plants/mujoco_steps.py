@@ -5,7 +5,8 @@ library the Python bindings loaded: `steps` is the one implementation of `Mujoco
 controls u + d_i (and the push p_i on body `chassis`) of steps first … first + count − 1, each
 followed by mj_step2 and mj_step1 (the last one's mj_step1 only if `finish`: the plant measures the
 accelerometer or runs its hook between them). A MuJoCo error raises mujoco.FatalError, as the
-bindings' own mj_step2 does; warnings reach the bindings' handlers as before.
+bindings' own mj_step2 does; warnings reach the bindings' handlers as before. `warned(counts, which)`:
+whether MuJoCo counted any of the warnings `which` (an intp array) in data.warning.number (a view).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import mujoco
 
 from twir_mj.plants import _steps  # type: ignore[attr-defined]  # the C kernel (_steps.c)
 
-__all__ = ["steps", "library_path"]
+__all__ = ["steps", "warned", "library_path"]
 
 
 def library_path() -> str:
@@ -43,3 +44,4 @@ def _bind() -> None:
 
 _bind()
 steps = _steps.steps
+warned = _steps.warned
