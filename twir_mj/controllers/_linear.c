@@ -15,10 +15,10 @@
  * feedback(neg_k, x, x_ref, u)             eq. 31 without d̂: u = (−K)(x − x_d)
  * tracking(neg_k, pinv_b, A, x, x_ref, dx_ref, u)
  *     eq. 33: u = (−K)(x − x_d) − (BᵀB)⁻¹Bᵀ(A x_d − ẋ_d)
- * Matrices: C-ordered float64 (m, n); vectors: contiguous float64. Shapes are checked.
+ * Matrices: C-ordered float64 numpy arrays (m, n); vectors: contiguous float64 ones (at most 64
+ * values). Shapes are checked (ValueError naming the argument).
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "../_arrays.h"
 #include <stdint.h>
 
 enum { ROW_MAJOR = 101, NO_TRANS = 111 }; /* CblasRowMajor, CblasNoTrans */
@@ -56,35 +56,19 @@ static PyObject *bind(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     Py_RETURN_NONE;
 }
 
-typedef struct {
-    Py_buffer view;
-    int held;
-} Buf;
-
-static void release(Buf *b) {
-    if (b->held) PyBuffer_Release(&b->view);
-    b->held = 0;
-}
-
-/* A C-contiguous float64 array of `dims` dimensions; writable when asked. */
-static int get(PyObject *obj, Buf *b, const char *name, int dims, int writable) {
-    if (PyObject_GetBuffer(obj, &b->view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0)) < 0)
-        return -1;
-    b->held = 1;
-    const char *f = b->view.format ? b->view.format : "B";
-    if (*f == '<' || *f == '=' || *f == '@') f++;
-    if (f[0] != 'd' || b->view.itemsize != 8 || b->view.ndim != dims || (dims == 1 && b->view.shape[0] > MAX_DIM)) {
-        PyErr_Format(PyExc_ValueError, "%s: expected a contiguous float64 %s", name, dims == 2 ? "matrix" : "vector");
-        release(b);
+/* a vector of at most MAX_DIM values (the temporaries' length) */
+static int short_enough(PyArrayObject *v, const char *name) {
+    if (PyArray_DIM(v, 0) > MAX_DIM) {
+        PyErr_Format(PyExc_ValueError, "%s: expected at most %d values", name, MAX_DIM);
         return -1;
     }
     return 0;
 }
 
-#define ROWS(b) ((b)->view.shape[0])
-#define COLS(b) ((b)->view.shape[1])
-#define LEN(b) ((b)->view.shape[0])
-#define D(b) ((double *)(b)->view.buf)
+#define ROWS(a) PyArray_DIM(a, 0)
+#define COLS(a) PyArray_DIM(a, 1)
+#define LEN(a) PyArray_DIM(a, 0)
+#define D(a) ARRAY_DOUBLES(a)
 
 static int same(Py_ssize_t got, Py_ssize_t want, const char *name) {
     if (got != want) {
@@ -109,15 +93,14 @@ static PyObject *product(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         return NULL;
     }
     if (bound() < 0) return NULL;
-    Buf A = {0}, x = {0}, out = {0};
+    PyArrayObject *A, *x, *out;
     PyObject *result = NULL;
-    if (get(args[0], &A, "A", 2, 0) < 0 || get(args[1], &x, "x", 1, 0) < 0 || get(args[2], &out, "out", 1, 1) < 0
-        || same(LEN(&x), COLS(&A), "x") < 0 || same(LEN(&out), ROWS(&A), "out") < 0)
+    if (!(A = array_arg(args[0], "A", 'd', 2, 1, 0)) || !(x = array_arg(args[1], "x", 'd', 1, 1, 0)) || !(out = array_arg(args[2], "out", 'd', 1, 1, 1))
+        || same(LEN(x), COLS(A), "x") < 0 || same(LEN(out), ROWS(A), "out") < 0)
         goto done;
-    gemv(ROWS(&A), COLS(&A), D(&A), D(&x), D(&out));
+    gemv(ROWS(A), COLS(A), D(A), D(x), D(out));
     result = Py_NewRef(Py_None);
 done:
-    release(&A), release(&x), release(&out);
     return result;
 }
 
@@ -128,28 +111,28 @@ static PyObject *observe(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         return NULL;
     }
     if (bound() < 0) return NULL;
-    Buf Ad = {0}, Bd = {0}, pinv = {0}, x_prev = {0}, u = {0}, x = {0}, d_hat = {0};
+    PyArrayObject *Ad, *Bd, *pinv, *x_prev, *u, *x, *d_hat;
     PyObject *result = NULL;
-    if (get(args[0], &Ad, "Ad", 2, 0) < 0 || get(args[1], &Bd, "Bd", 2, 0) < 0 || get(args[2], &pinv, "pinv", 2, 0) < 0
-        || get(args[3], &x_prev, "x_prev", 1, 1) < 0 || get(args[4], &u, "u", 1, 0) < 0 || get(args[5], &x, "x", 1, 0) < 0
-        || get(args[6], &d_hat, "d_hat", 1, 1) < 0)
+    if (!(Ad = array_arg(args[0], "Ad", 'd', 2, 1, 0)) || !(Bd = array_arg(args[1], "Bd", 'd', 2, 1, 0)) || !(pinv = array_arg(args[2], "pinv", 'd', 2, 1, 0))
+        || !(x_prev = array_arg(args[3], "x_prev", 'd', 1, 1, 1)) || !(u = array_arg(args[4], "u", 'd', 1, 1, 0)) || !(x = array_arg(args[5], "x", 'd', 1, 1, 0))
+        || !(d_hat = array_arg(args[6], "d_hat", 'd', 1, 1, 1)))
         goto done;
-    Py_ssize_t nx = ROWS(&Ad);
-    if (same(COLS(&Ad), nx, "Ad's columns") < 0 || same(ROWS(&Bd), nx, "Bd's rows") < 0
-        || same(LEN(&u), COLS(&Bd), "u") < 0 || same(COLS(&pinv), nx, "pinv's columns") < 0
-        || same(LEN(&x_prev), nx, "x_prev") < 0 || same(LEN(&x), nx, "x") < 0 || same(LEN(&d_hat), ROWS(&pinv), "d_hat") < 0)
+    Py_ssize_t nx = ROWS(Ad);
+    if (same(COLS(Ad), nx, "Ad's columns") < 0 || same(ROWS(Bd), nx, "Bd's rows") < 0
+        || same(LEN(u), COLS(Bd), "u") < 0 || same(COLS(pinv), nx, "pinv's columns") < 0
+        || same(LEN(x_prev), nx, "x_prev") < 0 || same(LEN(x), nx, "x") < 0 || same(LEN(d_hat), ROWS(pinv), "d_hat") < 0
+        || short_enough(x, "x") < 0)
         goto done;
     {
         double a[MAX_DIM], b[MAX_DIM], e[MAX_DIM];
-        gemv(nx, nx, D(&Ad), D(&x_prev), a);             /* np.dot(Ad, x_prev) */
-        gemv(nx, COLS(&Bd), D(&Bd), D(&u), b);           /* np.dot(Bd, u) */
-        for (Py_ssize_t i = 0; i < nx; i++) e[i] = D(&x)[i] - (a[i] + b[i]); /* x − z */
-        gemv(ROWS(&pinv), nx, D(&pinv), e, D(&d_hat));   /* np.dot(pinv, x − z) */
-        for (Py_ssize_t i = 0; i < nx; i++) D(&x_prev)[i] = D(&x)[i];
+        gemv(nx, nx, D(Ad), D(x_prev), a);             /* np.dot(Ad, x_prev) */
+        gemv(nx, COLS(Bd), D(Bd), D(u), b);           /* np.dot(Bd, u) */
+        for (Py_ssize_t i = 0; i < nx; i++) e[i] = D(x)[i] - (a[i] + b[i]); /* x − z */
+        gemv(ROWS(pinv), nx, D(pinv), e, D(d_hat));   /* np.dot(pinv, x − z) */
+        for (Py_ssize_t i = 0; i < nx; i++) D(x_prev)[i] = D(x)[i];
     }
     result = Py_NewRef(Py_None);
 done:
-    release(&Ad), release(&Bd), release(&pinv), release(&x_prev), release(&u), release(&x), release(&d_hat);
     return result;
 }
 
@@ -160,20 +143,19 @@ static PyObject *feedback(PyObject *self, PyObject *const *args, Py_ssize_t narg
         return NULL;
     }
     if (bound() < 0) return NULL;
-    Buf K = {0}, x = {0}, r = {0}, u = {0};
+    PyArrayObject *K, *x, *r, *u;
     PyObject *result = NULL;
-    if (get(args[0], &K, "neg_k", 2, 0) < 0 || get(args[1], &x, "x", 1, 0) < 0 || get(args[2], &r, "x_ref", 1, 0) < 0
-        || get(args[3], &u, "u", 1, 1) < 0 || same(LEN(&x), COLS(&K), "x") < 0 || same(LEN(&r), COLS(&K), "x_ref") < 0
-        || same(LEN(&u), ROWS(&K), "u") < 0)
+    if (!(K = array_arg(args[0], "neg_k", 'd', 2, 1, 0)) || !(x = array_arg(args[1], "x", 'd', 1, 1, 0)) || !(r = array_arg(args[2], "x_ref", 'd', 1, 1, 0))
+        || !(u = array_arg(args[3], "u", 'd', 1, 1, 1)) || same(LEN(x), COLS(K), "x") < 0 || same(LEN(r), COLS(K), "x_ref") < 0
+        || same(LEN(u), ROWS(K), "u") < 0 || short_enough(x, "x") < 0)
         goto done;
     {
         double e[MAX_DIM];
-        for (Py_ssize_t i = 0; i < LEN(&x); i++) e[i] = D(&x)[i] - D(&r)[i]; /* x − x_d */
-        gemv(ROWS(&K), COLS(&K), D(&K), e, D(&u));
+        for (Py_ssize_t i = 0; i < LEN(x); i++) e[i] = D(x)[i] - D(r)[i]; /* x − x_d */
+        gemv(ROWS(K), COLS(K), D(K), e, D(u));
     }
     result = Py_NewRef(Py_None);
 done:
-    release(&K), release(&x), release(&r), release(&u);
     return result;
 }
 
@@ -184,29 +166,29 @@ static PyObject *tracking(PyObject *self, PyObject *const *args, Py_ssize_t narg
         return NULL;
     }
     if (bound() < 0) return NULL;
-    Buf K = {0}, P = {0}, A = {0}, x = {0}, r = {0}, dr = {0}, u = {0};
+    PyArrayObject *K, *P, *A, *x, *r, *dr, *u;
     PyObject *result = NULL;
-    if (get(args[0], &K, "neg_k", 2, 0) < 0 || get(args[1], &P, "pinv_b", 2, 0) < 0 || get(args[2], &A, "A", 2, 0) < 0
-        || get(args[3], &x, "x", 1, 0) < 0 || get(args[4], &r, "x_ref", 1, 0) < 0 || get(args[5], &dr, "dx_ref", 1, 0) < 0
-        || get(args[6], &u, "u", 1, 1) < 0)
+    if (!(K = array_arg(args[0], "neg_k", 'd', 2, 1, 0)) || !(P = array_arg(args[1], "pinv_b", 'd', 2, 1, 0)) || !(A = array_arg(args[2], "A", 'd', 2, 1, 0))
+        || !(x = array_arg(args[3], "x", 'd', 1, 1, 0)) || !(r = array_arg(args[4], "x_ref", 'd', 1, 1, 0)) || !(dr = array_arg(args[5], "dx_ref", 'd', 1, 1, 0))
+        || !(u = array_arg(args[6], "u", 'd', 1, 1, 1)))
         goto done;
-    Py_ssize_t nx = COLS(&K), nu = ROWS(&K);
-    if (same(LEN(&x), nx, "x") < 0 || same(LEN(&r), nx, "x_ref") < 0 || same(LEN(&dr), nx, "dx_ref") < 0
-        || same(ROWS(&A), nx, "A's rows") < 0 || same(COLS(&A), nx, "A's columns") < 0 || same(ROWS(&P), nu, "pinv_b's rows") < 0
-        || same(COLS(&P), nx, "pinv_b's columns") < 0 || same(LEN(&u), nu, "u") < 0)
+    Py_ssize_t nx = COLS(K), nu = ROWS(K);
+    if (same(LEN(x), nx, "x") < 0 || same(LEN(r), nx, "x_ref") < 0 || same(LEN(dr), nx, "dx_ref") < 0
+        || same(ROWS(A), nx, "A's rows") < 0 || same(COLS(A), nx, "A's columns") < 0 || same(ROWS(P), nu, "pinv_b's rows") < 0
+        || same(COLS(P), nx, "pinv_b's columns") < 0 || same(LEN(u), nu, "u") < 0 || short_enough(x, "x") < 0
+        || short_enough(u, "u") < 0)
         goto done;
     {
         double e[MAX_DIM], fb[MAX_DIM], ax[MAX_DIM], ff[MAX_DIM];
-        for (Py_ssize_t i = 0; i < nx; i++) e[i] = D(&x)[i] - D(&r)[i]; /* x − x_d */
-        gemv(nu, nx, D(&K), e, fb);                                      /* np.dot(−K, x − x_d) */
-        gemv(nx, nx, D(&A), D(&r), ax);                                  /* np.dot(A, x_d) */
-        for (Py_ssize_t i = 0; i < nx; i++) ax[i] = ax[i] - D(&dr)[i];   /* A x_d − ẋ_d */
-        gemv(nu, nx, D(&P), ax, ff);                                     /* feedforward */
-        for (Py_ssize_t i = 0; i < nu; i++) D(&u)[i] = fb[i] - ff[i];
+        for (Py_ssize_t i = 0; i < nx; i++) e[i] = D(x)[i] - D(r)[i]; /* x − x_d */
+        gemv(nu, nx, D(K), e, fb);                                      /* np.dot(−K, x − x_d) */
+        gemv(nx, nx, D(A), D(r), ax);                                  /* np.dot(A, x_d) */
+        for (Py_ssize_t i = 0; i < nx; i++) ax[i] = ax[i] - D(dr)[i];   /* A x_d − ẋ_d */
+        gemv(nu, nx, D(P), ax, ff);                                     /* feedforward */
+        for (Py_ssize_t i = 0; i < nu; i++) D(u)[i] = fb[i] - ff[i];
     }
     result = Py_NewRef(Py_None);
 done:
-    release(&K), release(&P), release(&A), release(&x), release(&r), release(&dr), release(&u);
     return result;
 }
 
@@ -225,4 +207,7 @@ static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_linear", "The paper's observer and laws of one robot (see the C source's header).", -1, methods,
 };
 
-PyMODINIT_FUNC PyInit__linear(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__linear(void) {
+    import_array();
+    return PyModule_Create(&module);
+}

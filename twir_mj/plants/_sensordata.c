@@ -23,8 +23,7 @@
  *     wheel the normal force, |tangential| force [N] and the sliding speed of the wheel's
  *     material point at the contact [m/s] (`sensing.wheel_contacts`).
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "../_arrays.h"
 #include <math.h>
 
 enum { Q = 0, GYRO, AXLE, PHI_L, PHI_R, DPHI_L, DPHI_R, N_STATE_INDEX };      /* sense's index */
@@ -73,30 +72,40 @@ static inline void heading_roll_pitch(double qw, double qx, double qy, double qz
     *theta = py_atan2(cos(*roll) * forward, zb2);
 }
 
+/* An argument array's memory, shape and strides (numpy's C API, not the buffer protocol: see
+ * twir_mj/_arrays.h); `held` marks an optional argument that was given. */
 typedef struct {
-    Py_buffer view;
+    struct {
+        char *buf;
+        int ndim;
+        npy_intp *shape;
+        npy_intp *strides;
+    } view;
     int held;
 } Buf;
 
-static void release(Buf *b) {
-    if (b->held) PyBuffer_Release(&b->view);
-    b->held = 0;
-}
+static void release(Buf *b) { b->held = 0; }
 
-/* A float64 or intp buffer of `ndim` dimensions (0: any of 1 or 2); writable when asked. */
+/* A float64 ('d') or intp ('n') numpy array of any shape and strides (index arrays: C-contiguous). */
 static int get(PyObject *obj, Buf *b, const char *name, char kind, int writable) {
-    int flags = PyBUF_STRIDES | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, &b->view, flags) < 0) return -1;
-    b->held = 1;
-    const char *f = b->view.format ? b->view.format : "B";
-    if (*f == '<' || *f == '=' || *f == '@') f++;
-    int ok = kind == 'd' ? (f[0] == 'd' && b->view.itemsize == 8)
-                         : ((f[0] == 'l' || f[0] == 'q' || f[0] == 'n') && b->view.itemsize == (Py_ssize_t)sizeof(Py_ssize_t));
-    if (!ok) {
-        PyErr_Format(PyExc_TypeError, "%s: expected a %s array", name, kind == 'd' ? "float64" : "intp");
-        release(b);
+    if (!PyArray_Check(obj)) {
+        PyErr_Format(PyExc_TypeError, "%s: expected a %s array, got %s", name, kind == 'd' ? "float64" : "intp",
+                     Py_TYPE(obj)->tp_name);
         return -1;
     }
+    PyArrayObject *a = (PyArrayObject *)obj;
+    if (PyArray_TYPE(a) != (kind == 'd' ? NPY_DOUBLE : NPY_INTP) || !PyArray_ISALIGNED(a) || !PyArray_ISNOTSWAPPED(a)
+        || (kind == 'n' && !PyArray_IS_C_CONTIGUOUS(a))) {
+        PyErr_Format(PyExc_TypeError, "%s: expected a %s array", name, kind == 'd' ? "float64" : "intp");
+        return -1;
+    }
+    if (writable && !PyArray_ISWRITEABLE(a)) {
+        PyErr_Format(PyExc_ValueError, "%s: the array is read-only", name);
+        return -1;
+    }
+    b->view.buf = PyArray_BYTES(a), b->view.ndim = PyArray_NDIM(a);
+    b->view.shape = PyArray_DIMS(a), b->view.strides = PyArray_STRIDES(a);
+    b->held = 1;
     return 0;
 }
 
@@ -137,7 +146,7 @@ static int check_index(const Buf *sd, const Buf *index, Py_ssize_t count, const 
     Py_ssize_t nsd = sd->view.shape[sd->view.ndim - 1];
     Py_ssize_t total = 1;
     for (int d = 0; d < index->view.ndim; d++) total *= index->view.shape[d];
-    if (total != count || !PyBuffer_IsContiguous(&index->view, 'C')) {
+    if (total != count) {
         PyErr_Format(PyExc_ValueError, "index: expected %zd contiguous values", count);
         return -1;
     }
@@ -336,6 +345,7 @@ PyMODINIT_FUNC PyInit__sensordata(void) {
     math_hypot = PyObject_GetAttrString(math, "hypot");
     Py_DECREF(math);
     if (!math_hypot) return NULL;
+    import_array();
     PyObject *m = PyModule_Create(&module);
     if (!m) return NULL;
     /* the layouts it writes, checked against plants.api.CONTACT_* and model.state.S by tests/test_sensordata.py */

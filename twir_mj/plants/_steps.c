@@ -23,8 +23,7 @@
  * mujoco.FatalError with MuJoCo's words; warnings and other messages go on to the handler that was
  * active (the bindings' or MuJoCo's global one, which calls mju_user_warning).
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "../_arrays.h"
 #include <setjmp.h>
 #include <stdio.h>
 
@@ -86,34 +85,18 @@ static PyObject *bind(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     Py_RETURN_NONE;
 }
 
-typedef struct {
-    Py_buffer view;
-    int held;
-} Buf;
-
-static void release(Buf *b) {
-    if (b->held) PyBuffer_Release(&b->view);
-    b->held = 0;
-}
-
-/* A C-contiguous float64 array of `rows` × `cols` (cols 0: one dimension of `rows`; rows −1: any). */
-static int get(PyObject *obj, Buf *b, const char *name, Py_ssize_t rows, Py_ssize_t cols, int writable) {
-    if (PyObject_GetBuffer(obj, &b->view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0)) < 0)
-        return -1;
-    b->held = 1;
-    const char *f = b->view.format ? b->view.format : "B";
-    if (*f == '<' || *f == '=' || *f == '@') f++;
-    int dims = cols ? 2 : 1;
-    if (f[0] != 'd' || b->view.itemsize != 8 || b->view.ndim != dims || (rows >= 0 && b->view.shape[0] != rows)
-        || (cols && b->view.shape[1] != cols)) {
+/* A C-contiguous float64 numpy array of `rows` × `cols` (cols 0: one dimension of `rows`; rows −1:
+ * any); NULL with ValueError otherwise. */
+static PyArrayObject *get(PyObject *obj, const char *name, Py_ssize_t rows, Py_ssize_t cols, int writable) {
+    PyArrayObject *a = array_arg(obj, name, 'd', cols ? 2 : 1, 1, writable);
+    if (a && ((rows >= 0 && PyArray_DIM(a, 0) != rows) || (cols && PyArray_DIM(a, 1) != cols))) {
         if (cols)
             PyErr_Format(PyExc_ValueError, "%s: expected a contiguous float64 array of shape (%zd, %zd)", name, rows, cols);
         else
             PyErr_Format(PyExc_ValueError, "%s: expected a contiguous float64 array of shape (%zd,)", name, rows);
-        release(b);
-        return -1;
+        return NULL;
     }
-    return 0;
+    return a;
 }
 
 static PyObject *steps(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -126,7 +109,7 @@ static PyObject *steps(PyObject *self, PyObject *const *args, Py_ssize_t nargs) 
         PyErr_SetString(PyExc_RuntimeError, "steps: bind() was not called");
         return NULL;
     }
-    Buf ctrl = {0}, u = {0}, d = {0}, xfrc = {0}, push = {0};
+    PyArrayObject *ctrl, *u, *d, *xfrc = NULL, *push = NULL;
     PyObject *result = NULL;
     void *model = address(args[0], "model"), *data = address(args[1], "data");
     Py_ssize_t left = PyLong_AsSsize_t(args[3]), right = PyLong_AsSsize_t(args[4]);
@@ -134,10 +117,9 @@ static PyObject *steps(PyObject *self, PyObject *const *args, Py_ssize_t nargs) 
     Py_ssize_t first = PyLong_AsSsize_t(args[10]), count = PyLong_AsSsize_t(args[11]);
     int finish = PyObject_IsTrue(args[12]);
     if (!model || !data || PyErr_Occurred() || finish < 0) return NULL;
-    if (get(args[2], &ctrl, "ctrl", -1, 0, 1) < 0 || get(args[5], &u, "u", 2, 0, 0) < 0
-        || get(args[6], &d, "d", -1, 2, 0) < 0)
+    if (!(ctrl = get(args[2], "ctrl", -1, 0, 1)) || !(u = get(args[5], "u", 2, 0, 0)) || !(d = get(args[6], "d", -1, 2, 0)))
         goto done;
-    Py_ssize_t n = d.view.shape[0], nu = ctrl.view.shape[0];
+    Py_ssize_t n = PyArray_DIM(d, 0), nu = PyArray_DIM(ctrl, 0);
     if (left < 0 || left >= nu || right < 0 || right >= nu) {
         PyErr_Format(PyExc_IndexError, "left, right: actuators %zd, %zd of %zd", left, right, nu);
         goto done;
@@ -148,17 +130,17 @@ static PyObject *steps(PyObject *self, PyObject *const *args, Py_ssize_t nargs) 
     }
     int pushed = args[7] != Py_None;
     if (pushed) {
-        if (get(args[7], &xfrc, "xfrc", -1, 6, 1) < 0 || get(args[9], &push, "push", n, 2, 0) < 0) goto done;
-        if (chassis < 0 || chassis >= xfrc.view.shape[0]) {
-            PyErr_Format(PyExc_IndexError, "chassis: body %zd of %zd", chassis, xfrc.view.shape[0]);
+        if (!(xfrc = get(args[7], "xfrc", -1, 6, 1)) || !(push = get(args[9], "push", n, 2, 0))) goto done;
+        if (chassis < 0 || chassis >= PyArray_DIM(xfrc, 0)) {
+            PyErr_Format(PyExc_IndexError, "chassis: body %zd of %zd", chassis, (Py_ssize_t)PyArray_DIM(xfrc, 0));
             goto done;
         }
     }
     {
-        double *c = (double *)ctrl.view.buf;
-        const double *uu = (const double *)u.view.buf, *dd = (const double *)d.view.buf;
-        double *f = pushed ? (double *)xfrc.view.buf + 6 * chassis : NULL;
-        const double *pp = pushed ? (const double *)push.view.buf : NULL;
+        double *c = ARRAY_DOUBLES(ctrl);
+        const double *uu = ARRAY_DOUBLES(u), *dd = ARRAY_DOUBLES(d);
+        double *f = pushed ? ARRAY_DOUBLES(xfrc) + 6 * chassis : NULL;
+        const double *pp = pushed ? ARRAY_DOUBLES(push) : NULL;
         log_handler previous = set_tls_handler(on_log);
         forward = previous ? previous : get_global_handler();
         /* volatile: read after a longjmp back into this frame */
@@ -182,7 +164,6 @@ static PyObject *steps(PyObject *self, PyObject *const *args, Py_ssize_t nargs) 
         }
     }
 done:
-    release(&ctrl), release(&u), release(&d), release(&xfrc), release(&push);
     return result;
 }
 
@@ -192,36 +173,24 @@ static PyObject *warned(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "warned(counts, which)");
         return NULL;
     }
-    Py_buffer counts, which;
-    if (PyObject_GetBuffer(args[0], &counts, PyBUF_STRIDES | PyBUF_FORMAT) < 0) return NULL;
-    if (PyObject_GetBuffer(args[1], &which, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
-        PyBuffer_Release(&counts);
+    PyArrayObject *which = array_arg(args[1], "which", 'n', 1, 1, 0);
+    if (!which) return NULL;
+    if (!PyArray_Check(args[0]) || PyArray_TYPE((PyArrayObject *)args[0]) != NPY_INT32
+        || PyArray_NDIM((PyArrayObject *)args[0]) != 1) {
+        PyErr_SetString(PyExc_ValueError, "counts: expected an int32 vector (data.warning.number)");
         return NULL;
     }
-    PyObject *result = NULL;
-    const char *fc = counts.format ? counts.format : "B", *fw = which.format ? which.format : "B";
-    if (*fc == '<' || *fc == '=' || *fc == '@') fc++;
-    if (*fw == '<' || *fw == '=' || *fw == '@') fw++;
-    if (counts.ndim != 1 || fc[0] != 'i' || counts.itemsize != 4 || which.ndim != 1
-        || !(fw[0] == 'l' || fw[0] == 'q' || fw[0] == 'n') || which.itemsize != (Py_ssize_t)sizeof(Py_ssize_t)) {
-        PyErr_SetString(PyExc_ValueError, "warned: expected counts an int32 vector (data.warning.number), which an intp vector");
-        goto done;
-    }
-    {
-        int any = 0;
-        const Py_ssize_t *w = (const Py_ssize_t *)which.buf;
-        for (Py_ssize_t k = 0; k < which.shape[0]; k++) {
-            if (w[k] < 0 || w[k] >= counts.shape[0]) {
-                PyErr_Format(PyExc_IndexError, "warned: warning %zd of %zd", w[k], counts.shape[0]);
-                goto done;
-            }
-            if (*(const int *)((const char *)counts.buf + w[k] * counts.strides[0]) > 0) any = 1;
+    PyArrayObject *counts = (PyArrayObject *)args[0];
+    const npy_intp *w = ARRAY_INTPS(which);
+    int any = 0;
+    for (npy_intp k = 0; k < PyArray_DIM(which, 0); k++) {
+        if (w[k] < 0 || w[k] >= PyArray_DIM(counts, 0)) {
+            PyErr_Format(PyExc_IndexError, "which: warning %zd of %zd", (Py_ssize_t)w[k], (Py_ssize_t)PyArray_DIM(counts, 0));
+            return NULL;
         }
-        result = PyBool_FromLong(any);
+        if (*(const npy_int32 *)(PyArray_BYTES(counts) + w[k] * PyArray_STRIDE(counts, 0)) > 0) any = 1;
     }
-done:
-    PyBuffer_Release(&counts), PyBuffer_Release(&which);
-    return result;
+    return PyBool_FromLong(any);
 }
 
 static PyMethodDef methods[] = {
@@ -238,4 +207,7 @@ static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_steps", "MuJoCo's physics steps of one control period (see the C source's header).", -1, methods,
 };
 
-PyMODINIT_FUNC PyInit__steps(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__steps(void) {
+    import_array();
+    return PyModule_Create(&module);
+}

@@ -310,20 +310,22 @@ class MujocoPlant:
         next one. Together they are mj_step, and the sensors are valid after the period with no
         extra mj_forward. With the IMU on or a subclass's `_after_step`, the steps are taken one
         at a time so that those run after each mj_step2."""
-        if type(u) is not np.ndarray or u.dtype != np.float64 or not u.flags.c_contiguous:
-            u = np.ascontiguousarray(u, dtype=np.float64)
-        if not d_steps.flags.c_contiguous:
-            d_steps = np.ascontiguousarray(d_steps)
         pushed = p_steps is not None
-        if pushed and not p_steps.flags.c_contiguous:  # type: ignore[union-attr]
-            p_steps = np.ascontiguousarray(p_steps)
         model, data = self.model, self.data
         xfrc = data.xfrc_applied if pushed else None
         n = len(d_steps)
         if not (self.imu_enabled or self._stepwise):
-            steps(model._address, data._address, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
-                  self._chassis, p_steps, 0, n, True)
+            try:
+                steps(model._address, data._address, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
+                      self._chassis, p_steps, 0, n, True)
+            except (TypeError, ValueError, BufferError):  # not contiguous float64 arrays (a list, a view): as arrays
+                u, d_steps = np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(d_steps, dtype=np.float64)
+                p_steps = None if p_steps is None else np.ascontiguousarray(p_steps, dtype=np.float64)
+                steps(model._address, data._address, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
+                      self._chassis, p_steps, 0, n, True)
         else:
+            u, d_steps = np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(d_steps, dtype=np.float64)
+            p_steps = None if p_steps is None else np.ascontiguousarray(p_steps, dtype=np.float64)
             for i in range(n):
                 steps(model._address, data._address, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
                       self._chassis, p_steps, i, 1, False)

@@ -253,7 +253,8 @@ class Environment:
         else:
             ref, d_true = self.reference(t), self._d_true(t)
             f_push = self.pushes(t) if self.pushes is not None else np.zeros(2)
-        return Observation(k=self._k, t=t, x=x, x_true=x_true, ref=ref, d_true=d_true, f_push=f_push, pos_xy=self.plant.position_xy())
+        # positional: a keyword NamedTuple call costs 0.2 µs more, every control period
+        return Observation(self._k, t, x, x_true, ref, d_true, f_push, self.plant.position_xy())
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,0 +1,18 @@
+"""The package's C kernels (everything else is in pyproject.toml): numpy's headers are needed to build them."""
+
+import numpy
+from setuptools import Extension, setup
+
+FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]  # no fused multiply-adds: Python's and numpy's bits
+
+
+def kernel(name: str, source: str) -> Extension:
+    return Extension(name, [source], include_dirs=[numpy.get_include()], depends=["twir_mj/_arrays.h"],
+                     extra_compile_args=FLAGS)
+
+
+setup(ext_modules=[
+    kernel("twir_mj.plants._sensordata", "twir_mj/plants/_sensordata.c"),  # the paper state and contacts
+    kernel("twir_mj.plants._steps", "twir_mj/plants/_steps.c"),  # a control period's physics steps
+    kernel("twir_mj.controllers._linear", "twir_mj/controllers/_linear.c"),  # the paper's observer and laws
+])
