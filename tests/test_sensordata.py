@@ -199,3 +199,13 @@ def test_read_only_outputs_are_refused():
     out.flags.writeable = False
     with pytest.raises(ValueError, match="read-only"):
         _sensordata.contacts(sd, None, contact_index(LAYOUT), out)
+
+
+def test_one_robots_state_may_be_written_into_a_vector():
+    sd = _random_rows(9, 1)[0]
+    rows, vec = np.empty((1, NX)), np.empty(NX)
+    _sensordata.sense(sd, None, state_index(LAYOUT), np.full(1, 0.1), np.zeros(1), rows, np.empty((1, 2)))
+    _sensordata.sense(sd, None, state_index(LAYOUT), np.full(1, 0.1), np.zeros(1), vec, np.empty(2))
+    assert np.array_equal(_bits(vec), _bits(rows[0]))
+    with pytest.raises(ValueError, match="x: expected shape"):
+        _sensordata.sense(sd, None, state_index(LAYOUT), np.full(1, 0.1), np.zeros(1), np.empty(5), np.empty(2))

@@ -15,7 +15,7 @@
  *     rows None (every robot) or (m,) intp: the robots to read; index (7,) intp: where the
  *     quaternion, gyro, axle position, left/right hinge angle, left/right hinge speed start
  *     (`sensing.SensorLayout`); radius (n,) [m]; psi (n,) [rad]: each robot's last heading in,
- *     the new one (unwrapped) out; x (n, 6) out: the paper state [x, θ, ψ, ẋ, θ̇, ψ̇] (eq. 4);
+ *     the new one (unwrapped) out; x (n, 6) out (one robot: (6,) too): the paper state [x, θ, ψ, ẋ, θ̇, ψ̇] (eq. 4);
  *     xy (n, 2) out: the axle midpoint on the floor [m].
  * contacts(sd, rows, index, out)
  *     index (2, 5) intp: per wheel (left, right) where its contact force, contact point and
@@ -82,6 +82,7 @@ typedef struct {
         npy_intp *strides;
     } view;
     int held;
+    npy_intp own_shape[2], own_strides[2]; /* a 1-D row read as (1, cols) (check_rows) */
 } Buf;
 
 static void release(Buf *b) { b->held = 0; }
@@ -159,7 +160,14 @@ static int check_index(const Buf *sd, const Buf *index, Py_ssize_t count, const 
     return 0;
 }
 
-static int check_rows(const Buf *b, const char *name, Py_ssize_t n, Py_ssize_t cols) {
+/* Rows of n robots: (n,) or (n, cols); one robot's row may also be given 1-D, (cols,). */
+static int check_rows(Buf *b, const char *name, Py_ssize_t n, Py_ssize_t cols) {
+    if (cols && n == 1 && b->view.ndim == 1 && b->view.shape[0] == cols) {
+        b->own_shape[0] = 1, b->own_shape[1] = cols;
+        b->own_strides[0] = cols * b->view.strides[0], b->own_strides[1] = b->view.strides[0];
+        b->view.ndim = 2, b->view.shape = b->own_shape, b->view.strides = b->own_strides;
+        return 0;
+    }
     Py_ssize_t need = cols ? 2 : 1;
     if (b->view.ndim != need || b->view.shape[0] != n || (cols && b->view.shape[1] != cols)) {
         if (cols)

@@ -210,9 +210,9 @@ class StateSensor:
         θ, φ, ψ from the quaternion (`heading_roll_pitch`), ψ unwrapped from the last reading;
         ω_b = ψ̇ (−sθ cφ, sφ, cθ cφ) + φ̇ (cθ, 0, sθ) + θ̇ (0, 1, 0) solved for ψ̇ and θ̇; x and ẋ
         by odometry, r (½(φ_L + φ_R) + θ) (module docstring). One call of `_sensordata.sense`."""
-        x = np.empty((1, NX))
+        x = np.empty(NX)  # one robot's row, 1-D
         _sensordata.sense(data.sensordata, None, self._index, self._radius, self._psi, x, self._xy)
-        return x[0]
+        return x
 
     def axle_xy(self, data: mujoco.MjData) -> Vector:
         """World position of the axle's midpoint on the floor plane [m], shape (2,)."""

@@ -32,6 +32,7 @@ from typing import Callable, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
+from twir_mj.sim._rows import put  # type: ignore[import-not-found]  # the C row kernel (_rows.c)
 from twir_mj.sim.conditions import TractionLog
 from twir_mj.controllers.paper import Controller
 from twir_mj.sim.environment import Environment, Observation
@@ -98,6 +99,8 @@ class RunLog:
         for name in Log.ARRAYS:
             setattr(self, name, getattr(self.rows, name)[:, 0])
         self.compute = self.rows.compute[:, 0]  # controller time per step [s]
+        self._observed = (self.x, self.x_true, self.x_ref, self.dx_ref, self.d_true, self.f_push, self.pos_xy)
+        self._commanded = (self.u, self.d_hat)
 
     x: Array
     x_true: Array
@@ -111,14 +114,22 @@ class RunLog:
     pos_xy: Array
 
     def observe(self, obs: Observation) -> None:
-        """The environment's side of row k."""
+        """The environment's side of row k (one call of the row kernel, `sim._rows.put`, where
+        every part is a float64 vector; numpy's assignment for anything else)."""
         k = obs.k
-        self.x[k], self.x_true[k], self.x_ref[k], self.dx_ref[k] = obs.x, obs.x_true, obs.ref.x, obs.ref.dx
-        self.d_true[k], self.f_push[k], self.pos_xy[k] = obs.d_true, obs.f_push, obs.pos_xy
+        try:
+            put(k, self._observed, (obs.x, obs.x_true, obs.ref.x, obs.ref.dx, obs.d_true, obs.f_push, obs.pos_xy))
+        except (TypeError, ValueError):  # lists, other dtypes: numpy converts them as it assigns
+            self.x[k], self.x_true[k], self.x_ref[k], self.dx_ref[k] = obs.x, obs.x_true, obs.ref.x, obs.ref.dx
+            self.d_true[k], self.f_push[k], self.pos_xy[k] = obs.d_true, obs.f_push, obs.pos_xy
 
     def command(self, k: int, u: NDArray[np.float64], d_hat: NDArray[np.float64], compute: float) -> None:
         """The controller's side of row k: torque commanded, its estimate d̂, its compute time [s]."""
-        self.u[k], self.d_hat[k], self.compute[k] = u, d_hat, compute
+        try:
+            put(k, self._commanded, (u, d_hat))
+        except (TypeError, ValueError):  # as observe
+            self.u[k], self.d_hat[k] = u, d_hat
+        self.compute[k] = compute
 
 
 class LoopStepper:
