@@ -77,7 +77,9 @@ def test_every_user_holds_the_one_layout() -> None:
     layout = SensorLayout.of(plants[0].model)
     for p in plants:
         assert p.sensor.layout == layout and p.sensor_layout is p.sensor.layout
-    assert all(p._contact_adr == layout.contact for p in plants)  # where each plant reads its contacts
+    from twir_mj.plants.sensing import contact_index
+
+    assert all(np.array_equal(p._contact_index, contact_index(layout)) for p in plants)  # where each plant reads its contacts
     for engine in (MujocoBatch, MujocoPoolBatch):
         batch = engine(plants, 1)
         try:
@@ -119,11 +121,17 @@ def test_steps_per_period_is_zero_before_physics_steps() -> None:
 
 
 # No private reads across objects -----------------------------------------------------------------------
+FOREIGN_PUBLIC = {"_address"}
+"""MuJoCo's bindings' own names that start with an underscore: `_address`, an MjModel's or MjData's
+pointer, which the C kernels take (plants/mujoco_steps.py)."""
+
+
 def _private_reads(path: Path) -> list[str]:
-    """`obj._name` where obj is not self or cls (dunders aside)."""
+    """`obj._name` where obj is not self or cls (dunders and FOREIGN_PUBLIC aside)."""
     found = []
     for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+        if (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
+                and node.attr not in FOREIGN_PUBLIC):
             if not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
                 found.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
     return found

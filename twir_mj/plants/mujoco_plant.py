@@ -129,8 +129,14 @@ class MujocoPlant:
         wheel_bodies = {int(self.model.joint(w).bodyid[0]) for w in (NAMES.left_wheel, NAMES.right_wheel)}
         self._paper_chassis = imu_frame(self.model) is None and set(children) == wheel_bodies
         self._gravity0 = self.model.opt.gravity.copy()
-        # a subclass's per-step hook: the physics steps are then taken one at a time (_advance_tabled)
-        self._stepwise = type(self)._after_step is not MujocoPlant._after_step
+        self._pointers = (self.model._address, self.data._address)  # mjModel*, mjData* for the C steps
+
+    _stepwise = False
+    """A subclass overrides the per-step hook `_after_step`: the physics steps are taken one at a time."""
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._stepwise = any("_after_step" in vars(k) for k in cls.__mro__[: cls.__mro__.index(MujocoPlant)])
 
     can_slip = True
     """Wheel–floor contact with friction: the wheels can slip."""
@@ -148,12 +154,14 @@ class MujocoPlant:
         state = self.__dict__.copy()
         state["_d_src"], state["_d_pair"] = None, no_disturbance
         del state["_contact_out"], state["_warning_counts"]  # views (of _contact, data): pickle would copy them apart
+        del state["_pointers"]  # the addresses of this process's model and data
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
         self._contact_out = self._contact.reshape(1, 2, 3)
         self._warning_counts = self.data.warning.number
+        self._pointers = (self.model._address, self.data._address)
 
     def set_slope(self, angle: float, direction: float = 0.0) -> None:
         """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
@@ -314,20 +322,21 @@ class MujocoPlant:
         model, data = self.model, self.data
         xfrc = data.xfrc_applied if pushed else None
         n = len(d_steps)
+        m_ptr, d_ptr = self._pointers
         if not (self.imu_enabled or self._stepwise):
             try:
-                steps(model._address, data._address, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
+                steps(m_ptr, d_ptr, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
                       self._chassis, p_steps, 0, n, True)
             except (TypeError, ValueError, BufferError):  # not contiguous float64 arrays (a list, a view): as arrays
                 u, d_steps = np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(d_steps, dtype=np.float64)
                 p_steps = None if p_steps is None else np.ascontiguousarray(p_steps, dtype=np.float64)
-                steps(model._address, data._address, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
+                steps(m_ptr, d_ptr, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
                       self._chassis, p_steps, 0, n, True)
         else:
             u, d_steps = np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(d_steps, dtype=np.float64)
             p_steps = None if p_steps is None else np.ascontiguousarray(p_steps, dtype=np.float64)
             for i in range(n):
-                steps(model._address, data._address, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
+                steps(m_ptr, d_ptr, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
                       self._chassis, p_steps, i, 1, False)
                 if i == n - 1 and self.imu_enabled:
                     self._measure_accel()
