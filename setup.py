@@ -14,6 +14,7 @@ def kernel(name: str, source: str) -> Extension:
 setup(ext_modules=[
     kernel("twir_mj.plants._sensordata", "twir_mj/plants/_sensordata.c"),  # the paper state and contacts
     kernel("twir_mj.plants._steps", "twir_mj/plants/_steps.c"),  # a control period's physics steps
+    kernel("twir_mj.plants._rk4", "twir_mj/plants/_rk4.c"),  # the analytic plant's RK4 period
     kernel("twir_mj.controllers._linear", "twir_mj/controllers/_linear.c"),  # the paper's observer and laws
     kernel("twir_mj.sim._rows", "twir_mj/sim/_rows.c"),  # a control instant's log rows
 ])

@@ -14,6 +14,7 @@ the floor path (x_w, y_w). Conditions, as far as the contact-free model can expr
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable
 
@@ -26,12 +27,16 @@ from twir_mj.model.equations import coefficients
 from twir_mj.model.params import Params
 from twir_mj.plants.api import ConditionError, DisturbanceFn, PushFn, payload_params
 from twir_mj.model.state import NX, S
+from twir_mj.plants import _rk4  # type: ignore[attr-defined]  # the C kernel of the period (_rk4.c)
 
 __all__ = ["AnalyticPlant"]
 
 Vector = NDArray[np.float64]
 
-_ZERO2 = np.zeros(2)  # the push when there is none (read only)
+STAGES = 3
+"""Input instants per RK4 step (t, t + h/2, just before t + h: k2 and k3 share the middle one)."""
+_KERNEL_ERRORS = {1: "math domain error", 2: "float division by zero"}
+"""What Python's math and float division said where `_rk4.advance` stopped (its codes)."""
 _NUMPY_FREE = (disturbances.Sinusoid, disturbances.Constant, disturbances.Step, disturbances.Ramp)
 
 
@@ -51,7 +56,7 @@ class AnalyticPlant:
         self.params = params
         self._params0 = params
         self.substeps = substeps
-        self._y = [0.0] * (NX + 2)  # [paper state (6), x_w, y_w] as floats
+        self._y = np.zeros(NX + 2)  # [paper state (6), x_w, y_w]: what the C kernel integrates in place
         self._slope = (0.0, 0.0)  # (angle, uphill direction) [rad]
         self._p_eff = params  # params with g → g cos(slope)
         self._coef = coefficients(params)  # eq. (5)'s coefficients of _p_eff
@@ -92,15 +97,15 @@ class AnalyticPlant:
     def _refresh_constants(self) -> None:
         """The floats `advance` reads: eq. (5)'s coefficients of _p_eff, with the products of
         parameters alone that it forms (a·c of det, 2·k_i of the Coriolis term), and the push /
-        slope mass-matrix groups of `_generalized_accel_at` (each the same expression, so the same value)."""
+        slope mass-matrix groups of the kernel's generalized forces (_rk4.c) (each the same expression, so the same value)."""
         k = self._coef
-        self._k = (k.r, k.two_C, k.Ml, k.Mgl, k.k_i, k.k_yaw, k.a, k.c_, k.i_psi0, k.d, k.two_r, k.C_d2,
-                   k.two_r2, k.a * k.c_, 2 * k.k_i)
+        self._k = np.array([k.r, k.two_C, k.Ml, k.Mgl, k.k_i, k.k_yaw, k.a, k.c_, k.i_psi0, k.d, k.two_r, k.C_d2,
+                            k.two_r2, k.a * k.c_, 2 * k.k_i])
         p = self.params
         a = p.M + 2 * p.m + 2 * p.J / p.r**2
         c = p.M * p.l**2 + p.I2
-        self._k_push = (-p.g * math.sin(self._slope[0]), self._slope[1], p.M + 2 * p.m, p.M, p.l, p.M * p.l,
-                        a, c, a * c)
+        self._k_push = np.array([-p.g * math.sin(self._slope[0]), self._slope[1], p.M + 2 * p.m, p.M, p.l, p.M * p.l,
+                                 a, c, a * c])
 
     def set_friction(self, mu: float) -> None:
         raise ConditionError("the analytic plant rolls without slip: a friction change needs --plant mujoco")
@@ -110,17 +115,6 @@ class AnalyticPlant:
         self.params = payload_params(self.params, mass, height)
         self.set_slope(*self._slope)
 
-    def _generalized_accel_at(self, th: float, psi: float, f_heading: float) -> tuple[float, float]:
-        """(ẍ, θ̈) [m/s², rad/s²] of the extra generalized forces of a push / slope (mass matrix of
-        eq. 5) at pitch th, heading psi [rad], heading force f_heading [N], on the precomputed groups."""
-        g_sin, direction, M2m, M, l, Ml, a, c, a_c = self._k_push
-        a_t = g_sin * math.cos(psi - direction)  # along-floor gravity
-        q_x = f_heading + M2m * a_t
-        q_th = (f_heading + M * a_t) * l * math.cos(th)
-        b = Ml * math.cos(th)
-        det = a_c - b * b
-        return (c * q_x - b * q_th) / det, (a * q_th - b * q_x) / det
-
     def reset(self, x0: Vector) -> None:
         """Place the robot at x0 on the plant as built (level floor, no payload)."""
         self.params = self._params0
@@ -129,7 +123,7 @@ class AnalyticPlant:
         x = np.array(x0, dtype=float)
         psi = float(x0[S.PSI])
         xy = float(x0[S.X]) * np.array([math.cos(psi), math.sin(psi)])
-        self._y = x.tolist() + xy.tolist()
+        self._y = np.concatenate([x, xy])
 
     def __getstate__(self) -> dict[str, object]:
         """For pickle and deepcopy: everything but the cached d(t) sampler (a closure of
@@ -139,10 +133,10 @@ class AnalyticPlant:
         return state
 
     def sense(self) -> Vector:
-        return np.array(self._y[:NX])
+        return self._y[:NX].copy()
 
     def position_xy(self) -> Vector:
-        return np.array(self._y[NX:])
+        return self._y[NX:].copy()
 
     def _sampler(self, disturbance: DisturbanceFn) -> tuple[Callable[[float], tuple[float, float]], bool]:
         """(t → (d_L, d_R) as floats, whether it goes through numpy), built once per disturbance object."""
@@ -161,127 +155,56 @@ class AnalyticPlant:
         push: PushFn | None = None,
         inputs: tuple[list[list[list[float]]], list[list[list[float]]] | None] | None = None,
     ) -> None:
-        """Classical RK4 over [t0, t0 + duration] in `substeps` steps, on plain floats.
+        """Classical RK4 over [t0, t0 + duration] in `substeps` steps, in C (`_rk4.advance`).
 
         The stage states are formed only for the components the right-hand side reads (θ, ψ, ẋ,
         θ̇, ψ̇), d(t) (and the push) is sampled once per distinct stage time (k2 and k3 share
-        t + h/2), and eq. (5)'s `model.accelerations` is written out on local floats (`stage`) in
-        the same floating-point operations and order, so the same bits as calling it.
+        t + h/2, `_stage_times`), and eq. (5)'s `model.accelerations` is written out in the kernel
+        in the same floating-point operations and order, so the same bits as calling it.
 
         inputs: None (d(t) and the push called at the stage times), or (d, push) of this period
-        at the stage times of `plant.analytic_batch.stage_times` as Python floats, [substeps][3][2]
-        (push None where there is none): the values the calls give, bit for bit."""
+        at the stage times of `plant.analytic_batch.stage_times`, (substeps, 3, 2) arrays or nested
+        lists (push None where there is none): the values the calls give, bit for bit."""
         if self.failure_reason:
             return
         extra = push is not None or self._slope[0] != 0.0
-        if inputs is not None:
-            d_rows, p_rows = inputs
-            if extra:
-                with np.errstate(all="ignore"):
-                    self._advance(u, None, t0, duration, push, extra, d_rows, p_rows)
-            else:
-                self._advance(u, None, t0, duration, push, extra, d_rows, p_rows)
-            return
-        d_at, uses_numpy = self._sampler(disturbance)
-        if uses_numpy or extra:
-            with np.errstate(all="ignore"):
-                self._advance(u, d_at, t0, duration, push, extra)
-        else:
-            self._advance(u, d_at, t0, duration, push, extra)
-
-    def _advance(
-        self,
-        u: Vector,
-        d_at: Callable[[float], tuple[float, float]] | None,
-        t0: float,
-        duration: float,
-        push: PushFn | None,
-        extra: bool,
-        d_rows: list[list[list[float]]] | None = None,
-        p_rows: list[list[list[float]]] | None = None,
-    ) -> None:
         n = self.substeps
         h = duration / n
-        h2 = h / 2
-        h6 = h / 6
-        X, th, ps, dx, dth, dps, xw, yw = self._y
+        d_rows: object = None if inputs is None else inputs[0]
+        p_rows: object = None if inputs is None or not extra else inputs[1]
+        if d_rows is None or (p_rows is None and extra and push is not None):
+            # d(t) (and the push) at the stage times, as the tables hold them
+            d_at, uses_numpy = self._sampler(disturbance)
+            # a sampler through numpy, a push: an overflow there is the state's to report, not numpy's
+            with np.errstate(all="ignore") if uses_numpy or extra else contextlib.nullcontext():
+                times = _stage_times(t0, h, n)
+                if d_rows is None:
+                    d_rows = [[d_at(t), d_at(t_mid), d_at(t_end)] for t, t_mid, t_end in times]
+                if p_rows is None and extra and push is not None:
+                    p_rows = [[push(t), push(t_mid), push(t_end)] for t, t_mid, t_end in times]
+        if type(d_rows) is not np.ndarray or not d_rows.flags.c_contiguous:  # type: ignore[attr-defined]
+            d_rows = np.ascontiguousarray(d_rows, dtype=np.float64).reshape(n, STAGES, 2)
+        if p_rows is not None and (type(p_rows) is not np.ndarray or not p_rows.flags.c_contiguous):  # type: ignore[attr-defined]
+            p_rows = np.ascontiguousarray(p_rows, dtype=np.float64).reshape(n, STAGES, 2)
         u_l, u_r = u.tolist() if type(u) is np.ndarray and u.shape == (2,) else (float(u[0]), float(u[1]))
-        r, two_C, Ml, Mgl, k_i, k_yaw, a, c_, i_psi0, d, two_r, C_d2, two_r2, a_c, two_k_i = self._k
-        gen = self._generalized_accel_at
-        sin, cos = math.sin, math.cos
+        failed = _rk4.advance(self._y, self._k, self._k_push, u_l, u_r, d_rows, p_rows, extra, t0, duration)
+        if failed is not None:  # Python's math.sin / cos of ±inf, or a division by zero: a state it cannot take
+            what, t = failed
+            self.failure_reason = f"analytic model: state out of range at t = {t:.4f} s ({_KERNEL_ERRORS[what]})"
+            return
+        y = self._y.tolist()
+        if not math.isfinite(sum(y)) and not all(map(math.isfinite, y)):  # the sum is finite when all are
+            self.failure_reason = f"analytic model: state not finite at t = {t0 + duration:.4f} s"
 
-        def stage(th: float, ps: float, v: float, q: float, p: float, ts: float, td: float, f: Vector) -> tuple[float, ...]:
-            """(ẍ, θ̈, ψ̈, ẋ_w, ẏ_w) at pitch th, heading ps, speeds v, q = θ̇, p = ψ̇, with the wheel
-            torques' sum ts and difference td (R − L) [N·m] and the push f: eq. (5) as
-            model.accelerations writes it, plus the push / slope and the floor path."""
-            s, c = sin(th), cos(th)
-            slip = v / r - q
-            f_x = ts / r - two_C * slip / r + Ml * s * (q * q + p * p)
-            f_th = -ts + two_C * slip + Mgl * s + k_i * s * c * (p * p)
-            b = Ml * c
-            det = a_c - b * b
-            acc = (c_ * f_x - b * f_th) / det
-            alpha = (a * f_th - b * f_x) / det
-            i_psi = i_psi0 + k_yaw * s * s
-            cor = (Ml * v + two_k_i * q * c) * p * s
-            w = (td * d / two_r - cor - C_d2 * p / two_r2) / i_psi
-            if extra:
-                ex, eth = gen(th, ps, float(f[0] * cos(ps) + f[1] * sin(ps)))
-                acc += ex
-                alpha += eth
-            return acc, alpha, w, v * cos(ps), v * sin(ps)
 
-        f1 = fm = f4 = _ZERO2
-        t = t0
-        try:
-            for j in range(n):
-                t = t0 + j * h
-                # Inputs act on the half-open [t, t + h), as MuJoCo samples them at the start of
-                # each physics step: the last stage takes their value just before the step's end
-                # (by 1e-9 h, far above the rounding of t0 + (j + 1) h, far below any input's
-                # time scale), so a step switching at a control instant acts from that instant.
-                t_mid = t + h / 2
-                t_end = t0 + (j + 1) * h - 1e-9 * h
-                if d_rows is not None:  # the tables at these stage times
-                    (d1l, d1r), (dml, dmr), (d4l, d4r) = d_rows[j]
-                else:
-                    d1l, d1r = d_at(t)  # type: ignore[misc]
-                    dml, dmr = d_at(t_mid)  # type: ignore[misc]
-                    d4l, d4r = d_at(t_end)  # type: ignore[misc]
-                if extra:
-                    if p_rows is not None:
-                        f1, fm, f4 = p_rows[j]
-                    else:
-                        f1 = push(t) if push is not None else _ZERO2
-                        fm = push(t_mid) if push is not None else _ZERO2
-                        f4 = push(t_end) if push is not None else _ZERO2
-
-                # the four stages; k3 holds the inputs of k2 (the same instant t + h/2)
-                tl, tr = u_l + d1l, u_r + d1r
-                a1, al1, w1, vx1, vy1 = stage(th, ps, dx, dth, dps, tl + tr, tr - tl, f1)
-                th2, ps2, v2, q2, p2 = th + h2 * dth, ps + h2 * dps, dx + h2 * a1, dth + h2 * al1, dps + h2 * w1
-                tl, tr = u_l + dml, u_r + dmr
-                a2, al2, w2, vx2, vy2 = stage(th2, ps2, v2, q2, p2, tl + tr, tr - tl, fm)
-                th3, ps3, v3, q3, p3 = th + h2 * q2, ps + h2 * p2, dx + h2 * a2, dth + h2 * al2, dps + h2 * w2
-                a3, al3, w3, vx3, vy3 = stage(th3, ps3, v3, q3, p3, tl + tr, tr - tl, fm)
-                th4, ps4, v4, q4, p4 = th + h * q3, ps + h * p3, dx + h * a3, dth + h * al3, dps + h * w3
-                tl, tr = u_l + d4l, u_r + d4r
-                a4, al4, w4, vx4, vy4 = stage(th4, ps4, v4, q4, p4, tl + tr, tr - tl, f4)
-
-                X = X + h6 * (dx + 2 * v2 + 2 * v3 + v4)
-                th = th + h6 * (dth + 2 * q2 + 2 * q3 + q4)
-                ps = ps + h6 * (dps + 2 * p2 + 2 * p3 + p4)
-                dx = dx + h6 * (a1 + 2 * a2 + 2 * a3 + a4)
-                dth = dth + h6 * (al1 + 2 * al2 + 2 * al3 + al4)
-                dps = dps + h6 * (w1 + 2 * w2 + 2 * w3 + w4)
-                xw = xw + h6 * (vx1 + 2 * vx2 + 2 * vx3 + vx4)
-                yw = yw + h6 * (vy1 + 2 * vy2 + 2 * vy3 + vy4)
-            y = [X, th, ps, dx, dth, dps, xw, yw]
-        except (ValueError, OverflowError, ZeroDivisionError) as exc:  # math.cos(inf): a state it cannot take
-            self.failure_reason = f"analytic model: state out of range at t = {t:.4f} s ({exc})"
-            y = [math.nan] * (NX + 2)
-        else:
-            fin = math.isfinite
-            if not (fin(X) and fin(th) and fin(ps) and fin(dx) and fin(dth) and fin(dps) and fin(xw) and fin(yw)):
-                self.failure_reason = f"analytic model: state not finite at t = {t0 + duration:.4f} s"
-        self._y = y
+def _stage_times(t0: float, h: float, n: int) -> list[tuple[float, float, float]]:
+    """Each RK4 step's input instants (t, t + h/2, just before t + h) over [t0, t0 + n h]: inputs act on
+    the half-open [t, t + h), as MuJoCo samples them at the start of each physics step, so the last
+    stage takes their value just before the step's end (by 1e-9 h, far above the rounding of
+    t0 + (j + 1) h, far below any input's time scale): a step switching at a control instant acts
+    from that instant."""
+    out = []
+    for j in range(n):
+        t = t0 + j * h
+        out.append((t, t + h / 2, t0 + (j + 1) * h - 1e-9 * h))
+    return out

@@ -64,7 +64,7 @@ class _Coef:
         cs = [coefficients(p) for p in params]
         for name in self.NAMES:
             setattr(self, name, np.array([getattr(c, name) for c in cs]))
-        # the push groups of AnalyticPlant._k_push (read by `_generalized_accel_at`), on floats as there
+        # the push groups of AnalyticPlant._k_push (read by _rk4.c's generalized forces), on floats as there
         self.g = np.array([p.g for p in params])
         self.M = np.array([p.M for p in params])
         self.l = np.array([p.l for p in params])
@@ -218,7 +218,7 @@ class AnalyticBatch:
         sub(div(mul(tau_diff, k.d, out=t2), k.two_r, out=t2), t1, out=t2)
         sub(t2, div(mul(k.C_d2, dpsi, out=t1), k.two_r2, out=t1), out=t2)
         div(t2, i_psi, out=out[S.DPSI])
-        if push is not None:  # AnalyticPlant._generalized_accel_at on a level floor (slope 0)
+        if push is not None:  # _rk4.c's generalized forces (AnalyticPlant) on a level floor (slope 0)
             psi = y[S.PSI]
             f_heading = push[0] * cpsi + push[1] * spsi
             a_t = -k.g * 0.0 * cos(psi - 0.0)  # -g sin(0) cos(ψ − 0): ±0, kept for its signed zeros

@@ -108,9 +108,9 @@ class Environment:
         self._tables: BlockTables | None = None  # the run's known functions of time (reset)
         self._tab_mujoco = False
         self._tab_stages = False  # the plant reads d and the push at its RK4 stages from the tables
-        self._tab_block = -1  # the block whose stage inputs _tab_in / _tab_in_push hold as lists
-        self._tab_in: list | None = None
-        self._tab_in_push: list | None = None
+        self._tab_block = -1  # the block whose stage inputs _tab_in / _tab_in_push hold
+        self._tab_in: NDArray[np.float64] | None = None  # (periods, substeps, 3, 2) of robot 0
+        self._tab_in_push: NDArray[np.float64] | None = None
         self._tab_src: tuple[object, object, object] = (None, None, None)
 
     def __getstate__(self) -> dict[str, object]:
@@ -210,10 +210,10 @@ class Environment:
         k = self._k
         T = self._table(k) if self._tab_mujoco or self._tab_stages else None
         if T is not None and self._tab_stages:  # d(t) and the push at the RK4 stages from the tables
-            if T.block != self._tab_block:  # the block as Python floats, [period][substep][stage][L, R]
+            if T.block != self._tab_block:  # the block of robot 0, [period][substep][stage][L, R]
                 self._tab_block = T.block
-                self._tab_in = T.t_in[..., 0].tolist()
-                self._tab_in_push = None if T.t_in_push is None else T.t_in_push[..., 0].tolist()
+                self._tab_in = np.ascontiguousarray(T.t_in[..., 0])
+                self._tab_in_push = None if T.t_in_push is None else np.ascontiguousarray(T.t_in_push[..., 0])
             kb = k - T.k0
             p_in = self._tab_in_push
             inputs = (self._tab_in[kb], None if p_in is None else p_in[kb])  # type: ignore[index]
