@@ -7,14 +7,14 @@ FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]  # no fused multiply-adds
 
 
 def kernel(name: str, source: str) -> Extension:
-    return Extension(name, [source], include_dirs=[numpy.get_include()], depends=["twir_mj/_arrays.h"],
+    return Extension(name, [source], include_dirs=[numpy.get_include()], depends=["twir_mj/kernels/_arrays.h"],
                      extra_compile_args=FLAGS)
 
 
 setup(ext_modules=[
-    kernel("twir_mj.plants._sensordata", "twir_mj/plants/_sensordata.c"),  # the paper state and contacts
-    kernel("twir_mj.plants._steps", "twir_mj/plants/_steps.c"),  # a control period's physics steps
-    kernel("twir_mj.plants._rk4", "twir_mj/plants/_rk4.c"),  # the analytic plant's RK4 period
-    kernel("twir_mj.controllers._linear", "twir_mj/controllers/_linear.c"),  # the paper's observer and laws
-    kernel("twir_mj.sim._rows", "twir_mj/sim/_rows.c"),  # a control instant's log rows
+    kernel("twir_mj.kernels._sensordata", "twir_mj/kernels/_sensordata.c"),  # the paper state and contacts
+    kernel("twir_mj.kernels._steps", "twir_mj/kernels/_steps.c"),  # a control period's physics steps
+    kernel("twir_mj.kernels._rk4", "twir_mj/kernels/_rk4.c"),  # the analytic plant's RK4 period
+    kernel("twir_mj.kernels._linear", "twir_mj/kernels/_linear.c"),  # the paper's observer and laws
+    kernel("twir_mj.kernels._rows", "twir_mj/kernels/_rows.c"),  # a control instant's log rows
 ])

@@ -48,7 +48,7 @@ PLANTED: tuple[Planted, ...] = (
         "P3",
         "MuJoCo samples d(t) one physics step late",
         (
-            ("twir_mj/plants/mujoco_plant.py", "ti = t0 + i * h", "ti = t0 + (i + 1) * h"),
+            ("twir_mj/sim/tables.py", "np.arange(substeps)[None, :] * h  # t0 + i h", "(np.arange(substeps) + 1)[None, :] * h"),
         ),
         (
             T + "test_an_input_switched_on_at_a_control_instant_acts_from_that_instant",
@@ -58,7 +58,7 @@ PLANTED: tuple[Planted, ...] = (
         "P4",
         "MuJoCo samples d(t) one physics step early",
         (
-            ("twir_mj/plants/mujoco_plant.py", "ti = t0 + i * h", "ti = t0 + (i - 1) * h"),
+            ("twir_mj/sim/tables.py", "np.arange(substeps)[None, :] * h  # t0 + i h", "(np.arange(substeps) - 1)[None, :] * h"),
         ),
         (
             T + "test_an_input_switched_on_mid_period_acts_within_that_period",
@@ -68,7 +68,7 @@ PLANTED: tuple[Planted, ...] = (
         "P5",
         "analytic RK4 stages start one substep late",
         (
-            ("twir_mj/plants/analytic.py", "t = t0 + j * h", "t = t0 + (j + 1) * h"),
+            ("twir_mj/plants/analytic_batch.py", "t = t0 + j * h", "t = t0 + (j + 1) * h"),
         ),
         (
             T + "test_an_input_switched_on_mid_period_acts_within_that_period",

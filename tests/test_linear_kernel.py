@@ -1,4 +1,4 @@
-"""The C kernel of the paper's observer and laws (`twir_mj.controllers._linear`, bound to numpy's BLAS
+"""The C kernel of the paper's observer and laws (`twir_mj.kernels._linear`, bound to numpy's BLAS
 by `controllers.blas`) against the numpy expressions it replaced, written out below: the same bits.
 
 References: eq. (16)/(24) z = A_d x_{k−1} + B_d u, d̂ = (B_dᵀB_d)⁻¹B_dᵀ(x − z); eq. (31) u = −K(x − x_d);

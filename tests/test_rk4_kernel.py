@@ -1,4 +1,4 @@
-"""The analytic plant's C period (`twir_mj.plants._rk4`, twir_mj/plants/_rk4.c) against the Python RK4 it
+"""The analytic plant's C period (`twir_mj.kernels._rk4`, twir_mj/kernels/_rk4.c) against the Python RK4 it
 replaced, written out below on floats: the same bits from random states, inputs, pushes and slopes;
 and where Python raised (a sine of ±inf, a division by zero) the kernel stops and says which."""
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from twir_mj.model.params import PAPER
-from twir_mj.plants import _rk4  # type: ignore[attr-defined]
+from twir_mj.kernels import _rk4  # type: ignore[attr-defined]
 from twir_mj.plants.analytic import AnalyticPlant
 
 

@@ -1,4 +1,4 @@
-"""The log-row kernel (`twir_mj.sim._rows.put`, twir_mj/sim/_rows.c): `logs[j][k] = rows[j]` for each j,
+"""The log-row kernel (`twir_mj.kernels._rows.put`, twir_mj/kernels/_rows.c): `logs[j][k] = rows[j]` for each j,
 as numpy's assignment does, in one call; a pair that does not fit is refused before anything is
 written (the loop then assigns with numpy, which converts lists and other dtypes)."""
 
@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twir_mj.sim._rows import put  # type: ignore[import-not-found]
+from twir_mj.kernels._rows import put  # type: ignore[import-not-found]
 from twir_mj.sim.loop import RunLog
 
 

@@ -1,4 +1,4 @@
-"""The C sensordata kernel (`twir_mj.plants._sensordata`, twir_mj/plants/_sensordata.c) against the
+"""The C sensordata kernel (`twir_mj.kernels._sensordata`, twir_mj/kernels/_sensordata.c) against the
 arithmetic it replaced, written out below on Python floats: the same bits, for one robot and n.
 
 The references are the paper state's formulas of `sensing.StateSensor.read` (the quaternion's body
@@ -18,7 +18,7 @@ import pytest
 
 from twir_mj.model.params import PAPER
 from twir_mj.model.state import NX, S
-from twir_mj.plants import _sensordata  # type: ignore[attr-defined]
+from twir_mj.kernels import _sensordata  # type: ignore[attr-defined]
 from twir_mj.plants.api import CONTACT_NORMAL, CONTACT_SLIDING, CONTACT_TANGENTIAL
 from twir_mj.plants.mujoco_plant import MujocoPlant
 from twir_mj.plants.sensing import SensorLayout, contact_index, heading_roll_pitch, state_index, wheel_contacts

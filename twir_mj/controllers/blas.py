@@ -1,4 +1,4 @@
-"""numpy's own BLAS, bound for the C kernel of the paper's observer and laws (twir_mj/controllers/_linear.c).
+"""numpy's own BLAS, bound for the C kernel of the paper's observer and laws (twir_mj/kernels/_linear.c).
 
 The kernel computes each matrix–vector product by the dgemv call numpy's np.dot makes, in the BLAS
 library numpy loaded (its wheel's scipy-openblas, ILP64), so its results are np.dot's bits. That is
@@ -14,7 +14,7 @@ import os
 
 import numpy as np
 
-from twir_mj.controllers import _linear  # type: ignore[attr-defined]  # the C kernel (_linear.c)
+from twir_mj.kernels import _linear  # type: ignore[attr-defined]  # the C kernel (kernels/_linear.c)
 
 __all__ = ["kernel"]
 

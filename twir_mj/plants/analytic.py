@@ -27,14 +27,13 @@ from twir_mj.model.equations import coefficients
 from twir_mj.model.params import Params
 from twir_mj.plants.api import ConditionError, DisturbanceFn, PushFn, payload_params
 from twir_mj.model.state import NX, S
-from twir_mj.plants import _rk4  # type: ignore[attr-defined]  # the C kernel of the period (_rk4.c)
+from twir_mj.kernels import _rk4  # type: ignore[attr-defined]  # the C kernel of the period (kernels/_rk4.c)
+from twir_mj.plants.analytic_batch import STAGES, stage_times
 
 __all__ = ["AnalyticPlant"]
 
 Vector = NDArray[np.float64]
 
-STAGES = 3
-"""Input instants per RK4 step (t, t + h/2, just before t + h: k2 and k3 share the middle one)."""
 _KERNEL_ERRORS = {1: "math domain error", 2: "float division by zero"}
 """What Python's math and float division said where `_rk4.advance` stopped (its codes)."""
 _NUMPY_FREE = (disturbances.Sinusoid, disturbances.Constant, disturbances.Step, disturbances.Ramp)
@@ -159,7 +158,7 @@ class AnalyticPlant:
 
         The stage states are formed only for the components the right-hand side reads (θ, ψ, ẋ,
         θ̇, ψ̇), d(t) (and the push) is sampled once per distinct stage time (k2 and k3 share
-        t + h/2, `_stage_times`), and eq. (5)'s `model.accelerations` is written out in the kernel
+        t + h/2, `analytic_batch.stage_times`), and eq. (5)'s `model.accelerations` is written out in the kernel
         in the same floating-point operations and order, so the same bits as calling it.
 
         inputs: None (d(t) and the push called at the stage times), or (d, push) of this period
@@ -169,7 +168,6 @@ class AnalyticPlant:
             return
         extra = push is not None or self._slope[0] != 0.0
         n = self.substeps
-        h = duration / n
         d_rows: object = None if inputs is None else inputs[0]
         p_rows: object = None if inputs is None or not extra else inputs[1]
         if d_rows is None or (p_rows is None and extra and push is not None):
@@ -177,7 +175,7 @@ class AnalyticPlant:
             d_at, uses_numpy = self._sampler(disturbance)
             # a sampler through numpy, a push: an overflow there is the state's to report, not numpy's
             with np.errstate(all="ignore") if uses_numpy or extra else contextlib.nullcontext():
-                times = _stage_times(t0, h, n)
+                times = stage_times(np.array([t0]), duration, n)[0].tolist()  # (t, t + h/2, t + h − ε) per step
                 if d_rows is None:
                     d_rows = [[d_at(t), d_at(t_mid), d_at(t_end)] for t, t_mid, t_end in times]
                 if p_rows is None and extra and push is not None:
@@ -195,16 +193,3 @@ class AnalyticPlant:
         y = self._y.tolist()
         if not math.isfinite(sum(y)) and not all(map(math.isfinite, y)):  # the sum is finite when all are
             self.failure_reason = f"analytic model: state not finite at t = {t0 + duration:.4f} s"
-
-
-def _stage_times(t0: float, h: float, n: int) -> list[tuple[float, float, float]]:
-    """Each RK4 step's input instants (t, t + h/2, just before t + h) over [t0, t0 + n h]: inputs act on
-    the half-open [t, t + h), as MuJoCo samples them at the start of each physics step, so the last
-    stage takes their value just before the step's end (by 1e-9 h, far above the rounding of
-    t0 + (j + 1) h, far below any input's time scale): a step switching at a control instant acts
-    from that instant."""
-    out = []
-    for j in range(n):
-        t = t0 + j * h
-        out.append((t, t + h / 2, t0 + (j + 1) * h - 1e-9 * h))
-    return out

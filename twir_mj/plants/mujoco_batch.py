@@ -19,7 +19,7 @@ new state and the wheels' contact sensors of the period's last physics step (mj_
 acceleration-stage sensors alone): `advance` reads the paper state of the robots it did not
 return, all together (`sensing.StateSensor.read`, the heading unwrapped from each robot's last reading; before the first period, the plants'
 own sensed states after their reset), and the forces of `MujocoPlant.contact_forces`, by the
-plant's own C kernel (`twir_mj.plants._sensordata`, one call for all of them), which `sense` and `contacts` give (`plants.api.BatchPlant`). A robot whose MuJoCo counted
+plant's own C kernel (`twir_mj.kernels._sensordata`, one call for all of them), which `sense` and `contacts` give (`plants.api.BatchPlant`). A robot whose MuJoCo counted
 a simulation-changing warning (`mujoco_plant.SIMULATION_CHANGING_WARNINGS`, from the batch's
 warning counters) or raised an error (`mujoco.batch.SimulationError`) is returned by `advance`:
 the caller re-runs it alone, where the plant says why (its reason in summary.json).
@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 from twir_mj.plants.api import MUJOCO_ENGINES as ENGINES
 from twir_mj.plants.mujoco_plant import SIMULATION_CHANGING_WARNINGS, MujocoPlant
 from twir_mj.plants.sensing import SensorLayout, contact_index, state_index
-from twir_mj.plants import _sensordata  # type: ignore[attr-defined]  # the C kernel (_sensordata.c); sensing says if unbuilt
+from twir_mj.kernels import _sensordata  # type: ignore[attr-defined]  # the C kernel; sensing says if unbuilt
 from twir_mj.model.state import NU, NX, S
 
 __all__ = ["ENGINES", "MujocoBatch", "MujocoPoolBatch"]

@@ -1,4 +1,4 @@
-"""MuJoCo's physics steps of a control period, in C (twir_mj/plants/_steps.c), bound to the MuJoCo
+"""MuJoCo's physics steps of a control period, in C (twir_mj/kernels/_steps.c), bound to the MuJoCo
 library the Python bindings loaded: `steps` is the one implementation of `MujocoPlant.advance`'s steps.
 
 `steps(model, data, ctrl, left, right, u, d, xfrc, chassis, push, first, count, finish)` writes the
@@ -17,7 +17,7 @@ import os
 
 import mujoco
 
-from twir_mj.plants import _steps  # type: ignore[attr-defined]  # the C kernel (_steps.c)
+from twir_mj.kernels import _steps  # type: ignore[attr-defined]  # the C kernel (kernels/_steps.c)
 
 __all__ = ["steps", "warned", "library_path"]
 

@@ -10,7 +10,7 @@ What the robot measures, as a real one would:
   wheels relative to the chassis, so x is the distance rolled along the heading. With rolling
   without slip it equals the axle's path length; slip shows as a difference (see `axle_xy`).
 
-The arithmetic of both readings is the C kernel `twir_mj.plants._sensordata` (_sensordata.c: one
+The arithmetic of both readings is the C kernel `twir_mj.kernels._sensordata` (kernels/_sensordata.c: one
 call per reading for one robot or n, Python's float operations in the same order, so the same
 bits), used by the single and the batched MuJoCo paths alike. Where each of those sensors (and the wheels' contact sensors) sits in `data.sensordata` is worked
 out once, by `SensorLayout.of(model)`: `StateSensor`, `mujoco_plant.MujocoPlant` (IMU reading,
@@ -33,9 +33,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 try:
-    from twir_mj.plants import _sensordata  # type: ignore[attr-defined]  # the C kernel (_sensordata.c)
+    from twir_mj.kernels import _sensordata  # type: ignore[attr-defined]  # the C kernel (kernels/_sensordata.c)
 except ImportError as e:  # a source tree whose extension was not built
-    raise ImportError("twir_mj's C kernel (twir_mj/plants/_sensordata.c) is not built: "
+    raise ImportError("twir_mj's C kernels (twir_mj/kernels/*.c) are not built: "
                       "run `bash scripts/setup.sh` or `pip install -e .` in the repository") from e
 from twir_mj.plants.mjcf import NAMES
 from twir_mj.model.params import Params

@@ -32,7 +32,7 @@ from typing import Callable, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.sim._rows import put  # type: ignore[import-not-found]  # the C row kernel (_rows.c)
+from twir_mj.kernels._rows import put  # type: ignore[import-not-found]  # the C row kernel (kernels/_rows.c)
 from twir_mj.sim.conditions import TractionLog
 from twir_mj.controllers.paper import Controller
 from twir_mj.sim.environment import Environment, Observation
@@ -114,7 +114,7 @@ class RunLog:
     pos_xy: Array
 
     def observe(self, obs: Observation) -> None:
-        """The environment's side of row k (one call of the row kernel, `sim._rows.put`, where
+        """The environment's side of row k (one call of the row kernel, `kernels._rows.put`, where
         every part is a float64 vector; numpy's assignment for anything else)."""
         k = obs.k
         try:

@@ -23,7 +23,7 @@
  *     wheel the normal force, |tangential| force [N] and the sliding speed of the wheel's
  *     material point at the contact [m/s] (`sensing.wheel_contacts`).
  */
-#include "../_arrays.h"
+#include "_arrays.h"
 #include <math.h>
 
 enum { Q = 0, GYRO, AXLE, PHI_L, PHI_R, DPHI_L, DPHI_R, N_STATE_INDEX };      /* sense's index */
@@ -73,7 +73,7 @@ static inline void heading_roll_pitch(double qw, double qx, double qy, double qz
 }
 
 /* An argument array's memory, shape and strides (numpy's C API, not the buffer protocol: see
- * twir_mj/_arrays.h); `held` marks an optional argument that was given. */
+ * _arrays.h); `held` marks an optional argument that was given. */
 typedef struct {
     struct {
         char *buf;

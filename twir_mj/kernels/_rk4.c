@@ -16,7 +16,7 @@
  *     a slope acts; the period [t0, t0 + duration] in `substeps` RK4 steps.
  *     Returns None, or (what, t): what 1 a domain error, 2 a division by zero, t the substep's start [s].
  */
-#include "../_arrays.h"
+#include "_arrays.h"
 #include <math.h>
 
 enum { OK = 0, DOMAIN = 1, ZERO_DIVISION = 2 };

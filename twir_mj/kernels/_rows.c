@@ -2,7 +2,7 @@
  * of m values) into row k of logs[j] (a C-contiguous float64 (R, m) array), what `logs[j][k] = rows[j]`
  * does for each j (numpy's indexing and assignment cost a few hundred instructions per array, every
  * control period: `sim.loop.RunLog`). ValueError (nothing written) where a pair does not fit. */
-#include "../_arrays.h"
+#include "_arrays.h"
 #include <string.h>
 
 static PyObject *put(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {

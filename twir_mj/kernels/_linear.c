@@ -18,7 +18,7 @@
  * Matrices: C-ordered float64 numpy arrays (m, n); vectors: contiguous float64 ones (at most 64
  * values). Shapes are checked (ValueError naming the argument).
  */
-#include "../_arrays.h"
+#include "_arrays.h"
 #include <stdint.h>
 
 enum { ROW_MAJOR = 101, NO_TRANS = 111 }; /* CblasRowMajor, CblasNoTrans */
@@ -80,7 +80,7 @@ static int same(Py_ssize_t got, Py_ssize_t want, const char *name) {
 
 static int bound(void) {
     if (!gemv_address) {
-        PyErr_SetString(PyExc_RuntimeError, "twir_mj.controllers._linear: bind() was not called");
+        PyErr_SetString(PyExc_RuntimeError, "twir_mj.kernels._linear: bind() was not called");
         return -1;
     }
     return 0;

@@ -23,7 +23,7 @@
  * mujoco.FatalError with MuJoCo's words; warnings and other messages go on to the handler that was
  * active (the bindings' or MuJoCo's global one, which calls mju_user_warning).
  */
-#include "../_arrays.h"
+#include "_arrays.h"
 #include <setjmp.h>
 #include <stdio.h>
 
@@ -125,7 +125,7 @@ static PyObject *steps(PyObject *self, PyObject *const *args, Py_ssize_t nargs) 
         goto done;
     }
     if (first < 0 || count < 0 || first + count > n) {
-        PyErr_Format(PyExc_IndexError, "first, count: steps %zd … %zd of %zd", first, first + count - 1, n);
+        PyErr_Format(PyExc_IndexError, "first, count: steps %zd to %zd of %zd", first, first + count - 1, n);
         goto done;
     }
     int pushed = args[7] != Py_None;
