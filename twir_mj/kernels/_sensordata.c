@@ -85,8 +85,6 @@ typedef struct {
     npy_intp own_shape[2], own_strides[2]; /* a 1-D row read as (1, cols) (check_rows) */
 } Buf;
 
-static void release(Buf *b) { b->held = 0; }
-
 /* A float64 ('d') or intp ('n') numpy array of any shape and strides (index arrays: C-contiguous). */
 static int get(PyObject *obj, Buf *b, const char *name, char kind, int writable) {
     if (!PyArray_Check(obj)) {
@@ -179,6 +177,17 @@ static int check_rows(Buf *b, const char *name, Py_ssize_t n, Py_ssize_t cols) {
     return 0;
 }
 
+/* sd: one robot's sensordata (nsensordata,) or n robots' (n, nsensordata); n out. */
+static int sensordata(PyObject *obj, Buf *sd, Py_ssize_t *n) {
+    if (get(obj, sd, "sd", 'd', 0) < 0) return -1;
+    if (sd->view.ndim != 1 && sd->view.ndim != 2) {
+        PyErr_SetString(PyExc_ValueError, "sd: expected 1 or 2 dimensions");
+        return -1;
+    }
+    *n = sd->view.ndim == 2 ? sd->view.shape[0] : 1;
+    return 0;
+}
+
 static PyObject *sense(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     if (nargs != 7) {
@@ -188,15 +197,10 @@ static PyObject *sense(PyObject *self, PyObject *const *args, Py_ssize_t nargs) 
     Buf sd = {0}, rows = {0}, index = {0}, radius = {0}, psi = {0}, x = {0}, xy = {0};
     PyObject *result = NULL;
     Py_ssize_t n, m;
-    if (get(args[0], &sd, "sd", 'd', 0) < 0 || get(args[2], &index, "index", 'n', 0) < 0
+    if (sensordata(args[0], &sd, &n) < 0 || get(args[2], &index, "index", 'n', 0) < 0
         || get(args[3], &radius, "radius", 'd', 0) < 0 || get(args[4], &psi, "psi", 'd', 1) < 0
         || get(args[5], &x, "x", 'd', 1) < 0 || get(args[6], &xy, "xy", 'd', 1) < 0)
         goto done;
-    if (sd.view.ndim != 1 && sd.view.ndim != 2) {
-        PyErr_SetString(PyExc_ValueError, "sd: expected 1 or 2 dimensions");
-        goto done;
-    }
-    n = sd.view.ndim == 2 ? sd.view.shape[0] : 1;
     if (check_index(&sd, &index, N_STATE_INDEX, STATE_SPANS, N_STATE_INDEX) < 0 || check_rows(&radius, "radius", n, 0) < 0
         || check_rows(&psi, "psi", n, 0) < 0 || check_rows(&x, "x", n, NX) < 0 || check_rows(&xy, "xy", n, 2) < 0
         || robots(args[1], &rows, n, &m) < 0)
@@ -234,7 +238,6 @@ static PyObject *sense(PyObject *self, PyObject *const *args, Py_ssize_t nargs) 
     }
     result = Py_NewRef(Py_None);
 done:
-    release(&sd), release(&rows), release(&index), release(&radius), release(&psi), release(&x), release(&xy);
     return result;
 }
 
@@ -263,14 +266,9 @@ static PyObject *contacts(PyObject *self, PyObject *const *args, Py_ssize_t narg
     Buf sd = {0}, rows = {0}, index = {0}, out = {0};
     PyObject *result = NULL;
     Py_ssize_t n, m;
-    if (get(args[0], &sd, "sd", 'd', 0) < 0 || get(args[2], &index, "index", 'n', 0) < 0
+    if (sensordata(args[0], &sd, &n) < 0 || get(args[2], &index, "index", 'n', 0) < 0
         || get(args[3], &out, "out", 'd', 1) < 0)
         goto done;
-    if (sd.view.ndim != 1 && sd.view.ndim != 2) {
-        PyErr_SetString(PyExc_ValueError, "sd: expected 1 or 2 dimensions");
-        goto done;
-    }
-    n = sd.view.ndim == 2 ? sd.view.shape[0] : 1;
     if (check_index(&sd, &index, 2 * N_WHEEL_INDEX, WHEEL_SPANS, N_WHEEL_INDEX) < 0 || robots(args[1], &rows, n, &m) < 0)
         goto done;
     if (out.view.ndim != 3 || out.view.shape[0] != n || out.view.shape[1] != 2 || out.view.shape[2] != N_CONTACT) {
@@ -312,7 +310,6 @@ static PyObject *contacts(PyObject *self, PyObject *const *args, Py_ssize_t narg
     }
     result = Py_NewRef(Py_None);
 done:
-    release(&sd), release(&rows), release(&index), release(&out);
     return result;
 }
 
