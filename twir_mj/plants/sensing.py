@@ -193,7 +193,7 @@ class StateSensor:
         self._index = state_index(L)
         self._radius = np.array([params.r])
         self._psi = np.zeros(1)  # the last heading read [rad], unwrapped from it
-        self._xy = np.empty((1, FLOOR_DIM))
+        self._xy = np.empty((1, FLOOR_DIM))  # the kernel's axle output (position_xy reads the data itself)
         self._axle_xy = L.axle_xy_values
 
     @property
