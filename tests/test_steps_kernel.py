@@ -88,3 +88,33 @@ def test_bad_arguments_are_refused_before_any_step(change, error, words):
               args["first"], args["count"], True)
     assert words in str(info.value)
     assert _state(p) == before
+
+
+def test_other_python_threads_run_while_mujoco_steps():
+    """The steps run without the GIL, as the bindings' own mj_step2: a Python thread keeps running
+    in the middle of one long call (held, it could not run there at all; 20 ms at either end of the
+    call are left out, beyond Python's 5 ms switch interval)."""
+    import threading
+    import time
+
+    p = _plant()
+    l, r = p.actuator_ids
+    d = np.zeros((12000, 2))  # ~0.1 s of physics steps
+    stamps: list[float] = []
+    stop = threading.Event()
+
+    def stamp() -> None:
+        while not stop.is_set():
+            stamps.append(time.perf_counter())
+
+    worker = threading.Thread(target=stamp)
+    worker.start()
+    try:
+        t0 = time.perf_counter()
+        steps(p.model._address, p.data._address, p.data.ctrl, l, r, np.zeros(2), d, None, 0, None, 0, len(d), True)
+        t1 = time.perf_counter()
+    finally:
+        stop.set()
+        worker.join()
+    assert t1 - t0 > 0.05  # long enough for a middle
+    assert sum(t0 + 0.02 < t < t1 - 0.02 for t in stamps) > 0

@@ -18,6 +18,7 @@
  * warned(counts, which)
  *     whether MuJoCo counted any of the warnings `which` (intp) in counts (data.warning.number).
  *
+ * The steps run without the GIL (other Python threads go on, as with the bindings' mj_step2).
  * MuJoCo reports an error (mju_error) through the log handler: as the Python bindings do, a
  * thread-local handler set around the calls jumps back here, and the error is raised as
  * mujoco.FatalError with MuJoCo's words; warnings and other messages go on to the handler that was
@@ -145,6 +146,10 @@ static PyObject *steps(PyObject *self, PyObject *const *args, Py_ssize_t nargs) 
         forward = previous ? previous : get_global_handler();
         /* volatile: read after a longjmp back into this frame */
         volatile Py_ssize_t i = first;
+        volatile int failed = 0;
+        /* MuJoCo runs without the GIL, as the bindings' own mj_step2 does (a warning's Python
+         * handler takes it itself) */
+        PyThreadState *thread = PyEval_SaveThread();
         if (setjmp(error_jump) == 0) {
             for (; i < first + count; i++) {
                 c[left] = uu[0] + dd[2 * i];
@@ -156,12 +161,15 @@ static PyObject *steps(PyObject *self, PyObject *const *args, Py_ssize_t nargs) 
                 mj_step2(model, data);
                 if (finish || i < first + count - 1) mj_step1(model, data);
             }
-            set_tls_handler(previous);
-            result = Py_NewRef(Py_None);
         } else {
-            set_tls_handler(previous);
-            PyErr_Format(fatal_error, "%s", error_text);
+            failed = 1;
         }
+        PyEval_RestoreThread(thread);
+        set_tls_handler(previous);
+        if (failed)
+            PyErr_Format(fatal_error, "%s", error_text);
+        else
+            result = Py_NewRef(Py_None);
     }
 done:
     return result;
