@@ -68,7 +68,7 @@ PLANTED: tuple[Planted, ...] = (
         "P5",
         "analytic RK4 stages start one substep late",
         (
-            ("twir_mj/plants/analytic_batch.py", "t = t0 + j * h", "t = t0 + (j + 1) * h"),
+            ("twir_mj/plants/analytic.py", "t = t0 + j * h", "t = t0 + (j + 1) * h"),
         ),
         (
             T + "test_an_input_switched_on_mid_period_acts_within_that_period",

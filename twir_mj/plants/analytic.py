@@ -28,7 +28,6 @@ from twir_mj.model.params import Params
 from twir_mj.plants.api import ConditionError, DisturbanceFn, PushFn, payload_params
 from twir_mj.model.state import NX, S
 from twir_mj.kernels import _rk4  # type: ignore[attr-defined]  # the C kernel of the period (kernels/_rk4.c)
-from twir_mj.plants.analytic_batch import STAGES, stage_times
 
 __all__ = ["AnalyticPlant"]
 
@@ -46,6 +45,42 @@ def _samples_without_numpy(d: object) -> bool:
     return type(d) in _NUMPY_FREE
 
 
+STAGES = 3
+"""Distinct input times per RK4 step: its start (k1), its midpoint (k2, k3), just before its end (k4)."""
+
+
+def stage_times(t0: Vector, duration: float, substeps: int) -> Vector:
+    """The input times of `AnalyticPlant.advance` over [t0, t0 + duration] for each t0 (m,):
+    (m, substeps, STAGES) [s] — t = t0 + j h, t + h/2, t0 + (j + 1) h − 10⁻⁹ h, h = duration/substeps.
+    Inputs act on the half-open [t, t + h), as MuJoCo samples them at the start of each physics
+    step: the last stage takes their value just before the step's end (by 10⁻⁹ h, far above the
+    rounding of t0 + (j + 1) h, far below any input's time scale), so a step switching at a control
+    instant acts from that instant."""
+    h = duration / substeps
+    out = np.empty((len(t0), substeps, STAGES))
+    for j in range(substeps):
+        t = t0 + j * h
+        out[:, j, 0] = t
+        out[:, j, 1] = t + h / 2
+        out[:, j, 2] = t0 + (j + 1) * h - 1e-9 * h
+    return out
+
+
+def kernel_constants(p: Params, slope: tuple[float, float] = (0.0, 0.0)) -> tuple[Vector, Vector]:
+    """What `_rk4` reads of a robot with parameters p on a floor inclined by slope = (angle, uphill
+    heading) [rad]: k (15,), eq. (5)'s coefficients with g → g cos α and the products of parameters
+    alone that it forms (a·c of det, 2·k_i of the Coriolis term); k_push (9,), the push / slope
+    mass-matrix groups (−g sin α, the uphill heading, M + 2m, M, l, Ml, a, c, a·c) of the generalized
+    forces. The one source of both for the single plant and the batch (`analytic_batch`)."""
+    angle, direction = slope
+    k = coefficients(p.changed(g=p.g * math.cos(angle)))
+    a = p.M + 2 * p.m + 2 * p.J / p.r**2
+    c = p.M * p.l**2 + p.I2
+    return (np.array([k.r, k.two_C, k.Ml, k.Mgl, k.k_i, k.k_yaw, k.a, k.c_, k.i_psi0, k.d, k.two_r, k.C_d2,
+                      k.two_r2, k.a * k.c_, 2 * k.k_i]),
+            np.array([-p.g * math.sin(angle), direction, p.M + 2 * p.m, p.M, p.l, p.M * p.l, a, c, a * c]))
+
+
 class AnalyticPlant:
     """The paper's nonlinear model, eq. (5), integrated with fixed-step RK4."""
 
@@ -57,8 +92,6 @@ class AnalyticPlant:
         self.substeps = substeps
         self._y = np.zeros(NX + 2)  # [paper state (6), x_w, y_w]: what the C kernel integrates in place
         self._slope = (0.0, 0.0)  # (angle, uphill direction) [rad]
-        self._p_eff = params  # params with g → g cos(slope)
-        self._coef = coefficients(params)  # eq. (5)'s coefficients of _p_eff
         self._d_src: object = None  # the disturbance whose sampler _d_pair is
         self._d_pair: Callable[[float], tuple[float, float]] = no_disturbance
         self._d_numpy = False
@@ -89,22 +122,11 @@ class AnalyticPlant:
     def set_slope(self, angle: float, direction: float = 0.0) -> None:
         """Incline the floor by `angle` [rad], uphill towards world heading `direction` [rad]."""
         self._slope = (float(angle), float(direction))
-        self._p_eff = self.params.changed(g=self.params.g * math.cos(angle))
-        self._coef = coefficients(self._p_eff)
         self._refresh_constants()
 
     def _refresh_constants(self) -> None:
-        """The floats `advance` reads: eq. (5)'s coefficients of _p_eff, with the products of
-        parameters alone that it forms (a·c of det, 2·k_i of the Coriolis term), and the push /
-        slope mass-matrix groups of the kernel's generalized forces (_rk4.c) (each the same expression, so the same value)."""
-        k = self._coef
-        self._k = np.array([k.r, k.two_C, k.Ml, k.Mgl, k.k_i, k.k_yaw, k.a, k.c_, k.i_psi0, k.d, k.two_r, k.C_d2,
-                            k.two_r2, k.a * k.c_, 2 * k.k_i])
-        p = self.params
-        a = p.M + 2 * p.m + 2 * p.J / p.r**2
-        c = p.M * p.l**2 + p.I2
-        self._k_push = np.array([-p.g * math.sin(self._slope[0]), self._slope[1], p.M + 2 * p.m, p.M, p.l, p.M * p.l,
-                                 a, c, a * c])
+        """The kernel's constants of the parameters and the slope (`kernel_constants`)."""
+        self._k, self._k_push = kernel_constants(self.params, self._slope)
 
     def set_friction(self, mu: float) -> None:
         raise ConditionError("the analytic plant rolls without slip: a friction change needs --plant mujoco")
@@ -158,11 +180,11 @@ class AnalyticPlant:
 
         The stage states are formed only for the components the right-hand side reads (θ, ψ, ẋ,
         θ̇, ψ̇), d(t) (and the push) is sampled once per distinct stage time (k2 and k3 share
-        t + h/2, `analytic_batch.stage_times`), and eq. (5)'s `model.accelerations` is written out in the kernel
+        t + h/2, `stage_times`), and eq. (5)'s `model.accelerations` is written out in the kernel
         in the same floating-point operations and order, so the same bits as calling it.
 
         inputs: None (d(t) and the push called at the stage times), or (d, push) of this period
-        at the stage times of `plant.analytic_batch.stage_times`, (substeps, 3, 2) arrays or nested
+        at the stage times of `stage_times`, (substeps, 3, 2) arrays or nested
         lists (push None where there is none): the values the calls give, bit for bit."""
         if self.failure_reason:
             return

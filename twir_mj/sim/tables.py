@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.model.state import NU, NX
-from twir_mj.plants.analytic_batch import STAGES, stage_times
+from twir_mj.plants.analytic import STAGES, stage_times
 from twir_mj.signals.sampling import sample_inputs, sample_reference
 
 __all__ = ["BLOCK_PERIODS", "BlockTables", "TableRobot", "hashable"]
