@@ -87,3 +87,24 @@ def test_wrong_shapes_are_refused_with_what_was_expected():
     law = StateFeedbackLaw(np.zeros((2, 6)))
     with pytest.raises(ValueError, match="x: expected length 6, got 4"):
         law.command(0.0, np.zeros(4), RefSample(np.zeros(6), np.zeros(6)))
+
+
+def test_rows_are_computed_as_one_robot_each():
+    """The batch's form (m, n) rows: each row the single robot's bits (controllers.batched uses it)."""
+    rng = np.random.default_rng(4)
+    A, B = linear_ab(PAPER)
+    K = _random(rng, 2, 6)
+    law, obs = TrackingLaw(K, A, B), CompoundDisturbanceObserver(A, B, TS)
+    x, xr, dxr, u_prev, x_prev = (_random(rng, 16, 6), _random(rng, 16, 6), _random(rng, 16, 6),
+                                  _random(rng, 16, 2), _random(rng, 16, 6))
+    u = np.empty((16, 2))
+    kernel.tracking(-K, law._pinv_b, law.A, x, xr, dxr, u)
+    d_hat, xp = np.empty((16, 2)), x_prev.copy()
+    kernel.observe(obs.Ad, obs.Bd, obs._pinv, xp, u_prev, x, d_hat)
+    for i in range(16):
+        assert np.array_equal(_bits(u[i]), _bits(law.command(0.0, x[i], RefSample(xr[i], dxr[i]))))
+        obs.reset(x_prev[i])
+        assert np.array_equal(_bits(d_hat[i]), _bits(obs.update(x[i], u_prev[i])))
+    assert np.array_equal(xp, x)
+    with pytest.raises(ValueError, match="expected the same rows in every vector"):
+        kernel.feedback(-K, x, xr[:3], u)

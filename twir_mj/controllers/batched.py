@@ -2,10 +2,9 @@
 
 `batch_controller(spec, Ts, n)` builds the controller of `spec` (`build_controller`, on the
 nominal model) and, for the paper's laws — state feedback (31) and tracking (33/39), each with or
-without the compound observer (§3.2): kinds lqr, lqr_dob, tracking, tracking_dob — runs its
-arithmetic for all robots together: the same matrices and the same operations as
-`twir_mj.controllers.paper`, row by row (numpy's stacked matrix–vector products are the 2-D ones applied to
-each row), so robot i's torques are bit for bit those of its own controller object. Other kinds
+without the compound observer (§3.2): kinds lqr, lqr_dob, tracking, tracking_dob — runs the single
+controllers' own C kernel (`controllers.blas.kernel`) on all robots' rows in one call per part, so
+robot i's torques are bit for bit those of its own controller object. Other kinds
 (hinf_relin, pd_cascade, pd_cascade_dob) keep one controller object per robot behind the same
 interface.
 
@@ -24,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from twir_mj.controllers import paper as control
+from twir_mj.controllers.blas import kernel as _kernel  # the single controllers' C kernel (kernels/_linear.c)
 from twir_mj.controllers.registry import build_controller
 from twir_mj.model.params import PAPER, Params
 from twir_mj.model.state import NU, NX
@@ -33,11 +33,6 @@ __all__ = ["batch_controller", "BatchLinearController", "PerRobotControllers"]
 Array = NDArray[np.float64]
 Rows = NDArray[np.intp]
 Index = Union[slice, Rows]
-
-
-def _matvec(M: Array, V: Array) -> Array:
-    """M @ v for each row v of V (m, k): (m, M.shape[0]), each row as the 2-D product gives it."""
-    return np.matmul(M, V[:, :, None])[:, :, 0]
 
 
 class BatchLinearController:
@@ -77,21 +72,24 @@ class BatchLinearController:
         self._first[rows] = True
 
     def step(self, ix: Index, t: Array, x: Array, x_ref: Array, dx_ref: Array) -> Array:
-        u = _matvec(self._neg_K, x - x_ref)
+        """The torques (m, 2) of robots `ix` at t_k: the single controller's C kernel on their rows
+        (`blas.kernel`: each row as one robot's, np.dot's bits)."""
+        x, x_ref, dx_ref = (np.ascontiguousarray(a, dtype=np.float64) for a in (x, x_ref, dx_ref))
+        u = np.empty((len(x), NU))
         if self._tracking:
-            u = u - _matvec(self._pinv_b, _matvec(self._A, x_ref) - dx_ref)
+            _kernel.tracking(self._neg_K, self._pinv_b, self._A, x, x_ref, dx_ref, u)
+        else:
+            _kernel.feedback(self._neg_K, x, x_ref, u)
         if not self._observer:
             return u
         first = self._first[ix]
-        if not first.any():  # every robot past t_0: the observer's update (eq. 16, 24)
-            z = _matvec(self._Ad, self._x_prev[ix]) + _matvec(self._Bd, self._u[ix])
-            self.d_hat[ix] = _matvec(self._pinv, x - z)
-            self._x_prev[ix] = x
-        elif not first.all():
-            update = np.arange(self.n)[ix][~first]
-            xs = x[~first]
-            z = _matvec(self._Ad, self._x_prev[update]) + _matvec(self._Bd, self._u[update])
-            self.d_hat[update] = _matvec(self._pinv, xs - z)
+        if not first.all():  # the robots past t_0: the observer's update (eq. 16, 24)
+            update = ix if not first.any() else np.arange(self.n)[ix][~first]
+            xs = x if not first.any() else np.ascontiguousarray(x[~first])
+            x_prev = np.ascontiguousarray(self._x_prev[update])
+            d_hat = np.empty((len(xs), NU))
+            _kernel.observe(self._Ad, self._Bd, self._pinv, x_prev, np.ascontiguousarray(self._u[update]), xs, d_hat)
+            self.d_hat[update] = d_hat
             self._x_prev[update] = xs
         self._first[ix] = False
         u = u - self.d_hat[ix]

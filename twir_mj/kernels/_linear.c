@@ -15,8 +15,9 @@
  * feedback(neg_k, x, x_ref, u)             eq. 31 without d̂: u = (−K)(x − x_d)
  * tracking(neg_k, pinv_b, A, x, x_ref, dx_ref, u)
  *     eq. 33: u = (−K)(x − x_d) − (BᵀB)⁻¹Bᵀ(A x_d − ẋ_d)
- * Matrices: C-ordered float64 numpy arrays (m, n); vectors: contiguous float64 ones (at most 64
- * values). Shapes are checked (ValueError naming the argument).
+ * Matrices: C-ordered float64 numpy arrays of at most 64 rows and columns; vectors: contiguous
+ * float64 ones, each (n,) for one robot or (m, n) for m robots (the batch's rows, each computed as
+ * one robot's). Shapes are checked (ValueError naming the argument).
  */
 #include "_arrays.h"
 #include <stdint.h>
@@ -56,25 +57,51 @@ static PyObject *bind(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     Py_RETURN_NONE;
 }
 
-/* a vector of at most MAX_DIM values (the temporaries' length) */
-static int short_enough(PyArrayObject *v, const char *name) {
-    if (PyArray_DIM(v, 0) > MAX_DIM) {
-        PyErr_Format(PyExc_ValueError, "%s: expected at most %d values", name, MAX_DIM);
+#define ROWS(a) PyArray_DIM(a, 0)
+#define COLS(a) PyArray_DIM(a, 1)
+#define D(a) ARRAY_DOUBLES(a)
+
+/* Vectors: one (n,) or the rows of one per robot (m, n), contiguous float64. */
+typedef struct {
+    double *p;
+    Py_ssize_t len, rows;
+} Vec;
+
+static int vec(PyObject *obj, const char *name, int writable, Py_ssize_t len, Vec *v) {
+    if (!PyArray_Check(obj) || (PyArray_NDIM((PyArrayObject *)obj) != 1 && PyArray_NDIM((PyArrayObject *)obj) != 2)) {
+        PyErr_Format(PyExc_ValueError, "%s: expected a contiguous float64 vector or rows of them", name);
+        return -1;
+    }
+    PyArrayObject *a = array_arg(obj, name, 'd', PyArray_NDIM((PyArrayObject *)obj), 1, writable);
+    if (!a) return -1;
+    int two = PyArray_NDIM(a) == 2;
+    v->p = D(a), v->len = PyArray_DIM(a, two ? 1 : 0), v->rows = two ? PyArray_DIM(a, 0) : 1;
+    if (v->len != len) {
+        PyErr_Format(PyExc_ValueError, "%s: expected length %zd, got %zd", name, len, v->len);
         return -1;
     }
     return 0;
 }
 
-#define ROWS(a) PyArray_DIM(a, 0)
-#define COLS(a) PyArray_DIM(a, 1)
-#define LEN(a) PyArray_DIM(a, 0)
-#define D(a) ARRAY_DOUBLES(a)
+/* every vector has the first's rows */
+static int same_rows(const Vec *const *vs, int count) {
+    for (int i = 1; i < count; i++)
+        if (vs[i]->rows != vs[0]->rows) {
+            PyErr_Format(PyExc_ValueError, "expected the same rows in every vector (%zd and %zd)", vs[0]->rows, vs[i]->rows);
+            return -1;
+        }
+    return 0;
+}
 
-static int same(Py_ssize_t got, Py_ssize_t want, const char *name) {
-    if (got != want) {
-        PyErr_Format(PyExc_ValueError, "%s: expected length %zd, got %zd", name, want, got);
+static int matrix(PyObject *obj, const char *name, Py_ssize_t rows, Py_ssize_t cols, PyArrayObject **out) {
+    PyArrayObject *a = array_arg(obj, name, 'd', 2, 1, 0);
+    if (!a) return -1;
+    if ((rows >= 0 && ROWS(a) != rows) || (cols >= 0 && COLS(a) != cols) || ROWS(a) > MAX_DIM || COLS(a) > MAX_DIM) {
+        PyErr_Format(PyExc_ValueError, "%s: expected a (%zd, %zd) matrix of at most %d rows and columns, got (%zd, %zd)",
+                     name, rows, cols, MAX_DIM, (Py_ssize_t)ROWS(a), (Py_ssize_t)COLS(a));
         return -1;
     }
+    *out = a;
     return 0;
 }
 
@@ -92,16 +119,15 @@ static PyObject *product(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         PyErr_SetString(PyExc_TypeError, "product(A, x, out)");
         return NULL;
     }
-    if (bound() < 0) return NULL;
-    PyArrayObject *A, *x, *out;
-    PyObject *result = NULL;
-    if (!(A = array_arg(args[0], "A", 'd', 2, 1, 0)) || !(x = array_arg(args[1], "x", 'd', 1, 1, 0)) || !(out = array_arg(args[2], "out", 'd', 1, 1, 1))
-        || same(LEN(x), COLS(A), "x") < 0 || same(LEN(out), ROWS(A), "out") < 0)
-        goto done;
-    gemv(ROWS(A), COLS(A), D(A), D(x), D(out));
-    result = Py_NewRef(Py_None);
-done:
-    return result;
+    PyArrayObject *A;
+    Vec x, out;
+    if (bound() < 0 || matrix(args[0], "A", -1, -1, &A) < 0 || vec(args[1], "x", 0, COLS(A), &x) < 0
+        || vec(args[2], "out", 1, ROWS(A), &out) < 0)
+        return NULL;
+    const Vec *vs[] = {&x, &out};
+    if (same_rows(vs, 2) < 0) return NULL;
+    for (Py_ssize_t r = 0; r < x.rows; r++) gemv(ROWS(A), COLS(A), D(A), x.p + r * x.len, out.p + r * out.len);
+    Py_RETURN_NONE;
 }
 
 static PyObject *observe(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -110,30 +136,28 @@ static PyObject *observe(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         PyErr_SetString(PyExc_TypeError, "observe(Ad, Bd, pinv, x_prev, u, x, d_hat)");
         return NULL;
     }
-    if (bound() < 0) return NULL;
-    PyArrayObject *Ad, *Bd, *pinv, *x_prev, *u, *x, *d_hat;
-    PyObject *result = NULL;
-    if (!(Ad = array_arg(args[0], "Ad", 'd', 2, 1, 0)) || !(Bd = array_arg(args[1], "Bd", 'd', 2, 1, 0)) || !(pinv = array_arg(args[2], "pinv", 'd', 2, 1, 0))
-        || !(x_prev = array_arg(args[3], "x_prev", 'd', 1, 1, 1)) || !(u = array_arg(args[4], "u", 'd', 1, 1, 0)) || !(x = array_arg(args[5], "x", 'd', 1, 1, 0))
-        || !(d_hat = array_arg(args[6], "d_hat", 'd', 1, 1, 1)))
-        goto done;
+    PyArrayObject *Ad, *Bd, *pinv;
+    Vec x_prev, u, x, d_hat;
+    if (bound() < 0 || matrix(args[0], "Ad", -1, -1, &Ad) < 0) return NULL;
     Py_ssize_t nx = ROWS(Ad);
-    if (same(COLS(Ad), nx, "Ad's columns") < 0 || same(ROWS(Bd), nx, "Bd's rows") < 0
-        || same(LEN(u), COLS(Bd), "u") < 0 || same(COLS(pinv), nx, "pinv's columns") < 0
-        || same(LEN(x_prev), nx, "x_prev") < 0 || same(LEN(x), nx, "x") < 0 || same(LEN(d_hat), ROWS(pinv), "d_hat") < 0
-        || short_enough(x, "x") < 0)
-        goto done;
-    {
+    if (matrix(args[0], "Ad", nx, nx, &Ad) < 0 || matrix(args[1], "Bd", nx, -1, &Bd) < 0
+        || matrix(args[2], "pinv", -1, nx, &pinv) < 0 || vec(args[3], "x_prev", 1, nx, &x_prev) < 0
+        || vec(args[4], "u", 0, COLS(Bd), &u) < 0 || vec(args[5], "x", 0, nx, &x) < 0
+        || vec(args[6], "d_hat", 1, ROWS(pinv), &d_hat) < 0)
+        return NULL;
+    const Vec *vs[] = {&x_prev, &u, &x, &d_hat};
+    if (same_rows(vs, 4) < 0) return NULL;
+    for (Py_ssize_t r = 0; r < x.rows; r++) {
+        double *xp = x_prev.p + r * nx, *dh = d_hat.p + r * d_hat.len;
+        const double *xr = x.p + r * nx, *ur = u.p + r * u.len;
         double a[MAX_DIM], b[MAX_DIM], e[MAX_DIM];
-        gemv(nx, nx, D(Ad), D(x_prev), a);             /* np.dot(Ad, x_prev) */
-        gemv(nx, COLS(Bd), D(Bd), D(u), b);           /* np.dot(Bd, u) */
-        for (Py_ssize_t i = 0; i < nx; i++) e[i] = D(x)[i] - (a[i] + b[i]); /* x − z */
-        gemv(ROWS(pinv), nx, D(pinv), e, D(d_hat));   /* np.dot(pinv, x − z) */
-        for (Py_ssize_t i = 0; i < nx; i++) D(x_prev)[i] = D(x)[i];
+        gemv(nx, nx, D(Ad), xp, a);                      /* np.dot(Ad, x_prev) */
+        gemv(nx, COLS(Bd), D(Bd), ur, b);                /* np.dot(Bd, u) */
+        for (Py_ssize_t i = 0; i < nx; i++) e[i] = xr[i] - (a[i] + b[i]); /* x − z */
+        gemv(ROWS(pinv), nx, D(pinv), e, dh);            /* np.dot(pinv, x − z) */
+        for (Py_ssize_t i = 0; i < nx; i++) xp[i] = xr[i];
     }
-    result = Py_NewRef(Py_None);
-done:
-    return result;
+    Py_RETURN_NONE;
 }
 
 static PyObject *feedback(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -142,21 +166,20 @@ static PyObject *feedback(PyObject *self, PyObject *const *args, Py_ssize_t narg
         PyErr_SetString(PyExc_TypeError, "feedback(neg_k, x, x_ref, u)");
         return NULL;
     }
-    if (bound() < 0) return NULL;
-    PyArrayObject *K, *x, *r, *u;
-    PyObject *result = NULL;
-    if (!(K = array_arg(args[0], "neg_k", 'd', 2, 1, 0)) || !(x = array_arg(args[1], "x", 'd', 1, 1, 0)) || !(r = array_arg(args[2], "x_ref", 'd', 1, 1, 0))
-        || !(u = array_arg(args[3], "u", 'd', 1, 1, 1)) || same(LEN(x), COLS(K), "x") < 0 || same(LEN(r), COLS(K), "x_ref") < 0
-        || same(LEN(u), ROWS(K), "u") < 0 || short_enough(x, "x") < 0)
-        goto done;
-    {
+    PyArrayObject *K;
+    Vec x, r, u;
+    if (bound() < 0 || matrix(args[0], "neg_k", -1, -1, &K) < 0 || vec(args[1], "x", 0, COLS(K), &x) < 0
+        || vec(args[2], "x_ref", 0, COLS(K), &r) < 0 || vec(args[3], "u", 1, ROWS(K), &u) < 0)
+        return NULL;
+    const Vec *vs[] = {&x, &r, &u};
+    if (same_rows(vs, 3) < 0) return NULL;
+    Py_ssize_t nx = COLS(K);
+    for (Py_ssize_t j = 0; j < x.rows; j++) {
         double e[MAX_DIM];
-        for (Py_ssize_t i = 0; i < LEN(x); i++) e[i] = D(x)[i] - D(r)[i]; /* x − x_d */
-        gemv(ROWS(K), COLS(K), D(K), e, D(u));
+        for (Py_ssize_t i = 0; i < nx; i++) e[i] = x.p[j * nx + i] - r.p[j * nx + i]; /* x − x_d */
+        gemv(ROWS(K), nx, D(K), e, u.p + j * u.len);
     }
-    result = Py_NewRef(Py_None);
-done:
-    return result;
+    Py_RETURN_NONE;
 }
 
 static PyObject *tracking(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -165,31 +188,27 @@ static PyObject *tracking(PyObject *self, PyObject *const *args, Py_ssize_t narg
         PyErr_SetString(PyExc_TypeError, "tracking(neg_k, pinv_b, A, x, x_ref, dx_ref, u)");
         return NULL;
     }
-    if (bound() < 0) return NULL;
-    PyArrayObject *K, *P, *A, *x, *r, *dr, *u;
-    PyObject *result = NULL;
-    if (!(K = array_arg(args[0], "neg_k", 'd', 2, 1, 0)) || !(P = array_arg(args[1], "pinv_b", 'd', 2, 1, 0)) || !(A = array_arg(args[2], "A", 'd', 2, 1, 0))
-        || !(x = array_arg(args[3], "x", 'd', 1, 1, 0)) || !(r = array_arg(args[4], "x_ref", 'd', 1, 1, 0)) || !(dr = array_arg(args[5], "dx_ref", 'd', 1, 1, 0))
-        || !(u = array_arg(args[6], "u", 'd', 1, 1, 1)))
-        goto done;
+    PyArrayObject *K, *P, *A;
+    Vec x, r, dr, u;
+    if (bound() < 0 || matrix(args[0], "neg_k", -1, -1, &K) < 0) return NULL;
     Py_ssize_t nx = COLS(K), nu = ROWS(K);
-    if (same(LEN(x), nx, "x") < 0 || same(LEN(r), nx, "x_ref") < 0 || same(LEN(dr), nx, "dx_ref") < 0
-        || same(ROWS(A), nx, "A's rows") < 0 || same(COLS(A), nx, "A's columns") < 0 || same(ROWS(P), nu, "pinv_b's rows") < 0
-        || same(COLS(P), nx, "pinv_b's columns") < 0 || same(LEN(u), nu, "u") < 0 || short_enough(x, "x") < 0
-        || short_enough(u, "u") < 0)
-        goto done;
-    {
+    if (matrix(args[1], "pinv_b", nu, nx, &P) < 0 || matrix(args[2], "A", nx, nx, &A) < 0
+        || vec(args[3], "x", 0, nx, &x) < 0 || vec(args[4], "x_ref", 0, nx, &r) < 0 || vec(args[5], "dx_ref", 0, nx, &dr) < 0
+        || vec(args[6], "u", 1, nu, &u) < 0)
+        return NULL;
+    const Vec *vs[] = {&x, &r, &dr, &u};
+    if (same_rows(vs, 4) < 0) return NULL;
+    for (Py_ssize_t j = 0; j < x.rows; j++) {
+        const double *xj = x.p + j * nx, *rj = r.p + j * nx, *drj = dr.p + j * nx;
         double e[MAX_DIM], fb[MAX_DIM], ax[MAX_DIM], ff[MAX_DIM];
-        for (Py_ssize_t i = 0; i < nx; i++) e[i] = D(x)[i] - D(r)[i]; /* x − x_d */
-        gemv(nu, nx, D(K), e, fb);                                      /* np.dot(−K, x − x_d) */
-        gemv(nx, nx, D(A), D(r), ax);                                  /* np.dot(A, x_d) */
-        for (Py_ssize_t i = 0; i < nx; i++) ax[i] = ax[i] - D(dr)[i];   /* A x_d − ẋ_d */
-        gemv(nu, nx, D(P), ax, ff);                                     /* feedforward */
-        for (Py_ssize_t i = 0; i < nu; i++) D(u)[i] = fb[i] - ff[i];
+        for (Py_ssize_t i = 0; i < nx; i++) e[i] = xj[i] - rj[i];   /* x − x_d */
+        gemv(nu, nx, D(K), e, fb);                                   /* np.dot(−K, x − x_d) */
+        gemv(nx, nx, D(A), rj, ax);                                  /* np.dot(A, x_d) */
+        for (Py_ssize_t i = 0; i < nx; i++) ax[i] = ax[i] - drj[i];  /* A x_d − ẋ_d */
+        gemv(nu, nx, D(P), ax, ff);                                  /* feedforward */
+        for (Py_ssize_t i = 0; i < nu; i++) u.p[j * nu + i] = fb[i] - ff[i];
     }
-    result = Py_NewRef(Py_None);
-done:
-    return result;
+    Py_RETURN_NONE;
 }
 
 static PyMethodDef methods[] = {
