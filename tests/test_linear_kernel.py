@@ -58,7 +58,7 @@ def test_the_laws_give_the_numpy_expressions_bits():
         want = np.dot(-K, x - ref.x) - np.dot(pinv_b, np.dot(A, ref.x) - ref.dx)
         assert np.array_equal(_bits(tr.command(0.0, x, ref)), _bits(want))
         ff = np.dot(pinv_b, np.dot(A, ref.x) - ref.dx)
-        assert np.array_equal(tr.feedforward(ref), ff)  # to the sign of a zero
+        assert np.array_equal(_bits(tr.feedforward(ref)), _bits(ff))
 
 
 def test_lists_views_and_nans_are_taken_as_numpy_takes_them():

@@ -361,9 +361,13 @@ class TrackingLaw(StateFeedbackLaw):
         self._pinv_b = np.linalg.solve(self.B.T @ self.B, self.B.T)  # (BᵀB)⁻¹Bᵀ, 2×6
 
     def feedforward(self, ref: RefSample) -> Vector:
-        """(BᵀB)⁻¹Bᵀ(A x_d − ẋ_d) [N·m], subtracted from the feedback: `command` at x = x_d, negated
-        ((−K)·0 − f = −f exactly)."""
-        return -self.command(0.0, np.array(ref.x, dtype=float), ref)
+        """(BᵀB)⁻¹Bᵀ(A x_d − ẋ_d) [N·m], subtracted from the feedback: the kernel's products
+        (`blas.kernel.product`, np.dot's bits), as `command` forms it."""
+        a_xd = np.empty(len(self.A))
+        _kernel.product(np.ascontiguousarray(self.A, dtype=float), _vector(ref.x), a_xd)
+        ff = np.empty(len(self._pinv_b))
+        _kernel.product(np.ascontiguousarray(self._pinv_b, dtype=float), a_xd - _vector(ref.dx), ff)
+        return ff
 
     def command(self, t: float, x: Vector, ref: RefSample) -> Vector:
         """(−K)(x − x_d) − (BᵀB)⁻¹Bᵀ(A x_d − ẋ_d) in C (`blas.kernel.tracking`: np.dot's BLAS calls)."""
