@@ -56,12 +56,10 @@ _STAGE_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
-def _robots(rows: Rows | slice) -> Rows | None:
-    """The kernel's robots argument: None for every robot (slice(None)), else the sorted rows."""
+def _robots(rows: Rows | slice, n: int) -> Rows | None:
+    """The kernel's robots argument of n robots: None for every robot (slice(None)), else the rows."""
     if isinstance(rows, slice):
-        if rows != slice(None):
-            raise ValueError(f"rows: expected slice(None) or an index array, got {rows}")
-        return None
+        return None if rows == slice(None) else np.arange(n, dtype=np.intp)[rows]
     return np.ascontiguousarray(rows, dtype=np.intp)
 
 
@@ -89,7 +87,7 @@ class _Sensing:
     def _read_contacts(self, rows: Rows | slice) -> None:
         """contact[rows] from sensordata: `MujocoPlant._measure_contacts`' kernel
         (`_sensordata.contacts`) on both wheels of the robots, in one call."""
-        _sensordata.contacts(self.sd, _robots(rows), self._contact_index, self.contact)
+        _sensordata.contacts(self.sd, _robots(rows, len(self.contact)), self._contact_index, self.contact)
 
     measures_contact = True
     """Contact forces: `contacts` (`plants.api.BatchPlant`)."""
@@ -125,7 +123,7 @@ class _Sensing:
             every = False
         # the paper states of the robots stepped, their headings unwrapped from psi_prev: the plant's
         # kernel (`sensing.StateSensor.read`) on their rows, in one call
-        _sensordata.sense(self.sd, None if every else _robots(rows), self._state_index, self.radius, self.psi_prev,
+        _sensordata.sense(self.sd, None if every else _robots(rows, len(self.x)), self._state_index, self.radius, self.psi_prev,
                           self.x, self.xy)
         return bad
 
