@@ -47,3 +47,18 @@ def test_the_run_log_takes_lists_and_other_dtypes_as_numpy_does():
     assert log.u[2].tolist() == [1.0, 2.0] and log.d_hat[2].tolist() == [3.0, 4.0] and log.compute[2] == 1e-6
     log.command(1, np.array([0.5, -0.5]), np.zeros(2), 0.0)
     assert log.u[1].tolist() == [0.5, -0.5]
+
+
+def test_a_kernel_that_was_not_built_says_so_and_how(monkeypatch):
+    import importlib
+
+    import twir_mj.kernels as kernels
+
+    def missing(name: str) -> object:
+        raise ModuleNotFoundError(f"No module named {name!r}")
+
+    monkeypatch.setattr(importlib, "import_module", missing)
+    with pytest.raises(ImportError, match=r"C kernel _rk4 \(twir_mj/kernels/_rk4.c\) is not built: run `bash scripts/setup.sh`"):
+        kernels.__getattr__("_rk4")
+    with pytest.raises(AttributeError):
+        kernels.__getattr__("_nothing")

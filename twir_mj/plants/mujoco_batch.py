@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 from twir_mj.plants.api import MUJOCO_ENGINES as ENGINES
 from twir_mj.plants.mujoco_plant import SIMULATION_CHANGING_WARNINGS, MujocoPlant
 from twir_mj.plants.sensing import SensorLayout, contact_index, state_index
-from twir_mj.kernels import _sensordata  # type: ignore[attr-defined]  # the C kernel; sensing says if unbuilt
+from twir_mj.kernels import _sensordata  # type: ignore[attr-defined]  # the C kernel (kernels/_sensordata.c)
 from twir_mj.model.state import NU, NX, S
 
 __all__ = ["ENGINES", "MujocoBatch", "MujocoPoolBatch"]

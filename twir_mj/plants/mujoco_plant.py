@@ -39,7 +39,7 @@ from twir_mj.model.params import Params
 from twir_mj.signals.disturbances import no_disturbance, pair_sampler
 from twir_mj.plants.api import DisturbanceFn, PushFn, payload_params
 from twir_mj.plants.sensing import SensorLayout, StateSensor, contact_index, embed_state, imu_frame
-from twir_mj.kernels import _sensordata  # type: ignore[attr-defined]  # the C kernel; sensing says if unbuilt
+from twir_mj.kernels import _sensordata  # type: ignore[attr-defined]  # the C kernel (kernels/_sensordata.c)
 from twir_mj.plants.mujoco_steps import steps, warned
 from twir_mj.model.state import NX, S
 

@@ -31,11 +31,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-try:
-    from twir_mj.kernels import _sensordata  # type: ignore[attr-defined]  # the C kernel (kernels/_sensordata.c)
-except ImportError as e:  # a source tree whose extension was not built
-    raise ImportError("twir_mj's C kernels (twir_mj/kernels/*.c) are not built: "
-                      "run `bash scripts/setup.sh` or `pip install -e .` in the repository") from e
+from twir_mj.kernels import _sensordata  # type: ignore[attr-defined]  # the C kernel (kernels/_sensordata.c)
 from twir_mj.plants.mjcf import NAMES
 from twir_mj.model.params import Params
 from twir_mj.model.state import NX, S

@@ -32,7 +32,7 @@ from typing import Callable, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from twir_mj.kernels._rows import put  # type: ignore[import-not-found]  # the C row kernel (kernels/_rows.c)
+from twir_mj.kernels import _rows  # type: ignore[attr-defined]  # the C row kernel (kernels/_rows.c)
 from twir_mj.sim.conditions import TractionLog
 from twir_mj.controllers.paper import Controller
 from twir_mj.sim.environment import Environment, Observation
@@ -118,7 +118,7 @@ class RunLog:
         every part is a float64 vector; numpy's assignment for anything else)."""
         k = obs.k
         try:
-            put(k, self._observed, (obs.x, obs.x_true, obs.ref.x, obs.ref.dx, obs.d_true, obs.f_push, obs.pos_xy))
+            _rows.put(k, self._observed, (obs.x, obs.x_true, obs.ref.x, obs.ref.dx, obs.d_true, obs.f_push, obs.pos_xy))
         except (TypeError, ValueError):  # lists, other dtypes: numpy converts them as it assigns
             self.x[k], self.x_true[k], self.x_ref[k], self.dx_ref[k] = obs.x, obs.x_true, obs.ref.x, obs.ref.dx
             self.d_true[k], self.f_push[k], self.pos_xy[k] = obs.d_true, obs.f_push, obs.pos_xy
@@ -126,7 +126,7 @@ class RunLog:
     def command(self, k: int, u: NDArray[np.float64], d_hat: NDArray[np.float64], compute: float) -> None:
         """The controller's side of row k: torque commanded, its estimate d̂, its compute time [s]."""
         try:
-            put(k, self._commanded, (u, d_hat))
+            _rows.put(k, self._commanded, (u, d_hat))
         except (TypeError, ValueError):  # as observe
             self.u[k], self.d_hat[k] = u, d_hat
         self.compute[k] = compute
