@@ -23,7 +23,7 @@ PLANTED: tuple[Planted, ...] = (
         "P1",
         "d_true logged one period late",
         (
-            ("twir_mj/sim/environment.py", "d_true=self._d_true(t),", "d_true=self._d_true(t - self.control_period),"),
+            ("twir_mj/sim/environment.py", "T.t_d[kb, 0], T.t_push[kb, 0]", "T.t_d[max(kb - 1, 0), 0], T.t_push[kb, 0]"),
         ),
         (
             T + "test_step_torque_is_logged_on_the_rows_of_its_half_open_interval",
@@ -36,8 +36,8 @@ PLANTED: tuple[Planted, ...] = (
         (
             (
                 "twir_mj/sim/environment.py",
-                "self.plant.advance(u_applied, self.disturbance, self.time(self._k),",
-                "self.plant.advance(u_applied, self.disturbance, self.time(self._k + 1),",
+                "inputs = (T.t_in[kb, 0], None if T.t_in_push is None else T.t_in_push[kb, 0])",
+                "inputs = (T.t_in[min(kb + 1, len(T.t_in) - 1), 0], None if T.t_in_push is None else T.t_in_push[kb, 0])",
             ),
         ),
         (
@@ -71,7 +71,7 @@ PLANTED: tuple[Planted, ...] = (
             ("twir_mj/plants/analytic.py", "t = t0 + j * h", "t = t0 + (j + 1) * h"),
         ),
         (
-            T + "test_an_input_switched_on_mid_period_acts_within_that_period",
+            T + "test_an_input_switched_off_at_a_control_instant_acts_until_that_instant",
         ),
     ),
     Planted(
@@ -79,11 +79,11 @@ PLANTED: tuple[Planted, ...] = (
         "d̂ logged from the previous instant",
         (
             (
-                "twir_mj/sim/loop.py",
-                "        c0 = time.perf_counter()\n",
-                "        d_prev = controller.d_hat.copy()\n        c0 = time.perf_counter()\n",
+                "twir_mj/sim/period.py",
+                "        c0 = time.perf_counter()\n        u = controller.step(obs.t, obs.x, obs.ref)\n",
+                "        d_prev = controller.d_hat.copy()\n        c0 = time.perf_counter()\n        u = controller.step(obs.t, obs.x, obs.ref)\n",
             ),
-            ("twir_mj/sim/loop.py", "log.command(k, u, controller.d_hat,", "log.command(k, u, d_prev,"),
+            ("twir_mj/sim/period.py", "run_log.command(obs.k, u, controller.d_hat,", "run_log.command(obs.k, u, d_prev,"),
         ),
         (
             T + "test_observer_estimate_reacts_to_a_step_in_the_row_after_it_acts",
@@ -128,7 +128,7 @@ PLANTED: tuple[Planted, ...] = (
         "P9",
         "plant holds the command, not the applied torque",
         (
-            ("twir_mj/sim/loop.py", "obs = env.advance(u_applied)", "obs = env.advance(u)"),
+            ("twir_mj/sim/period.py", "self.fleet.obs[0] = env.advance(u_applied)", "self.fleet.obs[0] = env.advance(u)"),
         ),
         (
             T + "test_torque_limit_clips_what_the_plant_holds_not_what_is_logged_as_commanded",
@@ -140,9 +140,9 @@ PLANTED: tuple[Planted, ...] = (
         "controller not told the applied torque (run_loop skips note_applied)",
         (
             (
-                "twir_mj/sim/loop.py",
-                "        controller.note_applied(u_applied)\n",
-                "        pass  # controller.note_applied(u_applied)\n",
+                "twir_mj/sim/period.py",
+                "        controller.note_applied(u_applied)\n        return u_applied\n",
+                "        pass  # controller.note_applied(u_applied)\n        return u_applied\n",
             ),
         ),
         (
@@ -155,7 +155,7 @@ PLANTED: tuple[Planted, ...] = (
         "P11",
         "u_applied logged one row late",
         (
-            ("twir_mj/sim/loop.py", "log.u_applied[k] = u_applied", "log.u_applied[min(k + 1, n - 1)] = u_applied"),
+            ("twir_mj/sim/period.py", "run_log.u_applied[k] = u_applied", "run_log.u_applied[min(k + 1, run_log.n_rows - 1)] = u_applied"),
         ),
         (
             T + "test_torque_limit_clips_what_the_plant_holds_not_what_is_logged_as_commanded",
@@ -185,6 +185,11 @@ PLANTED: tuple[Planted, ...] = (
         "P14",
         "push over (t_on, t_on + duration]",
         (
+            (  # the tables every tabled run reads (signals.sampling), and the scalar call the others make
+                "twir_mj/signals/sampling.py",
+                "on = (part.t_on <= t) & (t < part.t_on + part.duration)",
+                "on = (part.t_on < t) & (t <= part.t_on + part.duration)",
+            ),
             (
                 "twir_mj/signals/disturbances.py",
                 "on = self.t_on <= t < self.t_on + self.duration",
@@ -199,6 +204,7 @@ PLANTED: tuple[Planted, ...] = (
         "P15",
         "step torque over (t_on, t_off]",
         (
+            ("twir_mj/signals/sampling.py", "on = (part.t_on <= t) & (t < part.t_off)", "on = (part.t_on < t) & (t <= part.t_off)"),
             ("twir_mj/signals/disturbances.py", "on = self.t_on <= t < self.t_off", "on = self.t_on < t <= self.t_off"),
         ),
         (
@@ -209,7 +215,8 @@ PLANTED: tuple[Planted, ...] = (
         "P16",
         "reference sampled at t_{k+1}",
         (
-            ("twir_mj/sim/environment.py", "ref=self.reference(t),", "ref=self.reference(t + self.control_period),"),
+            ("twir_mj/sim/environment.py", "ref, d_true = self.reference(t), self._d_true(t)",
+             "ref, d_true = self.reference(t + self.control_period), self._d_true(t)"),
         ),
         (
             T + "test_a_speed_ramp_reference_is_logged_at_t_k_and_acted_on_in_the_same_row",
@@ -448,8 +455,8 @@ PLANTED: tuple[Planted, ...] = (
         (
             (
                 "twir_mj/controllers/paper.py",
-                "return self._pinv_b @ (self.A @ ref.x - ref.dx)",
-                "return self._pinv_b @ (self.A @ ref.x - ref.dx) * 0.5",
+                "self._pinv_b = np.linalg.solve(self.B.T @ self.B, self.B.T)",
+                "self._pinv_b = 0.5 * np.linalg.solve(self.B.T @ self.B, self.B.T)",
             ),
         ),
         (
