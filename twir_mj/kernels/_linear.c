@@ -140,7 +140,11 @@ static PyObject *observe(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     Vec x_prev, u, x, d_hat;
     if (bound() < 0 || matrix(args[0], "Ad", -1, -1, &Ad) < 0) return NULL;
     Py_ssize_t nx = ROWS(Ad);
-    if (matrix(args[0], "Ad", nx, nx, &Ad) < 0 || matrix(args[1], "Bd", nx, -1, &Bd) < 0
+    if (COLS(Ad) != nx) {
+        PyErr_Format(PyExc_ValueError, "Ad: expected a square matrix, got (%zd, %zd)", nx, (Py_ssize_t)COLS(Ad));
+        return NULL;
+    }
+    if (matrix(args[1], "Bd", nx, -1, &Bd) < 0
         || matrix(args[2], "pinv", -1, nx, &pinv) < 0 || vec(args[3], "x_prev", 1, nx, &x_prev) < 0
         || vec(args[4], "u", 0, COLS(Bd), &u) < 0 || vec(args[5], "x", 0, nx, &x) < 0
         || vec(args[6], "d_hat", 1, ROWS(pinv), &d_hat) < 0)

@@ -5,7 +5,7 @@ and its own parameter set, and advances a subset of the robots by one control pe
 single plant's own C kernel (`twir_mj.kernels._rk4`, `AnalyticPlant.advance`: level floor, no
 payload), one call for all of them: each robot's state is its single run's bit for bit. The inputs
 d(t) and pushes come as tables sampled at the RK4 stages' times (`stage_times`), laid out
-(substeps, STAGES, 2, robots).
+(substeps, 3 stages, 2, robots).
 
 A robot whose state stops being finite is flagged (`advance` returns it); the caller re-runs it
 alone, where the scalar plant says why (the reason of summary.json). This module imports no MuJoCo.
@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from twir_mj.kernels import _rk4  # type: ignore[attr-defined]  # the C kernel of the period (kernels/_rk4.c)
 from twir_mj.model.params import Params
 from twir_mj.model.state import NX
-from twir_mj.plants.analytic import STAGES, kernel_constants, stage_times
+from twir_mj.plants.analytic import kernel_constants, stage_times
 
 __all__ = ["NY", "XW", "YW", "AnalyticBatch", "stage_times"]
 
@@ -81,8 +81,8 @@ class AnalyticBatch:
         `substeps` RK4 steps of `h` each: each robot by the single plant's C kernel
         (`_rk4.advance_rows`, `AnalyticPlant.advance`'s arithmetic, so its bits).
 
-        d: (substeps, STAGES, 2, n) every robot's input disturbance at the stage times
-        (`stage_times`) [N·m]; push: None, or (substeps, STAGES, 2, n) pushes [N], acting on the
+        d: (substeps, analytic.STAGES, 2, n) every robot's input disturbance at the stage times
+        (`stage_times`) [N·m]; push: None, or the same of the pushes [N], acting on the
         robots `pushed` (n,) bool. Returns the robots (of `rows`) whose state is no longer finite."""
         with_push = push is not None and bool(pushed.any())
         return _rk4.advance_rows(self.y, self._k, self._k_push, np.ascontiguousarray(u, dtype=np.float64),

@@ -328,13 +328,11 @@ class MujocoPlant:
                 steps(m_ptr, d_ptr, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
                       self._chassis, p_steps, 0, n, True)
             except (TypeError, ValueError, BufferError):  # not contiguous float64 arrays (a list, a view): as arrays
-                u, d_steps = np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(d_steps, dtype=np.float64)
-                p_steps = None if p_steps is None else np.ascontiguousarray(p_steps, dtype=np.float64)
-                steps(m_ptr, d_ptr, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
-                      self._chassis, p_steps, 0, n, True)
+                steps(m_ptr, d_ptr, data.ctrl, self._ctrl_l, self._ctrl_r, *_float_arrays(u, d_steps), xfrc,
+                      self._chassis, *_float_arrays(p_steps), 0, n, True)
         else:
-            u, d_steps = np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(d_steps, dtype=np.float64)
-            p_steps = None if p_steps is None else np.ascontiguousarray(p_steps, dtype=np.float64)
+            u, d_steps = _float_arrays(u, d_steps)
+            (p_steps,) = _float_arrays(p_steps)
             for i in range(n):
                 steps(m_ptr, d_ptr, data.ctrl, self._ctrl_l, self._ctrl_r, u, d_steps, xfrc,
                       self._chassis, p_steps, i, 1, False)
@@ -397,6 +395,11 @@ class MujocoPlant:
 
     def _after_period(self) -> None:
         """Hook called at the end of every advance(), with the sensors of the new state (none here)."""
+
+
+def _float_arrays(*arrays: object) -> tuple[Vector | None, ...]:
+    """Each as the C steps take it, a contiguous float64 array (a copy only where it is not one); None stays."""
+    return tuple(None if a is None else np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
 
 
 _REST_HEIGHTS: dict[tuple[bytes, Params], float] = {}
