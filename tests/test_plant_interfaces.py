@@ -24,7 +24,8 @@ from twir_mj.controllers.registry import SPECS
 from twir_mj.envs.spaces import GAIN_SPECS, reward_weights
 from twir_mj.model.params import PAPER, Params
 from twir_mj.model.state import NX
-from twir_mj.plants.analytic_batch import STAGES, AnalyticBatch
+from twir_mj.plants.analytic import STAGES
+from twir_mj.plants.analytic_batch import AnalyticBatch
 from twir_mj.plants.api import MUJOCO_ENGINES, BatchPlant
 
 PLANTS_DIR = Path(__file__).resolve().parent.parent / "twir_mj" / "plants"
